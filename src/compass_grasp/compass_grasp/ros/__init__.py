@@ -1,0 +1,1 @@
+"""ROS 2 edge of compass_grasp: the thin grasp_node."""

@@ -1,0 +1,1 @@
+"""CompassAD-style procedural benchmark: objects, compositions, queries, rendering and storage."""

@@ -1,0 +1,1 @@
+"""Depth sources behind one interface (sensor, depth_anything)."""

@@ -1,0 +1,1 @@
+"""CompassNet: point encoder, text encoder, ICI and BCR (paper names kept)."""

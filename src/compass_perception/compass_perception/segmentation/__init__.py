@@ -1,0 +1,1 @@
+"""Instance segmentation backends behind one interface (geometric, grounded_sam)."""

@@ -1,0 +1,1 @@
+"""Training, evaluation and inference commands for CompassNet."""

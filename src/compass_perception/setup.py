@@ -1,0 +1,44 @@
+"""ament_python / pip build of compass_perception."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "compass_perception"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    package_data={PACKAGE: ["checkpoints/*/*", "data/*"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/launch", glob("launch/*.py")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=False,
+    maintainer="Compass developers",
+    maintainer_email="compass@example.org",
+    description="Compass perception, CompassNet, benchmark, training and bring-up.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            # ROS nodes (ros2 run compass_perception <name>)
+            "perception_node = compass_perception.ros.perception_node:main",
+            "compassnet_node = compass_perception.ros.compassnet_node:main",
+            # offline tools
+            "compass-bag = compass_perception.ros.bag:main",
+            "compass-dataset = compass_perception.benchmark.cli:main",
+            "compass-train = compass_perception.training.train:main",
+            "compass-eval = compass_perception.training.evaluate:main",
+            "compass-infer = compass_perception.training.infer:main",
+            "compass-perceive = compass_perception.perceive_cli:main",
+            "compass-grasp-frame = compass_perception.pipeline_cli:main",
+            "compass-render-scene = compass_perception.ros.render_scene:main",
+            "compass-stack = compass_perception.ros.stack:main",
+            "compass-demo = compass_perception.ros.demo:main",
+        ],
+    },
+)
