@@ -1,0 +1,175 @@
+"""Test harness for real ROS 2 processes: DDS isolation, node processes, an in-test rclpy client.
+
+Isolation: every test gets its own ROS_DOMAIN_ID, discovery limited to localhost and a temporary
+ROS_LOG_DIR, so tests never see each other's traffic and nothing leaves loopback. Waiting is always on
+a condition with a timeout (discovery between fresh processes can take ~2.5 s), never a fixed sleep.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+_domain_counter = itertools.count()
+
+
+def next_domain_id() -> int:
+    """A ROS_DOMAIN_ID in 10..99 unlikely to be shared with a concurrent test run."""
+    return 10 + (os.getpid() * 7 + next(_domain_counter)) % 90
+
+
+def isolated_ros_env(domain_id: int, log_dir: Path, base: dict[str, str] | None = None) -> dict[str, str]:
+    """Environment for one test: loopback discovery, its own domain and log folder, one BLAS thread."""
+    env = dict(os.environ if base is None else base)
+    env.update(
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+        ROS_DOMAIN_ID=str(domain_id),
+        ROS_LOG_DIR=str(log_dir),
+        RCUTILS_LOGGING_BUFFERED_STREAM="0",
+        PYTHONUNBUFFERED="1",
+        OMP_NUM_THREADS=env.get("OMP_NUM_THREADS", "1"),
+        HF_HUB_OFFLINE="1",
+        TRANSFORMERS_OFFLINE="1",
+    )
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    if not env.get("FASTRTPS_DEFAULT_PROFILES_FILE"):
+        env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)  # an empty value breaks Fast DDS: unset it
+    return env
+
+
+def wait_until(predicate: Callable[[], bool], timeout: float, interval: float = 0.02, what: str = "") -> None:
+    """Poll `predicate` until it is true; raise TimeoutError naming `what` after `timeout` seconds."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        time.sleep(interval)
+    if predicate():
+        return
+    raise TimeoutError(f"timed out after {timeout:.1f} s waiting for {what or predicate}")
+
+
+class NodeProcess:
+    """A command run in its own process group with the test's environment; output goes to a log file."""
+
+    def __init__(self, cmd: Sequence[str], env: dict[str, str], log_path: Path, cwd: Path = REPO):
+        self.cmd = list(cmd)
+        self.log_path = log_path
+        self._log = open(log_path, "w")  # noqa: SIM115 - closed in stop()
+        self.proc = subprocess.Popen(
+            self.cmd, env=env, cwd=cwd, stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True
+        )
+
+    def log_text(self) -> str:
+        """Everything the process printed so far."""
+        self._log.flush()
+        return self.log_path.read_text(errors="replace")
+
+    def alive(self) -> bool:
+        """True while the process runs."""
+        return self.proc.poll() is None
+
+    def wait_for_log(self, text: str, timeout: float) -> None:
+        """Wait until `text` appears in the output; fail early with the log when the process dies."""
+
+        def seen() -> bool:
+            if text in self.log_text():
+                return True
+            if not self.alive():
+                raise RuntimeError(f"{self.cmd[0]} exited with {self.proc.returncode}:\n{self.log_text()}")
+            return False
+
+        wait_until(seen, timeout, interval=0.05, what=f"{text!r} in the output of {' '.join(self.cmd)}")
+
+    def stop(self, timeout: float = 10.0) -> int | None:
+        """SIGINT (clean rclpy shutdown), then SIGTERM, then SIGKILL for the whole process group."""
+        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            if self.proc.poll() is not None:
+                break
+            try:
+                os.killpg(self.proc.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                self.proc.wait(wait)
+            except subprocess.TimeoutExpired:
+                continue
+        self._log.close()
+        return self.proc.returncode
+
+
+def python_cmd(*args: str) -> list[str]:
+    """A command running the test interpreter (the venv's Python) with `args`."""
+    return [sys.executable, *args]
+
+
+class RosClient:
+    """An rclpy node in its own context, spun by a background thread, for talking to nodes under test."""
+
+    def __init__(self, domain_id: int, name: str = "compass_test_client"):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._lock = threading.Lock()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            while self.context.ok():
+                self.executor.spin_once(timeout_sec=0.05)
+        except (ExternalShutdownException, Exception):  # noqa: BLE001 - the thread ends with the context
+            pass
+
+    def publisher(self, msg_type, topic: str, qos=10):
+        """Create a publisher on the client node."""
+        return self.node.create_publisher(msg_type, topic, qos)
+
+    def subscribe(self, msg_type, topic: str, qos=10, raw: bool = False) -> list:
+        """Subscribe and return a list that fills with received messages (thread-safe appends)."""
+        received: list = []
+
+        def callback(msg) -> None:
+            with self._lock:
+                received.append(msg)
+
+        self.node.create_subscription(msg_type, topic, callback, qos, raw=raw)
+        return received
+
+    def wait_for(self, predicate: Callable[[], bool], timeout: float, what: str = "") -> None:
+        """Wait for a condition on received data."""
+        wait_until(predicate, timeout, what=what)
+
+    def wait_for_subscribers(self, publisher, n: int = 1, timeout: float = 15.0) -> None:
+        """Wait until `publisher` is matched with at least `n` subscriptions (discovery done)."""
+        wait_until(
+            lambda: publisher.get_subscription_count() >= n, timeout, what=f"{n} subscriber(s) on {publisher.topic_name}"
+        )
+
+    def wait_for_publishers(self, topic: str, n: int = 1, timeout: float = 15.0) -> None:
+        """Wait until `topic` has at least `n` publishers."""
+        wait_until(lambda: self.node.count_publishers(topic) >= n, timeout, what=f"{n} publisher(s) on {topic}")
+
+    def close(self) -> None:
+        """Shut the context down and join the spin thread."""
+        try:
+            self.node.destroy_node()
+        finally:
+            self._rclpy.try_shutdown(context=self.context)
+            self._thread.join(timeout=5)
