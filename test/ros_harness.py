@@ -159,7 +159,9 @@ class RosClient:
     def wait_for_subscribers(self, publisher, n: int = 1, timeout: float = 15.0) -> None:
         """Wait until `publisher` is matched with at least `n` subscriptions (discovery done)."""
         wait_until(
-            lambda: publisher.get_subscription_count() >= n, timeout, what=f"{n} subscriber(s) on {publisher.topic_name}"
+            lambda: publisher.get_subscription_count() >= n,
+            timeout,
+            what=f"{n} subscriber(s) on {publisher.topic_name}",
         )
 
     def wait_for_publishers(self, topic: str, n: int = 1, timeout: float = 15.0) -> None:

@@ -180,8 +180,8 @@ def image_to_array(msg: Image) -> np.ndarray:
     """Convert an Image to an array in a fixed layout for each encoding.
 
     rgb8/bgr8/rgba8/bgra8 -> (H, W, 3) uint8 in RGB order, mono8 (H, W) uint8, 16UC1/mono16 (H, W)
-    uint16, 32FC1 (H, W) float32. Strict: an unknown encoding, a step smaller than a row, or data of the wrong length raise
-    ConversionError.
+    uint16, 32FC1 (H, W) float32. Strict: an unknown encoding, a step smaller than a row, or data of
+    the wrong length raise ConversionError.
     """
     encoding = msg.encoding
     if encoding not in IMAGE_ENCODINGS:
