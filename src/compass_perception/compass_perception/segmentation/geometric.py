@@ -1,0 +1,171 @@
+"""Geometric segmentation, the weight-free default: workspace crop, RANSAC support plane, DBSCAN clusters.
+
+Works on metric depth only. Clustering runs on every ``pixel_stride``-th pixel (for speed at 1280x720);
+the cluster labels are then carried back to full resolution inside each cluster's box, where a pixel
+joins a cluster when its own point is in the workspace, above the plane, and its low-resolution cell (or
+a neighbouring cell) belongs to that cluster.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import open3d as o3d
+
+from compass_perception.backproject import backproject_image
+from compass_perception.camera import Intrinsics
+from compass_perception.segmentation.base import SegmentMask
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """Axis-aligned box in the camera optical frame (metres) that may hold the support surface and objects."""
+
+    x_min: float = -1.0
+    x_max: float = 1.0
+    y_min: float = -1.0
+    y_max: float = 1.0
+    z_min: float = 0.1
+    z_max: float = 2.0
+
+    def __post_init__(self) -> None:
+        for axis in "xyz":
+            lo, hi = getattr(self, f"{axis}_min"), getattr(self, f"{axis}_max")
+            if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+                raise ValueError(f"workspace {axis}_min ({lo}) must be finite and < {axis}_max ({hi})")
+
+    def contains(self, xyz: np.ndarray) -> np.ndarray:
+        """Boolean (...,) for points xyz (..., 3); NaN points are outside."""
+        with np.errstate(invalid="ignore"):
+            return (
+                (xyz[..., 0] >= self.x_min)
+                & (xyz[..., 0] <= self.x_max)
+                & (xyz[..., 1] >= self.y_min)
+                & (xyz[..., 1] <= self.y_max)
+                & (xyz[..., 2] >= self.z_min)
+                & (xyz[..., 2] <= self.z_max)
+            )
+
+
+@dataclass(frozen=True)
+class GeometricConfig:
+    """Settings of the geometric segmenter (distances in metres)."""
+
+    # Clustering uses every pixel_stride-th pixel in u and v (masks are still full resolution);
+    # 0 picks width // 320 (4 at 1280x720, 2 at 640x480), which bounds the clustering cost.
+    pixel_stride: int = 0
+    # RANSAC inlier distance of the support plane; points higher than this above it are object points.
+    plane_distance: float = 0.01
+    plane_iterations: int = 200
+    # RANSAC runs on at most this many points (a random subset) to bound its cost.
+    plane_max_points: int = 30000
+    # DBSCAN neighbourhood radius and minimum neighbours of a core point.
+    cluster_eps: float = 0.02
+    cluster_min_neighbors: int = 10
+    # Clusters covering fewer full-resolution pixels are dropped as noise.
+    min_cluster_pixels: int = 200
+    max_clusters: int = 32
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.pixel_stride < 0 or self.pixel_stride > 16:
+            raise ValueError(f"pixel_stride must be in [0, 16] (0 = automatic), got {self.pixel_stride}")
+        for name in ("plane_distance", "cluster_eps"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        for name in ("plane_iterations", "cluster_min_neighbors", "min_cluster_pixels", "max_clusters"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.plane_max_points < 3:
+            raise ValueError(f"plane_max_points must be >= 3, got {self.plane_max_points}")
+
+
+def fit_support_plane(points: np.ndarray, config: GeometricConfig) -> np.ndarray:
+    """Plane (4,) [a, b, c, d] with unit normal, oriented so the camera (origin) has positive distance."""
+    rng = np.random.default_rng(config.seed)
+    if points.shape[0] > config.plane_max_points:
+        points = points[rng.choice(points.shape[0], config.plane_max_points, replace=False)]
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points.astype(np.float64)))
+    o3d.utility.random.seed(config.seed)
+    plane, _ = cloud.segment_plane(config.plane_distance, 3, config.plane_iterations)
+    plane = np.asarray(plane, dtype=np.float64)
+    plane /= np.linalg.norm(plane[:3])
+    return -plane if plane[3] < 0 else plane
+
+
+class GeometricSegmenter:
+    """Weight-free segmenter: one mask per depth cluster standing on the dominant plane."""
+
+    name = "geometric"
+
+    def __init__(self, config: GeometricConfig | None = None, workspace: Workspace | None = None) -> None:
+        self.config = config or GeometricConfig()
+        self.workspace = workspace or Workspace()
+        self.last_plane: np.ndarray | None = None
+
+    def _foreground(self, xyz: np.ndarray, plane: np.ndarray) -> np.ndarray:
+        """Boolean (...,): point xyz (..., 3) is in the workspace and above the plane."""
+        with np.errstate(invalid="ignore"):
+            height = xyz @ plane[:3].astype(np.float32) + np.float32(plane[3])
+            return self.workspace.contains(xyz) & (height > self.config.plane_distance)
+
+    def segment(
+        self, rgb: np.ndarray, depth_m: np.ndarray | None, intrinsics: Intrinsics
+    ) -> list[SegmentMask]:
+        """Masks (H, W) bool of the clusters above the support plane; label "object", score 1.0."""
+        if depth_m is None:
+            raise ValueError("the geometric segmenter needs a depth image (depth source 'sensor' or "
+                             "'depth_anything'); none was given")
+        cfg = self.config
+        height, width = depth_m.shape
+        s = cfg.pixel_stride or max(1, width // 320)
+        min_points = max(1, cfg.min_cluster_pixels // (s * s))
+        grid = backproject_image(depth_m, intrinsics, s)  # (h, w, 3), NaN where invalid
+        inside = self.workspace.contains(grid)
+        points = grid[inside]
+        self.last_plane = None
+        if points.shape[0] < 3:
+            return []
+        plane = fit_support_plane(points, cfg)
+        self.last_plane = plane
+        fg_low = inside & self._foreground(grid, plane)
+        fg_points = grid[fg_low]
+        if fg_points.shape[0] < min_points:
+            return []
+        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(fg_points.astype(np.float64)))
+        labels = np.asarray(cloud.cluster_dbscan(cfg.cluster_eps, cfg.cluster_min_neighbors), dtype=np.int64)
+        ids, counts = np.unique(labels[labels >= 0], return_counts=True)
+        keep = counts >= min_points
+        ids, counts = ids[keep], counts[keep]
+        order = np.argsort(-counts, kind="stable")[: cfg.max_clusters]
+        # Low-resolution label image: 0 = none, k + 1 = k-th kept cluster (largest first).
+        remap = np.zeros(labels.max() + 2, dtype=np.uint16)
+        remap[ids[order] + 1] = np.arange(1, order.size + 1, dtype=np.uint16)
+        low = np.zeros(fg_low.shape, dtype=np.uint16)
+        low[fg_low] = remap[labels + 1]
+        if s == 1:
+            return [SegmentMask(low == k, "object", 1.0) for k in range(1, order.size + 1)]
+        # A full-resolution pixel whose own cell is empty may take a neighbouring cell's label (border
+        # pixels of the object that fell between strided samples).
+        grown = cv2.dilate(low, np.ones((3, 3), np.uint8))
+        own = np.repeat(np.repeat(low, s, axis=0), s, axis=1)[:height, :width]
+        near = np.repeat(np.repeat(grown, s, axis=0), s, axis=1)[:height, :width]
+        masks = []
+        for k in range(1, order.size + 1):
+            rows = np.flatnonzero((low == k).any(axis=1))
+            cols = np.flatnonzero((low == k).any(axis=0))
+            v0, v1 = max(0, (rows[0] - 1) * s), min(height, (rows[-1] + 2) * s)
+            u0, u1 = max(0, (cols[0] - 1) * s), min(width, (cols[-1] + 2) * s)
+            crop = depth_m[v0:v1, u0:u1]
+            sub = Intrinsics(intrinsics.fx, intrinsics.fy, intrinsics.cx - u0, intrinsics.cy - v0,
+                             u1 - u0, v1 - v0)
+            fg = self._foreground(backproject_image(crop, sub), plane)
+            own_c, near_c = own[v0:v1, u0:u1], near[v0:v1, u0:u1]
+            label = np.where(own_c > 0, own_c, near_c)
+            mask = np.zeros((height, width), dtype=bool)
+            mask[v0:v1, u0:u1] = fg & (label == k)
+            if mask.any():
+                masks.append(SegmentMask(mask, "object", 1.0))
+        return masks
