@@ -40,11 +40,12 @@ def farthest_point_sample_reference(points: np.ndarray, num_samples: int, start_
 
 
 def farthest_point_sample(points: np.ndarray, num_samples: int, start_index: int = 0) -> np.ndarray:
-    """Indices (min(N, num_samples),) of a farthest-point sample of points (N, 3).
+    """Sorted indices (min(N, num_samples),) of a farthest-point sample of points (N, 3).
 
-    Uses open3d's legacy ``farthest_point_down_sample`` (about 10x faster than the numpy loop here; the
-    tensor-API version is far slower, so it is not used). The legacy call returns points, not indices:
-    each point carries its own index in the colour channel, which comes back exactly (float64).
+    The set equals the reference's (which lists them in selection order). Uses open3d's legacy
+    ``farthest_point_down_sample`` (about 10x faster than the numpy loop here; the tensor-API version
+    is far slower, so it is not used). The legacy call returns points, not indices: each point carries
+    its own index in the colour channel, which comes back exactly (float64).
     """
     points = _check_points(points, num_samples)
     n = points.shape[0]
@@ -55,5 +56,5 @@ def farthest_point_sample(points: np.ndarray, num_samples: int, start_index: int
     tags[:, 0] = np.arange(n)
     cloud.colors = o3d.utility.Vector3dVector(tags)
     sampled = cloud.farthest_point_down_sample(int(num_samples), int(start_index))
-    return np.rint(np.asarray(sampled.colors)[:, 0]).astype(np.int64)
+    return np.sort(np.rint(np.asarray(sampled.colors)[:, 0]).astype(np.int64))
 

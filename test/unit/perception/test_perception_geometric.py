@@ -1,0 +1,129 @@
+"""Geometric segmenter and the Perceiver pipeline on rendered table scenes with known instances."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from compass_perception.backproject import mask_to_cloud
+from compass_perception.camera import Intrinsics
+from compass_perception.perception import Perceiver, PerceptionConfig
+from compass_perception.segmentation.geometric import GeometricConfig, GeometricSegmenter, Workspace
+from scipy.spatial import cKDTree
+from unit.perception.perception_synthetic import render_table_scene
+
+
+@pytest.fixture(scope="module")
+def frame():
+    return render_table_scene(640, 480)
+
+
+def _match(masks, frame):
+    """Per ground-truth object: best IoU over the valid-depth pixels (= the cloud's points)."""
+    valid = np.isfinite(frame.depth)
+    ious = []
+    for k in range(1, frame.n_objects + 1):
+        gt = (frame.instance == k) & valid
+        ious.append(max((((m & gt).sum() / (m & valid | gt).sum()) for m in masks), default=0.0))
+    return np.array(ious)
+
+
+@pytest.mark.parametrize("stride", [0, 1, 3])
+def test_every_object_found_with_iou_at_least_0_9(frame, stride):
+    """Each rendered object gets exactly one mask, cloud IoU with the ground truth >= 0.9."""
+    seg = GeometricSegmenter(GeometricConfig(pixel_stride=stride))
+    masks = seg.segment(frame.rgb, frame.depth, frame.intrinsics)
+    assert len(masks) == frame.n_objects
+    ious = _match([m.mask for m in masks], frame)
+    assert ious.min() >= 0.9, ious
+    assert all(m.label == "object" and m.score == 1.0 for m in masks)
+    # The support plane found is the table top (z = 0 in the world): camera height is its distance.
+    cam_height = np.linalg.inv(frame.world_to_camera)[2, 3]
+    assert seg.last_plane[3] == pytest.approx(cam_height, abs=2e-3)
+
+
+def test_empty_table_and_out_of_workspace_give_no_objects():
+    """A bare table yields no masks; objects outside the workspace box are ignored."""
+    bare = render_table_scene(320, 240, objects=[])
+    assert GeometricSegmenter().segment(bare.rgb, bare.depth, bare.intrinsics) == []
+    full = render_table_scene(320, 240)
+    near = GeometricSegmenter(workspace=Workspace(z_min=0.1, z_max=0.3))
+    assert near.segment(full.rgb, full.depth, full.intrinsics) == []
+
+
+def test_geometric_needs_depth(frame):
+    """Without depth the geometric segmenter says which depth sources would give it one."""
+    with pytest.raises(ValueError, match="needs a depth image"):
+        GeometricSegmenter().segment(frame.rgb, None, frame.intrinsics)
+
+
+def test_perceiver_end_to_end_on_the_rendered_scene(frame):
+    """Objects with FPS-sampled clouds on the true surfaces, colours kept, scene cloud and timings."""
+    result = Perceiver(PerceptionConfig(points_per_object=512)).process(frame.rgb, frame.depth, frame.intrinsics)
+    assert len(result.objects) == frame.n_objects
+    assert sorted(o.instance_id for o in result.objects) == list(range(frame.n_objects))
+    ids = [o.instance_id for o in result.objects]
+    assert len(set(ids)) == len(ids)
+    for obj in result.objects:
+        assert obj.points.shape == (512, 3) and obj.points.dtype == np.float32
+        assert obj.colors.shape == (512, 3) and obj.colors.dtype == np.uint8
+        gt_k = np.bincount(frame.instance[obj.mask].clip(0)).argmax()
+        truth, _ = mask_to_cloud(frame.instance == gt_k, frame.depth, frame.rgb, frame.intrinsics)
+        dist, _ = cKDTree(truth).query(obj.points)
+        assert np.quantile(dist, 0.99) < 1e-3
+        u0, v0, u1, v1 = obj.bbox
+        assert obj.mask[v0:v1, u0:u1].sum() == obj.mask.sum() and 0 <= u0 < u1 <= 640
+        assert obj.n_mask_pixels == int((obj.mask & np.isfinite(frame.depth)).sum())
+    assert result.scene_points.shape[0] > 500 and result.scene_points.shape[1] == 3
+    assert set(result.timings) == {"depth_ms", "segmentation_ms", "backprojection_ms", "sampling_ms",
+                                   "scene_ms", "total_ms"}
+    assert all(v >= 0 for v in result.timings.values())
+
+
+def test_centroids_agree_with_ground_truth(frame):
+    """Object centroids are within 1 cm of the ground-truth visible-surface centroids.
+
+    (FPS spreads points evenly over the surface, so its mean differs by millimetres from the pixel mean.)
+    """
+    result = Perceiver().process(frame.rgb, frame.depth, frame.intrinsics)
+    truths = []
+    for k in range(1, frame.n_objects + 1):
+        pts, _ = mask_to_cloud(frame.instance == k, frame.depth, frame.rgb, frame.intrinsics)
+        truths.append(pts.mean(axis=0))
+    for obj in result.objects:
+        assert min(np.linalg.norm(obj.centroid - t) for t in truths) < 1e-2
+
+
+BAD = [
+    (lambda f: (f.rgb[:0], f.depth, f.intrinsics), "empty colour frame"),
+    (lambda f: (f.rgb[..., 0], f.depth, f.intrinsics), r"\(H, W, 3\) uint8"),
+    (lambda f: (f.rgb.astype(np.float32), f.depth, f.intrinsics), "uint8"),
+    (lambda f: (f.rgb, f.depth, Intrinsics(500, 500, 320, 240, 320, 240)), "do not match"),
+    (lambda f: (f.rgb, np.full_like(f.depth, np.nan), f.intrinsics), "no valid pixel"),
+    (lambda f: (f.rgb, np.zeros_like(f.depth), f.intrinsics), "no valid pixel"),
+    (lambda f: (f.rgb, f.depth[:100], f.intrinsics), "registered to colour"),
+    (lambda f: (f.rgb, (f.depth * 1000).astype(np.uint16), f.intrinsics), "float metres"),
+    (lambda f: (f.rgb, None, f.intrinsics), "needs a depth image"),
+]
+
+
+@pytest.mark.parametrize("make, match", BAD)
+def test_bad_frames_raise_clear_value_errors(frame, make, match):
+    """Empty frames, wrong shapes or dtypes, size mismatches and unusable depth: ValueError with a reason."""
+    with pytest.raises(ValueError, match=match):
+        Perceiver().process(*make(frame))
+
+
+def test_config_flat_round_trip_and_validation():
+    """Dotted names round-trip; unknown names and bad values are refused with the name in the message."""
+    config = PerceptionConfig(points_per_object=100, geometric=GeometricConfig(cluster_eps=0.03))
+    flat = config.flat()
+    assert flat["geometric.cluster_eps"] == 0.03 and flat["grounded_sam.phrases"] == ["object"]
+    assert PerceptionConfig.from_flat(flat) == config
+    with pytest.raises(ValueError, match="unknown perception parameter 'geometric.eps'"):
+        PerceptionConfig.from_flat({"geometric.eps": 1.0})
+    with pytest.raises(ValueError, match="segmenter must be one of"):
+        PerceptionConfig.from_flat({"segmenter": "yolo"})
+    with pytest.raises(ValueError, match="workspace z_min"):
+        PerceptionConfig.from_flat({"workspace.z_min": 3.0})
+    with pytest.raises(ValueError, match="max_object_candidates"):
+        PerceptionConfig(points_per_object=5000)
