@@ -1,0 +1,12 @@
+# Ablation: global-fusion baseline: PointRefer-style cross-attention over the whole cloud, no instance bounds anywhere (scene-level encoder), no BCR
+# Run: compass-train --config config/ablations/global_baseline.yaml --data DIR --out runs/global_baseline
+# (`base:` loads config/compassnet.yaml first; only the fields below differ)
+base: ../compassnet.yaml
+model:
+  fusion: global
+  encoder:
+    instance_bounded: false
+    num_centres: [384, 96]
+    radii: [0.07, 0.16]
+  bcr:
+    enabled: false

@@ -1,0 +1,7 @@
+# Ablation: without the background token
+# Run: compass-train --config config/ablations/no_background.yaml --data DIR --out runs/no_background
+# (`base:` loads config/compassnet.yaml first; only the fields below differ)
+base: ../compassnet.yaml
+model:
+  ici:
+    background_token: false

@@ -1,0 +1,8 @@
+# Ablation: without gated propagation: nearest region only, additive injection
+# Run: compass-train --config config/ablations/no_gated_propagation.yaml --data DIR --out runs/no_gated_propagation
+# (`base:` loads config/compassnet.yaml first; only the fields below differ)
+base: ../compassnet.yaml
+model:
+  ici:
+    propagation: nearest
+    gate: add

@@ -1,0 +1,6 @@
+# Ablation: without ICI: PointRefer-style global fusion (points attend to text), BCR kept
+# Run: compass-train --config config/ablations/no_ici.yaml --data DIR --out runs/no_ici
+# (`base:` loads config/compassnet.yaml first; only the fields below differ)
+base: ../compassnet.yaml
+model:
+  fusion: global

@@ -1,0 +1,7 @@
+# Ablation: without TG-Softmax
+# Run: compass-train --config config/ablations/no_tg_softmax.yaml --data DIR --out runs/no_tg_softmax
+# (`base:` loads config/compassnet.yaml first; only the fields below differ)
+base: ../compassnet.yaml
+model:
+  bcr:
+    tg_softmax: false

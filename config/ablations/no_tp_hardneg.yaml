@@ -1,0 +1,7 @@
+# Ablation: without TP-HardNeg
+# Run: compass-train --config config/ablations/no_tp_hardneg.yaml --data DIR --out runs/no_tp_hardneg
+# (`base:` loads config/compassnet.yaml first; only the fields below differ)
+base: ../compassnet.yaml
+model:
+  bcr:
+    tp_hardneg: false

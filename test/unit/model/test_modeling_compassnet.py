@@ -1,0 +1,169 @@
+import pytest
+import torch
+from compass_perception.model.modeling_compassnet import CompassNet, dice_loss, focal_loss, normalise_scene
+from compassnet_helpers import SyntheticScenes, collate_scenes, tiny_config, tiny_model_config
+
+ABLATIONS = {
+    "full": {},
+    "no_ici": {"fusion": "global"},
+    "no_background": {"ici": {"background_token": False}},
+    "no_group_loss": {"ici": {"group_loss": False}},
+    "no_gated_propagation": {"ici": {"propagation": "nearest", "gate": "add"}},
+    "no_bcr": {"bcr": {"enabled": False}},
+    "no_tg": {"bcr": {"tg_softmax": False}},
+    "no_tp": {"bcr": {"tp_hardneg": False}},
+    "global_baseline": {"fusion": "global", "bcr": {"enabled": False}, "encoder": {"instance_bounded": False}},
+}
+
+
+def _batch(n: int = 4, seed: int = 0, points: int = 64) -> dict:
+    ds = SyntheticScenes(n, seed=seed, points=points)
+    return collate_scenes([ds[i] for i in range(n)])
+
+
+@pytest.mark.parametrize("name", sorted(ABLATIONS))
+def test_every_ablation_builds_trains_and_predicts(name, tiny_bert_dir):
+    """Each ablation row builds, gives a finite loss with gradients, and predicts valid outputs."""
+    torch.manual_seed(0)
+    model = CompassNet(tiny_model_config(tiny_bert_dir, **ABLATIONS[name]))
+    batch = _batch()
+    loss, logs = model(batch)
+    assert torch.isfinite(loss) and logs["loss"] == pytest.approx(float(loss.detach()))
+    loss.backward()
+    grads = [p.grad for p in model.parameters() if p.requires_grad]
+    assert any(g is not None and g.abs().sum() > 0 for g in grads)
+    out = model.eval().predict(batch)
+    assert out.affordance.shape == (4, 192)
+    assert float(out.affordance.min()) >= 0 and float(out.affordance.max()) <= 1
+    assert out.instance_ids.tolist() == [[0, 1, 2]] * 4
+    assert out.target_instance.shape == (4,)
+
+
+def test_loss_terms_follow_the_config(tiny_bert_dir):
+    """Switched-off modules contribute no loss term; switched-on ones do."""
+    batch = _batch()
+    full = CompassNet(tiny_model_config(tiny_bert_dir))
+    assert {"focal", "dice", "grp", "tg", "tp"} <= set(full(batch)[1])
+    none = CompassNet(tiny_model_config(tiny_bert_dir, ici={"group_loss": False}, bcr={"enabled": False}))
+    assert set(none(batch)[1]) == {"focal", "dice", "loss"}
+
+
+def test_padding_does_not_change_predictions(tiny_bert_dir):
+    """A scene predicts the same alone and padded inside a batch with a bigger scene."""
+    torch.manual_seed(0)
+    model = CompassNet(tiny_model_config(tiny_bert_dir)).eval()
+    ds_small, ds_big = SyntheticScenes(1, seed=1, n_obj=2), SyntheticScenes(1, seed=2, n_obj=3)
+    alone = model.predict(collate_scenes([ds_small[0]]))
+    mixed = model.predict(collate_scenes([ds_small[0], ds_big[0]]))
+    assert torch.allclose(alone.affordance[0], mixed.affordance[0, :128], atol=1e-5)
+    assert (mixed.affordance[0, 128:] == 0).all()
+    assert mixed.instance_ids[0].tolist() == [0, 1, -1]
+
+
+def test_coordinates_are_normalised_inside_the_model(tiny_bert_dir):
+    """Translating and scaling the metric cloud (camera frame) leaves the prediction unchanged."""
+    torch.manual_seed(0)
+    model = CompassNet(tiny_model_config(tiny_bert_dir)).eval()
+    batch = _batch(2)
+    moved = dict(batch, points=batch["points"] * 3.0 + torch.tensor([0.5, -2.0, 1.5]))
+    a, b = model.predict(batch), model.predict(moved)
+    assert torch.allclose(a.affordance, b.affordance, atol=1e-4)
+    xyz = normalise_scene(moved["points"], moved["instance"] >= 0)
+    assert float(xyz.norm(dim=-1).max()) == pytest.approx(1.0, abs=1e-5)
+
+
+def test_abstains_below_threshold_and_picks_highest_instance(tiny_bert_dir):
+    """target_instance is the top-scoring instance, or -1 when max affordance < threshold."""
+    batch = _batch(2)
+    for thr, expect_abstain in ((1.0, True), (0.0, False)):
+        model = CompassNet(tiny_model_config(tiny_bert_dir, head={"abstain_threshold": thr})).eval()
+        out = model.predict(batch)
+        if expect_abstain:
+            assert (out.target_instance == -1).all()
+        else:
+            best = out.instance_ids.gather(1, out.instance_scores.argmax(1, keepdim=True)).squeeze(1)
+            assert torch.equal(out.target_instance, best)
+
+
+def test_bcr_adds_no_inference_cost(tiny_bert_dir):
+    """BCR is training-only: same predictions with its modules removed, and no inference parameters."""
+    torch.manual_seed(0)
+    with_bcr = CompassNet(tiny_model_config(tiny_bert_dir)).eval()
+    without = CompassNet(tiny_model_config(tiny_bert_dir, bcr={"enabled": False})).eval()
+    missing, unexpected = without.load_state_dict(with_bcr.state_dict(), strict=False)
+    assert not missing and all(k.startswith("bcr.") for k in unexpected)
+    batch = _batch(2)
+    assert torch.equal(with_bcr.predict(batch).affordance, without.predict(batch).affordance)
+
+
+def test_save_load_round_trip_is_exact(tiny_bert_dir, tmp_path):
+    """save_pretrained -> from_pretrained reproduces predictions at atol=0 and stores the config."""
+    torch.manual_seed(0)
+    cfg = tiny_config(tiny_bert_dir)
+    model = CompassNet(cfg.model)
+    model(_batch())[0].backward()  # non-initial state is irrelevant; weights are what matter
+    model.eval()
+    model.save_pretrained(tmp_path / "ck", cfg)
+    assert (tmp_path / "ck" / "config.yaml").is_file()
+    loaded = CompassNet.from_pretrained(tmp_path / "ck")
+    batch = _batch(2)
+    assert torch.equal(model.predict(batch).affordance, loaded.predict(batch).affordance)
+    assert loaded.experiment.to_dict() == cfg.to_dict()
+    # the frozen text backbone is not stored: it reloads from its own path
+    from safetensors.torch import load_file
+
+    keys = load_file(str(tmp_path / "ck" / "model.safetensors")).keys()
+    assert not any(k.startswith("text_encoder.backbone.") for k in keys)
+
+
+def test_from_pretrained_rejects_mismatched_weights(tiny_bert_dir, tmp_path):
+    """Weights that do not fit the stored config give a ValueError naming the keys."""
+    cfg = tiny_config(tiny_bert_dir)
+    CompassNet(tiny_model_config(tiny_bert_dir, bcr={"enabled": False})).save_pretrained(tmp_path / "ck", cfg)
+    with pytest.raises(ValueError, match="missing"):
+        CompassNet.from_pretrained(tmp_path / "ck")
+    with pytest.raises(ValueError, match="needs model.safetensors"):
+        CompassNet.from_pretrained(tmp_path / "nothing")
+
+
+def test_heatmap_losses_match_formulas():
+    """Focal and dice losses equal the LASO/IAGNet formulas on a hand example."""
+    p = torch.tensor([[0.9, 0.2, 0.5]])
+    y = torch.tensor([[1.0, 0.0, 0.5]])
+    v = torch.ones(1, 3, dtype=torch.bool)
+    a, g = 0.25, 2.0
+    ref = (
+        -a * (1 - p) ** g * y * torch.log(p) - (1 - a) * p**g * (1 - y) * torch.log(1 - p)
+    ).mean()
+    assert float(focal_loss(p, y, v, a, g)) == pytest.approx(float(ref), rel=1e-5)
+    pos = (p * y).sum() / (p + y).sum()
+    neg = ((1 - p) * (1 - y)).sum() / (2 - p - y).sum()
+    assert float(dice_loss(p, y, v)) == pytest.approx(float(1.5 - pos - neg), rel=1e-4)
+
+
+def test_parameter_groups_cover_trainable_parameters(tiny_bert_dir):
+    """Every trainable parameter is in exactly one optimiser group; BCR has its own group."""
+    model = CompassNet(tiny_model_config(tiny_bert_dir))
+    groups = model.parameter_groups()
+    ids = [id(p) for ps in groups.values() for p in ps]
+    assert len(ids) == len(set(ids)) == sum(1 for p in model.parameters() if p.requires_grad)
+    assert groups["bcr"] and groups["backbone"] and not groups["text"]
+    unfrozen = CompassNet(tiny_model_config(tiny_bert_dir, text={"freeze": False}))
+    assert unfrozen.parameter_groups()["text"]
+
+
+def test_tiny_training_fits_synthetic_scenes(tiny_bert_dir):
+    """A few dozen steps on one batch lower the loss (the model can learn; a test that can fail)."""
+    torch.manual_seed(0)
+
+    model = CompassNet(tiny_model_config(tiny_bert_dir))
+    opt = torch.optim.AdamW(model.parameters(), lr=3e-3)
+    batch = _batch(4)
+    first = None
+    for _ in range(30):
+        loss, _ = model(batch)
+        first = first if first is not None else float(loss)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    assert float(loss) < 0.8 * first
