@@ -217,3 +217,30 @@ class Perceiver:
         lap("scene")
         timings["total_ms"] = (time.perf_counter() - start) * 1e3
         return PerceptionResult(objects=objects, scene_points=scene, timings=timings, depth_m=depth)
+
+
+def flatten_node_yaml(doc: dict, node_name: str = "perception_node", perception_only: bool = False) -> dict:
+    """Dotted parameters from a ROS parameter file ``{node_name: {ros__parameters: {...}}}``.
+
+    Nested mappings become dotted names ("geometric: {cluster_eps: ..}" -> "geometric.cluster_eps"), as
+    ROS 2 does. With perception_only, keeps only names PerceptionConfig knows (drops node settings).
+    """
+    if not isinstance(doc, dict):
+        raise ValueError("a parameter file must be a mapping {node_name: {ros__parameters: {...}}}")
+    section = doc.get(node_name, doc.get("/**"))
+    if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
+        raise ValueError(f"parameter file has no '{node_name}: ros__parameters:' section")
+    flat: dict[str, object] = {}
+
+    def walk(prefix: str, value: object) -> None:
+        if isinstance(value, dict):
+            for key, item in value.items():
+                walk(f"{prefix}.{key}" if prefix else str(key), item)
+        else:
+            flat[prefix] = value
+
+    walk("", section["ros__parameters"])
+    if perception_only:
+        known = {f.name for f in dataclasses.fields(PerceptionConfig)}
+        flat = {k: v for k, v in flat.items() if k.partition(".")[0] in known}
+    return flat
