@@ -1,11 +1,13 @@
-"""Monocular metric depth from Depth Anything (V2) via transformers, loaded from a local directory only."""
+"""Monocular metric depth from Depth Anything (V2) via transformers, loaded from a local directory only.
+
+torch and transformers are imported when the source is built, so the sensor path never pays for them.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
-import torch
 
 from compass_perception.camera import Intrinsics
 from compass_perception.segmentation.weights import require_model_dir
@@ -34,7 +36,10 @@ class DepthAnythingDepth:
     name = "depth_anything"
 
     def __init__(self, settings: DepthAnythingSettings) -> None:
+        import torch
         from transformers import AutoImageProcessor, DepthAnythingForDepthEstimation
+
+        self._torch = torch
 
         path = require_model_dir(settings.depth_anything_path, "depth_anything_path", "Depth Anything",
                                  WEIGHTS_SOURCE)
@@ -55,13 +60,16 @@ class DepthAnythingDepth:
             self.model.head.max_depth = float(settings.max_depth)
         self.model.to(self.device).eval()
 
-    @torch.no_grad()
     def estimate(self, rgb: np.ndarray, depth_m: np.ndarray | None, intrinsics: Intrinsics) -> np.ndarray:
         """Metric depth (H, W) float32 for rgb (H, W, 3) uint8; a given sensor depth is ignored."""
+        with self._torch.no_grad():
+            return self._estimate(rgb)
+
+    def _estimate(self, rgb: np.ndarray) -> np.ndarray:
         height, width = rgb.shape[:2]
         inputs = self.processor(images=rgb, return_tensors="pt").to(self.device)
         predicted = self.model(pixel_values=inputs["pixel_values"]).predicted_depth  # (1, h, w)
-        resized = torch.nn.functional.interpolate(
+        resized = self._torch.nn.functional.interpolate(
             predicted[:, None], size=(height, width), mode="bicubic", align_corners=False
         )[0, 0]
         depth = resized.float().cpu().numpy()

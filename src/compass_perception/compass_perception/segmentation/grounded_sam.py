@@ -2,7 +2,8 @@
 
 Both models come from local directories (transformers save_pretrained layout) with
 local_files_only=True. The SAM image embedding is computed once per frame; boxes are then decoded in
-batches against it.
+batches against it. torch and transformers are imported only when the segmenter is built, so the
+geometric path never pays for them.
 """
 
 from __future__ import annotations
@@ -10,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import torch
 
 from compass_perception.camera import Intrinsics
 from compass_perception.segmentation.base import SegmentMask
@@ -90,7 +90,10 @@ class GroundedSamSegmenter:
     name = "grounded_sam"
 
     def __init__(self, config: GroundedSamConfig) -> None:
+        import torch
         from transformers import AutoProcessor, GroundingDinoForObjectDetection, SamModel, SamProcessor
+
+        self._torch = torch
 
         self.config = config
         self.device = torch.device(config.device)
@@ -121,9 +124,12 @@ class GroundedSamSegmenter:
         if any(not tokens for tokens in self.phrase_tokens):
             raise ValueError(f"a phrase in {list(config.phrases)} produced no tokens")
 
-    @torch.no_grad()
     def detect(self, rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[str]]:
         """Boxes (D, 4) float [u0, v0, u1, v1] pixels, scores (D,) and labels after thresholds and NMS."""
+        with self._torch.no_grad():
+            return self._detect(rgb)
+
+    def _detect(self, rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[str]]:
         height, width = rgb.shape[:2]
         cfg = self.config
         inputs = self.detector_processor(images=rgb, text=self.prompt, return_tensors="pt").to(self.device)
@@ -144,9 +150,12 @@ class GroundedSamSegmenter:
         order = nms(boxes, scores, cfg.nms_iou)[: cfg.max_detections]
         return boxes[order], scores[order], [cfg.phrases[i] for i in best_phrase[order]]
 
-    @torch.no_grad()
     def masks_from_boxes(self, rgb: np.ndarray, boxes: np.ndarray) -> np.ndarray:
         """Masks (D, H, W) bool from SAM for boxes (D, 4); one image embedding for all boxes."""
+        with self._torch.no_grad():
+            return self._masks_from_boxes(rgb, boxes)
+
+    def _masks_from_boxes(self, rgb: np.ndarray, boxes: np.ndarray) -> np.ndarray:
         height, width = rgb.shape[:2]
         if boxes.shape[0] == 0:
             return np.zeros((0, height, width), dtype=bool)
@@ -156,8 +165,8 @@ class GroundedSamSegmenter:
         scale = np.array([new_w / width, new_h / height, new_w / width, new_h / height])
         out = []
         for start in range(0, boxes.shape[0], self.config.sam_box_batch):
-            batch = torch.as_tensor(boxes[start : start + self.config.sam_box_batch] * scale,
-                                    dtype=torch.float32, device=self.device)[None]  # (1, b, 4)
+            batch = self._torch.as_tensor(boxes[start : start + self.config.sam_box_batch] * scale,
+                                    dtype=self._torch.float32, device=self.device)[None]  # (1, b, 4)
             pred = self.sam(image_embeddings=embedding, input_boxes=batch, multimask_output=False).pred_masks
             masks = self.sam_processor.image_processor.post_process_masks(
                 pred.cpu(), inputs["original_sizes"], inputs["reshaped_input_sizes"]
