@@ -1,0 +1,331 @@
+"""Antipodal grasp sampler, the default backend: needs no weights, only the target cloud and the scene.
+
+Steps (all vectorised over points and candidates):
+1. Normals of the target cloud with open3d, oriented towards the camera (partial views) or away from the
+   object's centroid (full clouds). For "centroid" the side is decided locally first: away from the mean
+   of the point's orient_k nearest neighbours when that offset is clear (more than orient_tau), which gets
+   thin walls, handles and blades right (the global centroid would turn a mug's inner wall outwards), and
+   away from the object's centroid where the neighbourhood is flat.
+2. Anchor points drawn at random (optionally biased towards high affordance); for each anchor the partner
+   contact is drawn among the target points that make the pair antipodal: the line between the contacts
+   lies inside both friction cones (half-angle atan(mu)) and the contact distance fits the gripper.
+3. Several approach directions per pair, perpendicular to the closing axis (spread over the half circle
+   facing the support plane when one is known), each at several finger depths.
+4. Collision check of fingers and palm against the whole scene (collision.SceneModel).
+5. Grasp confidence in [0, 1]: w_a * antipodality + w_s * contact support + w_c * clearance, where
+   antipodality = how far inside the friction cones the pair is, contact support = how much of the finger
+   pads the target covers (extent of the target points between the fingers along x and z, relative to the
+   pad), clearance = distance from fingers and palm to the nearest obstacle, saturating at clearance_ref.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import open3d as o3d
+from scipy.spatial import cKDTree
+
+from compass_grasp.collision import FREE, SceneModel, group_max, group_min
+from compass_grasp.grasp_set import GraspSet
+from compass_grasp.gripper import GripperConfig
+
+NORMAL_ORIENTATIONS = ("centroid", "camera")
+
+
+@dataclass(frozen=True)
+class AntipodalConfig:
+    """Settings of the antipodal sampler.
+
+    Sampling:
+        num_candidates: grasp poses generated and checked (pairs x approaches x depths).
+        approaches_per_pair: approach directions per contact pair.
+        depths: finger depths past the grasp centre tried for every approach (metres).
+        min_depth: near the support plane a depth is reduced to what the plane allows, but not below this.
+        friction_coef: Coulomb friction coefficient mu; the friction cone half-angle is atan(mu).
+        anchor_oversampling: anchors drawn per needed pair (many anchors have no antipodal partner).
+        affordance_bias: share of anchors drawn in proportion to affordance (0 = uniform).
+        seed: random seed; the same inputs and seed give the same grasps.
+    Normals:
+        normal_radius, normal_max_nn: open3d hybrid neighbourhood for normal estimation.
+        normal_orientation: "centroid" (away from the object's centre) or "camera" (towards camera_position).
+        orient_k, orient_tau: neighbourhood size and offset threshold (metres) of the local orientation.
+        camera_position: camera centre in the cloud's frame (the origin for camera-frame clouds).
+    Confidence:
+        weight_antipodal, weight_support, weight_clearance: non-negative, summing to 1.
+        clearance_ref: obstacle distance (metres) at which the clearance term reaches 1.
+    """
+
+    num_candidates: int = 500
+    approaches_per_pair: int = 4
+    depths: tuple[float, ...] = (0.005, 0.015, 0.025)
+    min_depth: float = 0.003
+    friction_coef: float = 0.4
+    anchor_oversampling: float = 3.0
+    affordance_bias: float = 0.5
+    seed: int = 0
+    normal_radius: float = 0.01
+    normal_max_nn: int = 20
+    normal_orientation: str = "centroid"
+    orient_k: int = 24
+    orient_tau: float = 0.0003
+    camera_position: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    weight_antipodal: float = 0.5
+    weight_support: float = 0.3
+    weight_clearance: float = 0.2
+    clearance_ref: float = 0.01
+
+    def __post_init__(self) -> None:
+        if self.num_candidates < 1:
+            raise ValueError(f"AntipodalConfig.num_candidates must be >= 1, got {self.num_candidates}")
+        if self.approaches_per_pair < 1:
+            raise ValueError(f"AntipodalConfig.approaches_per_pair must be >= 1, got {self.approaches_per_pair}")
+        depths = tuple(float(d) for d in self.depths)
+        if not depths or any(not math.isfinite(d) or d < 0 for d in depths):
+            raise ValueError(f"AntipodalConfig.depths must be a non-empty list of values >= 0, got {self.depths}")
+        object.__setattr__(self, "depths", depths)
+        if not 0 <= self.min_depth <= min(depths):
+            raise ValueError(f"AntipodalConfig.min_depth must be in [0, min(depths)], got {self.min_depth}")
+        if not (math.isfinite(self.friction_coef) and self.friction_coef > 0):
+            raise ValueError(f"AntipodalConfig.friction_coef must be > 0, got {self.friction_coef}")
+        if self.anchor_oversampling < 1:
+            raise ValueError(f"AntipodalConfig.anchor_oversampling must be >= 1, got {self.anchor_oversampling}")
+        if not 0 <= self.affordance_bias <= 1:
+            raise ValueError(f"AntipodalConfig.affordance_bias must be in [0, 1], got {self.affordance_bias}")
+        if self.normal_radius <= 0 or self.normal_max_nn < 3:
+            raise ValueError("AntipodalConfig.normal_radius must be > 0 and normal_max_nn >= 3")
+        if self.orient_k < 3 or self.orient_tau < 0:
+            raise ValueError("AntipodalConfig.orient_k must be >= 3 and orient_tau >= 0")
+        if self.normal_orientation not in NORMAL_ORIENTATIONS:
+            raise ValueError(
+                f"AntipodalConfig.normal_orientation must be one of {NORMAL_ORIENTATIONS}, "
+                f"got {self.normal_orientation!r}"
+            )
+        if len(self.camera_position) != 3 or not all(math.isfinite(v) for v in self.camera_position):
+            raise ValueError(f"AntipodalConfig.camera_position must be 3 finite numbers, got {self.camera_position}")
+        weights = (self.weight_antipodal, self.weight_support, self.weight_clearance)
+        if min(weights) < 0 or abs(sum(weights) - 1) > 1e-6:
+            raise ValueError(f"AntipodalConfig weights must be >= 0 and sum to 1, got {weights}")
+        if self.clearance_ref <= 0:
+            raise ValueError(f"AntipodalConfig.clearance_ref must be > 0, got {self.clearance_ref}")
+
+
+@dataclass
+class SamplerStats:
+    """What the sampler did, for status messages and benchmarks."""
+
+    anchors: int = 0
+    antipodal_pairs: int = 0
+    candidates: int = 0
+    collision_free: int = 0
+    rejected: dict[str, int] = field(default_factory=dict)
+
+
+def estimate_normals(points: np.ndarray, config: AntipodalConfig) -> np.ndarray:
+    """Unit normals (M, 3) of a cloud (M, 3) with open3d, oriented as `config.normal_orientation` says."""
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, dtype=np.float64)))
+    pcd.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=config.normal_radius, max_nn=config.normal_max_nn))
+    normals = np.asarray(pcd.normals)
+    if config.normal_orientation == "camera":
+        side = np.einsum("ij,ij->i", normals, np.asarray(config.camera_position, dtype=np.float64) - points)
+    else:
+        side = np.einsum("ij,ij->i", normals, points - points.mean(axis=0))
+        k = min(config.orient_k, points.shape[0])
+        _, idx = cKDTree(points).query(points, k=k)
+        local = np.einsum("ij,ij->i", normals, points - points[idx].mean(axis=1))
+        side = np.where(np.abs(local) > config.orient_tau, local, side)
+    flip = side < 0
+    normals[flip] *= -1
+    return normals
+
+
+def _perpendicular(axis: np.ndarray) -> np.ndarray:
+    """Unit vectors (P, 3) perpendicular to unit vectors `axis` (P, 3)."""
+    helper = np.where(np.abs(axis[:, :1]) < 0.9, np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]]))
+    perp = np.cross(axis, helper)
+    return perp / np.linalg.norm(perp, axis=1, keepdims=True)
+
+
+class AntipodalSampler:
+    """Samples, checks and scores antipodal grasps on one target object."""
+
+    def __init__(self, config: AntipodalConfig | None = None, gripper: GripperConfig | None = None):
+        self.config = config or AntipodalConfig()
+        self.gripper = gripper or GripperConfig()
+
+    def _pairs(
+        self,
+        points: np.ndarray,
+        normals: np.ndarray,
+        affordance: np.ndarray | None,
+        scene: SceneModel,
+        rng: np.random.Generator,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Antipodal contact pairs: indices i (P,), j (P,) and antipodality in [0, 1] (P,).
+
+        Pairs whose finger would have to sit below the support plane (the outer side of a contact lies
+        under it, e.g. closing vertically on an object resting on the table) are dropped here, because no
+        approach direction can fix them.
+        """
+        cfg, grip = self.config, self.gripper
+        m = points.shape[0]
+        per_pair = cfg.approaches_per_pair * len(cfg.depths)
+        n_pairs = max(1, math.ceil(cfg.num_candidates / per_pair))
+        n_anchor = min(m, math.ceil(n_pairs * cfg.anchor_oversampling))
+        weights = np.full(m, 1.0 / m)
+        if affordance is not None and cfg.affordance_bias > 0 and float(affordance.sum()) > 0:
+            weights = (1 - cfg.affordance_bias) * weights + cfg.affordance_bias * affordance / affordance.sum()
+        anchors = rng.choice(m, size=n_anchor, replace=False, p=weights / weights.sum())
+        cos_cone = math.cos(math.atan(cfg.friction_coef))
+        pi, pj, quality = [], [], []
+        for start in range(0, n_anchor, 256):  # chunks bound the (A, M) matrices to a few MB
+            a = anchors[start : start + 256]
+            diff = points[None, :, :] - points[a, None, :]  # (A, M, 3) from anchor to every point
+            dist = np.linalg.norm(diff, axis=2)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                cos_i = -np.einsum("amk,ak->am", diff, normals[a]) / dist  # closing line vs inward normal at i
+                cos_j = np.einsum("amk,mk->am", diff, normals) / dist  # closing line vs outward normal at j
+            ok = (dist >= grip.min_width) & (dist <= grip.max_contact_width) & (cos_i >= cos_cone) & (cos_j >= cos_cone)
+            ok &= dist > 0
+            # A random valid partner per anchor: argmax of random keys restricted to valid entries.
+            if scene.support_plane is not None:
+                # The finger beyond each contact includes the point `reach` out along the closing line.
+                reach = grip.width_margin / 2 + grip.finger_thickness
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    u = diff / dist[..., None]
+                n_up = scene.support_plane[:3]
+                h_j = (points @ n_up + scene.support_plane[3])[None, :] + reach * (u @ n_up)
+                h_i = (points[a] @ n_up + scene.support_plane[3])[:, None] - reach * (u @ n_up)
+                ok &= (h_i >= scene.plane_clearance) & (h_j >= scene.plane_clearance)
+            keys = np.where(ok, rng.random(ok.shape), -1.0)
+            best = np.argmax(keys, axis=1)
+            has = ok[np.arange(a.size), best]
+            rows = np.flatnonzero(has)
+            pi.append(a[rows])
+            pj.append(best[rows])
+            worst_cos = np.minimum(cos_i[rows, best[rows]], cos_j[rows, best[rows]])
+            quality.append(np.clip((worst_cos - cos_cone) / (1 - cos_cone), 0.0, 1.0))
+        i, j, q = np.concatenate(pi), np.concatenate(pj), np.concatenate(quality)
+        return i[:n_pairs], j[:n_pairs], q[:n_pairs]
+
+    def _approaches(self, closing: np.ndarray, plane: np.ndarray | None, rng: np.random.Generator) -> np.ndarray:
+        """Approach directions (P, A, 3) perpendicular to the closing axes (P, 3)."""
+        n_app = self.config.approaches_per_pair
+        p = closing.shape[0]
+        base = _perpendicular(closing)
+        span, start = 2 * math.pi, 0.0
+        if plane is not None:
+            down = -plane[:3]
+            proj = down[None, :] - (closing @ down)[:, None] * closing
+            norm = np.linalg.norm(proj, axis=1, keepdims=True)
+            tilted = norm[:, 0] > 1e-3  # closing axis not parallel to the plane normal
+            base[tilted] = proj[tilted] / norm[tilted]
+            # Approaches spread over the half circle that faces the plane (never from below it).
+            span, start = math.pi, -math.pi / 2
+        other = np.cross(closing, base)
+        angles = start + span * (np.arange(n_app)[None, :] + rng.random((p, 1))) / n_app  # (P, A), stratified
+        return np.cos(angles)[..., None] * base[:, None, :] + np.sin(angles)[..., None] * other[:, None, :]
+
+    def sample(
+        self,
+        target_points: np.ndarray,
+        scene: SceneModel,
+        target_affordance: np.ndarray | None = None,
+        object_id: int = -1,
+    ) -> tuple[GraspSet, SamplerStats]:
+        """Collision-free antipodal grasps on the target, with confidence in `grasp_scores`.
+
+        Args:
+            target_points: (M, 3) finite points of the object to grasp (same points as scene.target_points).
+            scene: the collision model (target + obstacles + optional support plane).
+            target_affordance: (M,) in [0, 1]: biases where anchors are drawn, and gives each grasp its
+                affordance at the grasp (mean over the target points between the fingers, the definition of
+                ranking.affordance_at_grasps); None leaves affordances at 1.
+            object_id: instance id written into the grasps.
+
+        Returns:
+            the free grasps (scores = grasp_scores x affordances, unsorted) and stats.
+        """
+        cfg, grip = self.config, self.gripper
+        points = np.asarray(target_points, dtype=np.float64)
+        stats = SamplerStats()
+        if points.shape[0] < 2:
+            return GraspSet.empty(), stats
+        rng = np.random.default_rng(cfg.seed)
+        normals = estimate_normals(points, cfg)
+        i, j, quality = self._pairs(points, normals, target_affordance, scene, rng)
+        stats.anchors = min(
+            points.shape[0],
+            math.ceil(
+                max(1, math.ceil(cfg.num_candidates / (cfg.approaches_per_pair * len(cfg.depths))))
+                * cfg.anchor_oversampling
+            ),
+        )
+        stats.antipodal_pairs = int(i.size)
+        if i.size == 0:
+            return GraspSet.empty(), stats
+
+        closing = points[j] - points[i]
+        contact_width = np.linalg.norm(closing, axis=1)
+        closing /= contact_width[:, None]
+        centre = (points[i] + points[j]) / 2
+        approach = self._approaches(closing, scene.support_plane, rng)  # (P, A, 3)
+        n_pairs, n_app, n_depth = i.size, approach.shape[1], len(cfg.depths)
+
+        # Candidate order: pair-major, then approach, then depth; trimmed to num_candidates.
+        pair_idx = np.repeat(np.arange(n_pairs), n_app * n_depth)[: cfg.num_candidates]
+        x = np.repeat(approach.reshape(-1, 3), n_depth, axis=0)[: cfg.num_candidates]
+        depth = np.tile(np.asarray(cfg.depths), n_pairs * n_app)[: cfg.num_candidates]
+        y = closing[pair_idx]
+        rotations = np.stack([x, y, np.cross(x, y)], axis=2)
+        translations = centre[pair_idx]
+        widths = grip.opening_for(contact_width[pair_idx])
+        # Near the table, go only as deep as the plane allows (a knife's handle is 2 cm tall).
+        deepest = scene.max_depth(rotations, translations, widths, grip)
+        depth = np.where(deepest >= cfg.min_depth, np.minimum(depth, deepest), depth)
+        stats.candidates = int(pair_idx.size)
+
+        report = scene.check(rotations, translations, widths, depth, grip, clearance_ref=cfg.clearance_ref)
+        free = report.free
+        stats.collision_free = int(free.sum())
+        stats.rejected = report.counts()
+        g = pair_idx.size
+        bg, local = report.between_grasp, report.between_local
+        with np.errstate(invalid="ignore"):  # inf - inf for candidates with nothing between the fingers
+            ext_x = group_max(bg, local[:, 0], g, -np.inf) - group_min(bg, local[:, 0], g, np.inf)
+            ext_z = group_max(bg, local[:, 2], g, -np.inf) - group_min(bg, local[:, 2], g, np.inf)
+        ext_x, ext_z = np.nan_to_num(ext_x, nan=0.0, neginf=0.0), np.nan_to_num(ext_z, nan=0.0, neginf=0.0)
+        support = np.sqrt(np.clip(ext_x / grip.finger_length, 0.0, 1.0) * np.clip(ext_z / grip.finger_width, 0.0, 1.0))
+        confidence = (
+            cfg.weight_antipodal * quality[pair_idx]
+            + cfg.weight_support * support
+            + cfg.weight_clearance * report.clearance / cfg.clearance_ref
+        )
+        affordance = np.ones(g)
+        if target_affordance is not None:
+            # Same definition as ranking.affordance_at_grasps, from the points the check already found.
+            count = np.bincount(bg, minlength=g)
+            total = np.bincount(
+                bg, weights=np.asarray(target_affordance, np.float64)[report.between_point], minlength=g
+            )
+            affordance = np.divide(total, count, out=np.zeros(g), where=count > 0)
+        contacts = np.stack([points[i][pair_idx], points[j][pair_idx]], axis=1)
+        grasps = GraspSet.create(
+            rotations=rotations,
+            translations=translations,
+            widths=widths,
+            heights=grip.finger_width,
+            depths=depth,
+            grasp_scores=np.clip(confidence, 0.0, 1.0),
+            affordances=np.clip(affordance, 0.0, 1.0),
+            object_ids=object_id,
+            contacts=contacts,
+        )
+        return grasps[np.flatnonzero(free)], stats
+
+    def __repr__(self) -> str:
+        return f"AntipodalSampler({self.config!r}, {self.gripper!r})"
+
+
+__all__ = ["FREE", "AntipodalConfig", "AntipodalSampler", "SamplerStats", "estimate_normals"]

@@ -1,0 +1,323 @@
+"""plan_grasps: from an affordance cloud (and a scene cloud) to a ranked grasp decision with a status.
+
+Statuses: "ok" (grasps[best] is the choice), "no_target" (the model abstained: target_instance < 0, the
+target has no points, or its affordance is all below `min_affordance`), "no_grasp" (a target exists but no
+collision-free grasp holds any of its affordance). Each comes with a human-readable reason. Malformed
+inputs (wrong shapes, affordance outside [0, 1]) raise ValueError; non-finite rows are dropped and counted.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import open3d as o3d
+from scipy.spatial import cKDTree
+
+from compass_grasp.antipodal import AntipodalConfig, AntipodalSampler
+from compass_grasp.anygrasp_backend import AnyGraspBackend, AnyGraspConfig
+from compass_grasp.collision import SceneModel
+from compass_grasp.grasp_set import GraspSet
+from compass_grasp.gripper import GripperConfig
+from compass_grasp.ranking import affordance_at_grasps, rank_grasps
+
+BACKENDS = ("antipodal", "anygrasp")
+STATUSES = ("ok", "no_target", "no_grasp")
+
+
+@dataclass(frozen=True)
+class GraspConfig:
+    """Everything plan_grasps needs besides the clouds.
+
+    backend: "antipodal" (default, no weights) or "anygrasp" (licensed SDK, see anygrasp_backend).
+    min_affordance: the target's largest affordance must reach this, else the status is no_target.
+    min_grasp_affordance: grasps whose affordance at the grasp is not above this are dropped.
+    nms_translation, nms_rotation_deg: duplicates closer than both thresholds are suppressed.
+    max_grasps: at most this many grasps are returned (best first).
+    min_target_points: fewer target points than this -> no_grasp (too little to fit contacts).
+    support_plane: known table plane (a, b, c, d), normal towards the free side, in the cloud's frame.
+    estimate_support_plane: fit the plane (RANSAC) to the scene points outside the objects when not given.
+    plane_distance_threshold, plane_min_inlier_fraction: RANSAC inlier distance and required share.
+    plane_clearance: gripper box corners must stay this far above the plane (metres).
+    min_approach_elevation_deg: approaches must descend at least this angle towards the plane.
+    scene_merge_radius: scene points this close to an object point belong to that object (metres).
+    """
+
+    backend: str = "antipodal"
+    gripper: GripperConfig = field(default_factory=GripperConfig)
+    antipodal: AntipodalConfig = field(default_factory=AntipodalConfig)
+    anygrasp: AnyGraspConfig = field(default_factory=AnyGraspConfig)
+    min_affordance: float = 0.05
+    min_grasp_affordance: float = 0.0
+    nms_translation: float = 0.01
+    nms_rotation_deg: float = 20.0
+    max_grasps: int = 50
+    min_target_points: int = 10
+    support_plane: tuple[float, float, float, float] | None = None
+    estimate_support_plane: bool = True
+    plane_distance_threshold: float = 0.005
+    plane_min_inlier_fraction: float = 0.3
+    plane_clearance: float = 0.002
+    min_approach_elevation_deg: float = 0.0
+    scene_merge_radius: float = 0.004
+
+    def __post_init__(self) -> None:
+        if self.backend not in BACKENDS:
+            raise ValueError(f"GraspConfig.backend must be one of {BACKENDS}, got {self.backend!r}")
+        for name in ("min_affordance", "min_grasp_affordance"):
+            if not 0 <= getattr(self, name) < 1:
+                raise ValueError(f"GraspConfig.{name} must be in [0, 1), got {getattr(self, name)}")
+        if self.nms_translation < 0 or not 0 <= self.nms_rotation_deg <= 180:
+            raise ValueError("GraspConfig.nms_translation must be >= 0 and nms_rotation_deg in [0, 180]")
+        if self.max_grasps < 1 or self.min_target_points < 2:
+            raise ValueError("GraspConfig.max_grasps must be >= 1 and min_target_points >= 2")
+        if self.support_plane is not None:
+            plane = np.asarray(self.support_plane, dtype=np.float64)
+            if plane.shape != (4,) or not np.isfinite(plane).all() or np.linalg.norm(plane[:3]) < 1e-9:
+                raise ValueError(
+                    f"GraspConfig.support_plane must be (a, b, c, d) with a non-zero normal, got {self.support_plane}"
+                )
+        if self.plane_distance_threshold <= 0 or not 0 < self.plane_min_inlier_fraction <= 1:
+            raise ValueError("GraspConfig.plane_distance_threshold must be > 0, plane_min_inlier_fraction in (0, 1]")
+        if self.plane_clearance < 0 or self.scene_merge_radius < 0:
+            raise ValueError("GraspConfig.plane_clearance and scene_merge_radius must be >= 0")
+        if not 0 <= self.min_approach_elevation_deg < 90:
+            raise ValueError(
+                f"GraspConfig.min_approach_elevation_deg must be in [0, 90), got {self.min_approach_elevation_deg}"
+            )
+
+
+@dataclass
+class GraspDecision:
+    """Result of plan_grasps; `grasps` sorted by score, `best` = 0 when status is "ok", else None."""
+
+    status: str
+    reason: str
+    grasps: GraspSet
+    best: int | None
+    target_instance: int = -1
+    support_plane: np.ndarray | None = None
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def best_grasp(self) -> GraspSet | None:
+        """The chosen grasp as a one-element set, or None."""
+        return None if self.best is None else self.grasps[self.best]
+
+
+def make_backend(config: GraspConfig):
+    """The candidate generator named by config.backend (AnyGraspUnavailable when the SDK is missing)."""
+    if config.backend == "anygrasp":
+        return AnyGraspBackend(config.anygrasp, config.gripper)
+    return AntipodalSampler(config.antipodal, config.gripper)
+
+
+def estimate_plane(points: np.ndarray, toward: np.ndarray, config: GraspConfig) -> np.ndarray | None:
+    """RANSAC plane (a, b, c, d) of `points` (S, 3) with the normal turned towards `toward` (3,), or None.
+
+    None when there are too few points or the inliers are fewer than plane_min_inlier_fraction of them.
+    """
+    if points.shape[0] < 50:
+        return None
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    o3d.utility.random.seed(config.antipodal.seed)  # RANSAC draws from open3d's generator: keep it repeatable
+    plane, inliers = pcd.segment_plane(config.plane_distance_threshold, ransac_n=3, num_iterations=200)
+    if len(inliers) < config.plane_min_inlier_fraction * points.shape[0]:
+        return None
+    plane = np.asarray(plane, dtype=np.float64)
+    plane /= np.linalg.norm(plane[:3])
+    if plane[:3] @ toward + plane[3] < 0:
+        plane = -plane
+    return plane
+
+
+def _decision(status: str, reason: str, target: int, **stats) -> GraspDecision:
+    return GraspDecision(
+        status=status, reason=reason, grasps=GraspSet.empty(), best=None, target_instance=target, stats=stats
+    )
+
+
+def _as_array(name: str, value, shape_tail: tuple[int, ...], dtype) -> np.ndarray:
+    arr = np.asarray(value, dtype=dtype)
+    if arr.ndim != 1 + len(shape_tail) or arr.shape[1:] != shape_tail:
+        want = "(N, " + ", ".join(map(str, shape_tail)) + ")" if shape_tail else "(N,)"
+        raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
+    return arr
+
+
+def plan_grasps(
+    points: np.ndarray,
+    affordance: np.ndarray,
+    instance: np.ndarray,
+    target_instance: int,
+    scene_points: np.ndarray | None = None,
+    config: GraspConfig | None = None,
+    *,
+    backend=None,
+    colors: np.ndarray | None = None,
+) -> GraspDecision:
+    """Grasp candidates on the target instance, ranked by confidence x affordance at the grasp.
+
+    Args:
+        points: (N, 3) points of all segmented objects (metres, any frame, e.g. the camera's).
+        affordance: (N,) per-point affordance in [0, 1] for the intent.
+        instance: (N,) instance id per point.
+        target_instance: the instance the intent selects; < 0 when the model abstained.
+        scene_points: (S, 3) whole-scene cloud (objects and table) for collisions, or None.
+        config: settings; GraspConfig() when None.
+        backend: a prebuilt backend (make_backend(config)) to reuse loaded models; built when None.
+        colors: (N, 3) colours of `points` (used by the AnyGrasp backend only).
+
+    Returns:
+        GraspDecision with status "ok" | "no_target" | "no_grasp" and a reason.
+    """
+    config = config or GraspConfig()
+    started = time.perf_counter()
+    target = int(target_instance)
+    pts = _as_array("points", points, (3,), np.float64)
+    n = pts.shape[0]
+    aff = np.asarray(affordance, dtype=np.float64).reshape(-1) if np.ndim(affordance) else None
+    if aff is None or aff.shape != (n,):
+        raise ValueError(f"affordance must have shape ({n},) to match points, got {np.shape(affordance)}")
+    inst = np.asarray(instance)
+    if inst.shape != (n,):
+        raise ValueError(f"instance must have shape ({n},) to match points, got {inst.shape}")
+    if n and not np.issubdtype(inst.dtype, np.integer):
+        if not np.all(np.isfinite(inst)) or np.any(inst != np.round(inst)):
+            raise ValueError("instance ids must be integers")
+        inst = inst.astype(np.int64)
+    finite = np.isfinite(pts).all(axis=1) & np.isfinite(aff)
+    dropped = int(n - finite.sum())
+    if np.any((aff[finite] < -1e-6) | (aff[finite] > 1 + 1e-6)):
+        raise ValueError(
+            f"affordance must lie in [0, 1], got values in [{aff[finite].min():.3g}, {aff[finite].max():.3g}]"
+        )
+    pts, aff, inst = pts[finite], np.clip(aff[finite], 0.0, 1.0), inst[finite].astype(np.int64)
+    note = f" ({dropped} non-finite points dropped)" if dropped else ""
+    col = None
+    if colors is not None:
+        col = _as_array("colors", colors, (3,), np.asarray(colors).dtype)
+        if col.shape[0] != n:
+            raise ValueError(f"colors must have shape ({n}, 3) to match points, got {col.shape}")
+        col = col[finite]
+
+    if pts.shape[0] == 0:
+        what = f"all {n} points are non-finite" if n else "the affordance cloud is empty"
+        return _decision("no_target", f"no target: {what}", -1, dropped=dropped)
+    if target < 0:
+        return _decision(
+            "no_target", f"no target: the model abstained (target_instance = {target}){note}", target, dropped=dropped
+        )
+    on_target = inst == target
+    if not on_target.any():
+        present = ", ".join(str(i) for i in np.unique(inst)[:20])
+        return _decision(
+            "no_target",
+            f"no target: instance {target} has no points (instances present: {present}){note}",
+            target,
+            dropped=dropped,
+        )
+    peak = float(aff[on_target].max())
+    if peak < config.min_affordance:
+        return _decision(
+            "no_target",
+            f"no target: max affordance on instance {target} is {peak:.3f} < "
+            f"min_affordance {config.min_affordance:.3f} (the model abstains){note}",
+            target,
+            dropped=dropped,
+        )
+    target_pts, target_aff = pts[on_target], aff[on_target]
+    if target_pts.shape[0] < config.min_target_points:
+        return _decision(
+            "no_grasp",
+            f"no grasp: instance {target} has only {target_pts.shape[0]} points "
+            f"(< min_target_points {config.min_target_points}){note}",
+            target,
+            dropped=dropped,
+        )
+
+    # Obstacles: the other objects, plus scene points that are not part of any object (table, clutter).
+    obstacles = [pts[~on_target]]
+    leftover = np.zeros((0, 3))
+    if scene_points is not None:
+        scene = _as_array("scene_points", scene_points, (3,), np.float64)
+        scene = scene[np.isfinite(scene).all(axis=1)]
+        if scene.shape[0]:
+            dist, _ = cKDTree(pts).query(scene, k=1, distance_upper_bound=max(config.scene_merge_radius, 1e-9))
+            leftover = scene[~np.isfinite(dist)]
+            obstacles.append(leftover)
+    obstacle_pts = np.concatenate(obstacles)
+    centroid = target_pts.mean(axis=0)
+    plane = None
+    if config.support_plane is not None:
+        plane = np.asarray(config.support_plane, dtype=np.float64)
+        plane = plane / np.linalg.norm(plane[:3])
+    elif config.estimate_support_plane:
+        plane = estimate_plane(leftover, centroid, config)
+    scene_model = SceneModel(target_pts, obstacle_pts, plane, config.plane_clearance, config.min_approach_elevation_deg)
+
+    backend = backend if backend is not None else make_backend(config)
+    if isinstance(backend, AnyGraspBackend):
+        scene_colors = None
+        if col is not None:
+            scene_colors = np.concatenate(
+                [col[on_target], col[~on_target], np.full((len(leftover), 3), 128, dtype=col.dtype)]
+            )
+        grasps, sampler_stats = backend.sample(target_pts, scene_model, target_aff, target, colors=scene_colors)
+    else:
+        grasps, stats_obj = backend.sample(target_pts, scene_model, target_aff, target)
+        sampler_stats = dict(vars(stats_obj))
+    stats = {
+        "dropped": dropped,
+        "target_points": int(target_pts.shape[0]),
+        "obstacle_points": int(len(obstacle_pts)),
+        "support_plane": plane is not None,
+        **sampler_stats,
+    }
+
+    if len(grasps) == 0:
+        rejected = sampler_stats.get("rejected") or {}
+        detail = ", ".join(f"{v} {k}" for k, v in rejected.items()) or "no antipodal contact pair found"
+        tried = sampler_stats.get("candidates", sampler_stats.get("sdk_grasps", 0))
+        return GraspDecision(
+            "no_grasp",
+            f"no grasp: none of {tried} candidates on instance {target} is collision-free ({detail}){note}",
+            GraspSet.empty(),
+            None,
+            target,
+            plane,
+            stats,
+        )
+
+    if isinstance(backend, AntipodalSampler):
+        at_grasp = grasps.affordances  # the sampler measured it on the points its collision check found
+    else:
+        at_grasp, _ = affordance_at_grasps(grasps, target_pts, target_aff, config.gripper, scene_model.target_tree)
+    keep = at_grasp > config.min_grasp_affordance
+    if not keep.any():
+        return GraspDecision(
+            "no_grasp",
+            f"no grasp: {len(grasps)} collision-free grasps on instance {target}, but "
+            f"none holds affordance > {config.min_grasp_affordance:.3f} between the fingers "
+            f"(peak affordance {peak:.3f}){note}",
+            GraspSet.empty(),
+            None,
+            target,
+            plane,
+            stats,
+        )
+    ranked = rank_grasps(grasps[np.flatnonzero(keep)], at_grasp[keep])
+    ranked = ranked.nms(config.nms_translation, config.nms_rotation_deg)[: config.max_grasps]
+    stats["returned"] = len(ranked)
+    stats["seconds"] = time.perf_counter() - started
+    top = ranked[0]
+    reason = (
+        f"ok: best of {len(ranked)} grasps on instance {target}: score {top.scores[0]:.3f} = confidence "
+        f"{top.grasp_scores[0]:.3f} x affordance {top.affordances[0]:.3f}, width {top.widths[0] * 100:.1f} cm"
+        f"{note}"
+    )
+    return GraspDecision("ok", reason, ranked, 0, target, plane, stats)
+
+
+__all__ = ["BACKENDS", "STATUSES", "GraspConfig", "GraspDecision", "estimate_plane", "make_backend", "plan_grasps"]
