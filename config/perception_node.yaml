@@ -1,0 +1,57 @@
+# Defaults of perception_node (compass_perception.ros.perception_node); the same values are the
+# code defaults (PerceptionConfig and NODE_DEFAULTS), and a test keeps the two equal. Edit a copy
+# and pass it with --ros-args --params-file <file>, or to compass-perceive --params-file <file>.
+perception_node:
+  ros__parameters:
+    slop: 0.05  # max stamp difference (s) between colour, CameraInfo and depth of one frame
+    queue_size: 10  # messages kept per input stream while waiting for a match
+    use_depth: true  # subscribe the depth image (needed by depth_source 'sensor')
+    publish_debug_image: false  # publish the colour image with masks and boxes drawn
+    publish_scene: true  # fill ObjectCloudArray.scene with the down-sampled scene cloud
+    status_period: 5.0  # seconds between status lines (frame and drop counts, errors)
+    segmenter: "geometric"  # segmentation backend
+    depth_source: "sensor"  # depth source
+    points_per_object: 2048  # farthest-point samples per object cloud
+    max_object_candidates: 4096  # points per object kept (random subset) before outlier filter and FPS
+    min_object_points: 30  # objects with fewer points after filtering are dropped
+    scene_pixel_stride: 4  # pixel stride of the scene cloud
+    scene_voxel_size: 0.01  # voxel size (m) of the scene cloud
+    seed: 0  # seed of the random subsets (reproducible clouds)
+    workspace:
+      x_min: -1.0  # workspace box, camera frame (m): x min
+      x_max: 1.0  # workspace box, camera frame (m): x max
+      y_min: -1.0  # workspace box, camera frame (m): y min
+      y_max: 1.0  # workspace box, camera frame (m): y max
+      z_min: 0.1  # workspace box, camera frame (m): z (depth) min
+      z_max: 2.0  # workspace box, camera frame (m): z (depth) max
+    outliers:
+      method: "statistical"  # per-object outlier filter
+      nb_neighbors: 20  # statistical filter: neighbours per point
+      std_ratio: 2.0  # statistical filter: standard deviations kept
+      radius: 0.01  # radius filter: radius (m)
+      min_neighbors: 5  # radius filter: neighbours needed within the radius
+    geometric:
+      pixel_stride: 0  # clustering pixel stride; 0 = width // 320
+      plane_distance: 0.01  # RANSAC plane inlier distance (m); higher points are objects
+      plane_iterations: 200  # RANSAC iterations
+      plane_max_points: 30000  # RANSAC runs on at most this many points
+      cluster_eps: 0.02  # DBSCAN radius (m)
+      cluster_min_neighbors: 10  # DBSCAN neighbours of a core point
+      min_cluster_pixels: 200  # clusters covering fewer pixels are dropped
+      max_clusters: 32  # at most this many objects per frame (largest first)
+      seed: 0  # RANSAC seed
+    grounded_sam:
+      grounding_dino_path: ""  # local GroundingDINO directory (save_pretrained layout)
+      sam_path: ""  # local SAM directory (save_pretrained layout)
+      phrases: ["object"]  # object phrases to detect, e.g. [knife, scissors, cup]
+      box_threshold: 0.35  # detector box confidence threshold
+      text_threshold: 0.25  # detector phrase confidence threshold
+      nms_iou: 0.5  # class-agnostic NMS IoU
+      max_detections: 20  # at most this many boxes per frame
+      sam_box_batch: 8  # boxes per SAM mask-decoder call
+      min_mask_pixels: 20  # masks with fewer pixels are dropped
+      device: "cpu"  # torch device of the detector and SAM (cpu, cuda, cuda:0)
+    depth_anything:
+      depth_anything_path: ""  # local metric Depth Anything directory
+      max_depth: 0.0  # metric head maximum (m); 0 = the checkpoint's
+      device: "cpu"  # torch device of Depth Anything

@@ -1,0 +1,367 @@
+"""perception_node: colour (+ depth) frames in, one point cloud per object out (a thin shell on Perceiver).
+
+Subscriptions (sensor-data QoS): /camera/color/image_raw (rgb8, bgr8, rgba8, bgra8, mono8),
+/camera/color/camera_info, and /camera/depth/image_raw (16UC1 mm or 32FC1 m, registered to colour) when
+``use_depth`` is true. Frames are matched by stamp (``slop`` seconds, compass_perception.sync).
+Publications (reliable, depth 10): /compass/objects (compass_msgs/ObjectCloudArray, the colour image's
+header) and, with ``publish_debug_image``, /compass/perception/debug_image (rgb8, masks drawn).
+
+Only the latest matched frame is processed, on a worker thread of its own, so subscription callbacks
+never wait for inference; frames superseded or unmatched are counted as dropped and the counts are
+logged every ``status_period`` seconds. A frame that cannot be used (CameraInfo of another size, an
+unknown encoding, depth with no valid pixel, an empty image) is logged with the reason, counted and
+skipped. When the configuration or the models cannot be loaded, the node stays up, processes nothing
+and logs why every ``status_period`` seconds, instead of exiting into a restart loop.
+
+Parameters: every PerceptionConfig setting under its dotted name (segmenter, depth_source,
+points_per_object, geometric.*, grounded_sam.*, depth_anything.*, workspace.*, outliers.*, ...) and the
+node's own (slop, queue_size, use_depth, publish_debug_image, publish_scene, status_period); all are
+declared with descriptions and ranges below, defaults in config/perception_node.yaml. They are read
+once at start (read-only).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+import time
+import traceback
+from dataclasses import dataclass
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import Point
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.utilities import remove_ros_args
+from sensor_msgs.msg import CameraInfo, Image
+
+from compass_msgs.msg import ObjectCloud, ObjectCloudArray
+from compass_perception import topics
+from compass_perception.overlay import draw_overlay
+from compass_perception.perception import Perceiver, PerceptionConfig, PerceptionResult
+from compass_perception.ros import qos
+from compass_perception.ros.conversions import (
+    array_to_image,
+    camera_info_to_intrinsics,
+    cloud_to_msg,
+    depth_to_metres,
+    image_to_array,
+)
+from compass_perception.sync import ApproximateTimeSync, Match
+
+NODE_NAME = "perception_node"
+
+# The node's own settings (the perception settings' defaults are PerceptionConfig's).
+NODE_DEFAULTS: dict[str, object] = {
+    "slop": 0.05,
+    "queue_size": 10,
+    "use_depth": True,
+    "publish_debug_image": False,
+    "publish_scene": True,
+    "status_period": 5.0,
+}
+
+# name -> (description, range): range is (low, high) for numbers, a tuple of choices for strings, or None.
+PARAMETERS: dict[str, tuple[str, object]] = {
+    "slop": ("max stamp difference (s) between colour, CameraInfo and depth of one frame", (0.0, 1.0)),
+    "queue_size": ("messages kept per input stream while waiting for a match", (1, 100)),
+    "use_depth": ("subscribe the depth image (needed by depth_source 'sensor')", None),
+    "publish_debug_image": ("publish the colour image with masks and boxes drawn", None),
+    "publish_scene": ("fill ObjectCloudArray.scene with the down-sampled scene cloud", None),
+    "status_period": ("seconds between status lines (frame and drop counts, errors)", (0.1, 3600.0)),
+    "segmenter": ("segmentation backend", ("geometric", "grounded_sam")),
+    "depth_source": ("depth source", ("sensor", "depth_anything")),
+    "points_per_object": ("farthest-point samples per object cloud", (1, 100000)),
+    "max_object_candidates": ("points per object kept (random subset) before outlier filter and FPS",
+                              (1, 1000000)),
+    "min_object_points": ("objects with fewer points after filtering are dropped", (1, 100000)),
+    "scene_pixel_stride": ("pixel stride of the scene cloud", (1, 64)),
+    "scene_voxel_size": ("voxel size (m) of the scene cloud", (0.0005, 1.0)),
+    "seed": ("seed of the random subsets (reproducible clouds)", (0, 2**31 - 1)),
+    "workspace.x_min": ("workspace box, camera frame (m): x min", (-100.0, 100.0)),
+    "workspace.x_max": ("workspace box, camera frame (m): x max", (-100.0, 100.0)),
+    "workspace.y_min": ("workspace box, camera frame (m): y min", (-100.0, 100.0)),
+    "workspace.y_max": ("workspace box, camera frame (m): y max", (-100.0, 100.0)),
+    "workspace.z_min": ("workspace box, camera frame (m): z (depth) min", (0.0, 100.0)),
+    "workspace.z_max": ("workspace box, camera frame (m): z (depth) max", (0.0, 100.0)),
+    "outliers.method": ("per-object outlier filter", ("statistical", "radius", "none")),
+    "outliers.nb_neighbors": ("statistical filter: neighbours per point", (1, 1000)),
+    "outliers.std_ratio": ("statistical filter: standard deviations kept", (0.01, 100.0)),
+    "outliers.radius": ("radius filter: radius (m)", (0.0001, 1.0)),
+    "outliers.min_neighbors": ("radius filter: neighbours needed within the radius", (1, 1000)),
+    "geometric.pixel_stride": ("clustering pixel stride; 0 = width // 320", (0, 16)),
+    "geometric.plane_distance": ("RANSAC plane inlier distance (m); higher points are objects", (0.0001, 1.0)),
+    "geometric.plane_iterations": ("RANSAC iterations", (1, 100000)),
+    "geometric.plane_max_points": ("RANSAC runs on at most this many points", (3, 10000000)),
+    "geometric.cluster_eps": ("DBSCAN radius (m)", (0.0001, 1.0)),
+    "geometric.cluster_min_neighbors": ("DBSCAN neighbours of a core point", (1, 1000)),
+    "geometric.min_cluster_pixels": ("clusters covering fewer pixels are dropped", (1, 10000000)),
+    "geometric.max_clusters": ("at most this many objects per frame (largest first)", (1, 1000)),
+    "geometric.seed": ("RANSAC seed", (0, 2**31 - 1)),
+    "grounded_sam.grounding_dino_path": ("local GroundingDINO directory (save_pretrained layout)", None),
+    "grounded_sam.sam_path": ("local SAM directory (save_pretrained layout)", None),
+    "grounded_sam.phrases": ("object phrases to detect, e.g. [knife, scissors, cup]", None),
+    "grounded_sam.box_threshold": ("detector box confidence threshold", (0.0, 1.0)),
+    "grounded_sam.text_threshold": ("detector phrase confidence threshold", (0.0, 1.0)),
+    "grounded_sam.nms_iou": ("class-agnostic NMS IoU", (0.0, 1.0)),
+    "grounded_sam.max_detections": ("at most this many boxes per frame", (1, 1000)),
+    "grounded_sam.sam_box_batch": ("boxes per SAM mask-decoder call", (1, 1000)),
+    "grounded_sam.min_mask_pixels": ("masks with fewer pixels are dropped", (1, 10000000)),
+    "grounded_sam.device": ("torch device of the detector and SAM (cpu, cuda, cuda:0)", None),
+    "depth_anything.depth_anything_path": ("local metric Depth Anything directory", None),
+    "depth_anything.max_depth": ("metric head maximum (m); 0 = the checkpoint's", (0.0, 1000.0)),
+    "depth_anything.device": ("torch device of Depth Anything", None),
+}
+
+
+@dataclass(frozen=True)
+class NodeSettings:
+    """Validated settings of the node: the perception config and the node's own options."""
+
+    perception: PerceptionConfig
+    slop: float
+    queue_size: int
+    use_depth: bool
+    publish_debug_image: bool
+    publish_scene: bool
+    status_period: float
+
+
+def default_parameters() -> dict[str, object]:
+    """Every parameter's default: the node's own plus PerceptionConfig's (the one source of each)."""
+    return {**NODE_DEFAULTS, **PerceptionConfig().flat()}
+
+
+def validate_parameters(values: dict[str, object]) -> NodeSettings:
+    """Check parameter values (ranges, choices, consistency) and build NodeSettings; ValueError names the problem."""
+    merged = {**default_parameters(), **values}
+    for name, value in merged.items():
+        if name not in PARAMETERS:
+            raise ValueError(f"unknown parameter '{name}'")
+        bound = PARAMETERS[name][1]
+        if isinstance(bound, tuple) and bound and isinstance(bound[0], str):
+            if value not in bound:
+                raise ValueError(f"parameter '{name}' must be one of {list(bound)}, got {value!r}")
+        elif isinstance(bound, tuple):
+            if isinstance(value, bool) or not isinstance(value, int | float) or not bound[0] <= value <= bound[1]:
+                raise ValueError(f"parameter '{name}' must be a number in [{bound[0]}, {bound[1]}], got {value!r}")
+    node = {k: merged[k] for k in NODE_DEFAULTS}
+    perception = PerceptionConfig.from_flat({k: v for k, v in merged.items() if k not in NODE_DEFAULTS})
+    if perception.depth_source == "sensor" and not node["use_depth"]:
+        raise ValueError("depth_source 'sensor' needs use_depth true (or set depth_source 'depth_anything')")
+    return NodeSettings(perception=perception, **node)
+
+
+def _descriptor(name: str) -> ParameterDescriptor:
+    description, bound = PARAMETERS[name]
+    descriptor = ParameterDescriptor(description=description, read_only=True)
+    if isinstance(bound, tuple) and bound and isinstance(bound[0], str):
+        descriptor.additional_constraints = "one of: " + ", ".join(bound)
+    elif isinstance(bound, tuple) and isinstance(NODE_DEFAULTS.get(name, default_parameters()[name]), int):
+        descriptor.integer_range = [IntegerRange(from_value=int(bound[0]), to_value=int(bound[1]), step=1)]
+    elif isinstance(bound, tuple):
+        descriptor.floating_point_range = [FloatingPointRange(from_value=float(bound[0]),
+                                                              to_value=float(bound[1]), step=0.0)]
+    return descriptor
+
+
+def _stamp_ns(msg) -> int:
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
+class PerceptionNode(Node):
+    """The perception node (see the module docstring for topics and parameters)."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        self.error: str | None = None
+        self.perceiver: Perceiver | None = None
+        self.counts = {"received": 0, "processed": 0, "unmatched": 0, "superseded": 0, "rejected": 0,
+                       "failed": 0}
+        self._last_status: tuple | None = None
+        self._last_logged: dict[str, float] = {}
+        values = self._declare()
+        self.settings: NodeSettings | None = None
+        try:
+            self.settings = validate_parameters(values)
+        except ValueError as exc:
+            self.error = f"invalid parameters: {exc}"
+        settings = self.settings or validate_parameters({})
+        if self.settings is not None:
+            try:
+                self.perceiver = Perceiver(self.settings.perception)
+            except (OSError, ValueError) as exc:  # MissingWeightsError is an OSError
+                self.error = f"perception models could not be loaded: {exc}"
+        if self.error:
+            self.get_logger().error(f"{self.error}; the node stays up but processes no frames")
+
+        streams = ["color", "info"] + (["depth"] if settings.use_depth else [])
+        self.sync = ApproximateTimeSync(streams, settings.slop, settings.queue_size)
+        self.objects_pub = self.create_publisher(ObjectCloudArray, topics.OBJECTS, qos.RESULTS)
+        self.debug_pub = (self.create_publisher(Image, topics.PERCEPTION_DEBUG_IMAGE, qos.RESULTS)
+                          if settings.publish_debug_image else None)
+        # Input callbacks only queue messages (cheap); they share one group. Inference runs on the worker
+        # thread, the status timer in a group of its own, so neither waits for the other.
+        inputs = MutuallyExclusiveCallbackGroup()
+        self.create_subscription(Image, topics.COLOR_IMAGE, lambda m: self._on("color", m), qos.SENSOR,
+                                 callback_group=inputs)
+        self.create_subscription(CameraInfo, topics.CAMERA_INFO, lambda m: self._on("info", m), qos.SENSOR,
+                                 callback_group=inputs)
+        if settings.use_depth:
+            self.create_subscription(Image, topics.DEPTH_IMAGE, lambda m: self._on("depth", m), qos.SENSOR,
+                                     callback_group=inputs)
+        self.create_timer(settings.status_period, self._status, callback_group=MutuallyExclusiveCallbackGroup())
+        self._latest: Match | None = None
+        self._cond = threading.Condition()
+        self._stopping = False
+        self._worker = threading.Thread(target=self._work, name="perception_worker", daemon=True)
+        self._worker.start()
+        cfg = settings.perception
+        self.get_logger().info(
+            f"{NODE_NAME} {'ready' if self.error is None else 'NOT READY'}: segmenter={cfg.segmenter} "
+            f"depth_source={cfg.depth_source} inputs={streams} slop={settings.slop}s -> {topics.OBJECTS}"
+        )
+
+    def _declare(self) -> dict[str, object]:
+        """Declare every parameter (defaults, descriptions, ranges); returns the values in effect."""
+        values = {}
+        for name, default in default_parameters().items():
+            try:
+                values[name] = self.declare_parameter(name, default, _descriptor(name)).value
+            except Exception as exc:  # noqa: BLE001 - a bad override must not kill the node at start
+                self.error = f"invalid parameter '{name}': {exc}"
+                values[name] = default
+        return values
+
+    def _log_once_per_period(self, key: str, text: str, error: bool = False) -> None:
+        """Log text now unless the same key was logged within status_period (bad frames repeat at 30 Hz)."""
+        period = self.settings.status_period if self.settings else NODE_DEFAULTS["status_period"]
+        now = time.monotonic()
+        if now - self._last_logged.get(key, -1e9) >= period:
+            self._last_logged[key] = now
+            (self.get_logger().error if error else self.get_logger().warning)(text)
+
+    def _on(self, stream: str, msg) -> None:
+        if stream == "color":
+            self.counts["received"] += 1
+        dropped_before = self.sync.dropped
+        match = self.sync.add(stream, _stamp_ns(msg), msg)
+        self.counts["unmatched"] += self.sync.dropped - dropped_before
+        if match is None:
+            return
+        with self._cond:
+            if self._latest is not None:
+                self.counts["superseded"] += 1
+            self._latest = match
+            self._cond.notify()
+
+    def _work(self) -> None:
+        while True:
+            with self._cond:
+                while self._latest is None and not self._stopping:
+                    self._cond.wait()
+                if self._stopping:
+                    return
+                match, self._latest = self._latest, None
+            self._process(match)
+
+    def _process(self, match: Match) -> None:
+        color = match.messages["color"]
+        if self.perceiver is None:
+            self.counts["rejected"] += 1
+            self._log_once_per_period("not_ready", f"frame skipped, perception is not running: {self.error}",
+                                      error=True)
+            return
+        try:
+            rgb = image_to_array(color)
+            if rgb.ndim == 2:
+                rgb = np.repeat(rgb[..., None], 3, axis=2)
+            intrinsics = camera_info_to_intrinsics(match.messages["info"])
+            depth = depth_to_metres(match.messages["depth"]) if "depth" in match.messages else None
+            result = self.perceiver.process(rgb, depth, intrinsics)
+        except ValueError as exc:  # ConversionError and every input check of the core
+            self.counts["rejected"] += 1
+            self._log_once_per_period(f"bad:{type(exc).__name__}:{str(exc)[:40]}",
+                                      f"frame at {_stamp_ns(color) / 1e9:.3f} s rejected: {exc}")
+            return
+        except Exception as exc:  # noqa: BLE001 - one bad frame must not stop the node
+            self.counts["failed"] += 1
+            self._log_once_per_period(f"fail:{type(exc).__name__}",
+                                      f"frame processing failed: {exc}\n{traceback.format_exc()}", error=True)
+            return
+        self.objects_pub.publish(self._to_msg(color.header, result))
+        if self.debug_pub is not None:
+            self.debug_pub.publish(array_to_image(draw_overlay(rgb, result.objects), "rgb8", color.header))
+        self.counts["processed"] += 1
+
+    def _to_msg(self, header, result: PerceptionResult) -> ObjectCloudArray:
+        out = ObjectCloudArray(header=header)
+        for obj in result.objects:
+            c = obj.centroid
+            out.objects.append(ObjectCloud(
+                header=header, instance_id=obj.instance_id, label=obj.label, score=float(obj.score),
+                bbox=[int(x) for x in obj.bbox], n_mask_pixels=obj.n_mask_pixels,
+                centroid=Point(x=float(c[0]), y=float(c[1]), z=float(c[2])),
+                cloud=cloud_to_msg(header, obj.points, rgb=obj.colors),
+            ))
+        if self.settings is not None and self.settings.publish_scene:
+            out.scene = cloud_to_msg(header, result.scene_points)
+        else:
+            out.scene = cloud_to_msg(header, np.zeros((0, 3), np.float32))
+        return out
+
+    def _status(self) -> None:
+        if self.error is not None:
+            self.get_logger().error(f"perception is not running: {self.error}")
+        snapshot = tuple(self.counts.values())
+        if snapshot != self._last_status:
+            self._last_status = snapshot
+            c = self.counts
+            self.get_logger().info(
+                f"frames: received {c['received']}, processed {c['processed']}, dropped "
+                f"{c['unmatched'] + c['superseded']} (unmatched {c['unmatched']}, superseded {c['superseded']}), "
+                f"rejected {c['rejected']}, failed {c['failed']}"
+            )
+
+    def destroy_node(self) -> None:
+        """Stop the worker thread, then the node."""
+        with self._cond:
+            self._stopping = True
+            self._cond.notify()
+        self._worker.join(timeout=10.0)
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the node (ros2 run compass_perception perception_node [--ros-args ...])."""
+    argv = sys.argv if args is None else args
+    defaults = default_parameters()
+    parser = argparse.ArgumentParser(
+        prog=NODE_NAME,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=f"Compass perception node: colour (+ depth) -> compass_msgs/ObjectCloudArray on "
+                    f"{topics.OBJECTS}.\nSet parameters with --ros-args -p name:=value or --params-file "
+                    "config/perception_node.yaml.",
+        epilog="parameters (default):\n" + "\n".join(
+            f"  {name} ({defaults[name]!r}): {PARAMETERS[name][0]}" for name in defaults),
+    )
+    parser.parse_args(remove_ros_args(argv)[1:])
+    rclpy.init(args=argv)
+    node = PerceptionNode()
+    executor = MultiThreadedExecutor(num_threads=2)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
