@@ -1,0 +1,161 @@
+"""Torch Dataset over a generated benchmark directory (one sample = one query on one composition) and collate.
+
+Sample keys (numpy): points (N,3) float32 table frame metres, instance (N,) int64 0..K-1, affordance (N,)
+float32 soft GT in [0,1], text, target_instance (-1 negative), negative, affordance_name, query_id,
+composition_id, pair. `points_per_object` points are drawn per instance without replacement
+(all of them when the instance has fewer, or when it is None); the draw depends on (seed, epoch, index)
+only, so a sample is reproducible and `set_epoch` gives fresh draws per epoch. Points are shuffled so
+that their order carries no instance or label information.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections import OrderedDict
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from compass_perception.benchmark.generate import FORMAT_VERSION, SPLITS
+
+VIEWS = ("full", "partial")
+
+
+def read_jsonl(path: str | Path) -> list[dict]:
+    """All records of a JSON-lines file."""
+    with open(path) as f:
+        return [json.loads(line) for line in f if line.strip()]
+
+
+class BenchmarkDir:
+    """Read access to a generated benchmark: manifest, records and per-composition arrays (lazy, cached)."""
+
+    def __init__(self, root: str | Path, cache_size: int = 512):
+        self.root = Path(root)
+        mpath = self.root / "manifest.json"
+        if not mpath.exists():
+            raise ValueError(f"{self.root} holds no benchmark (no manifest.json); generate one with "
+                             f"`compass-dataset generate --size tiny --seed 0 --out {self.root}`")
+        self.manifest = json.loads(mpath.read_text())
+        if self.manifest.get("format_version") != FORMAT_VERSION:
+            raise ValueError(f"{mpath}: format_version {self.manifest.get('format_version')} is not "
+                             f"{FORMAT_VERSION}; regenerate the benchmark")
+        self.compositions = {c["id"]: c for c in read_jsonl(self.root / "compositions.jsonl")}
+        self.queries = read_jsonl(self.root / "queries.jsonl")
+        self.categories = json.loads((self.root / "categories.json").read_text())
+        self._cache: OrderedDict[str, dict[str, np.ndarray]] = OrderedDict()
+        self._cache_size = cache_size
+        self._npz: dict[str, np.lib.npyio.NpzFile] = {}
+        self._pid = os.getpid()
+
+    def arrays(self, composition_id: str) -> dict[str, np.ndarray]:
+        """All stored arrays of one composition (see generate.py for keys and shapes)."""
+        if composition_id in self._cache:
+            self._cache.move_to_end(composition_id)
+            return self._cache[composition_id]
+        if os.getpid() != self._pid:  # zip handles must not be shared across DataLoader worker forks
+            self._npz, self._pid = {}, os.getpid()
+        rec = self.compositions.get(composition_id)
+        if rec is None:
+            raise ValueError(f"unknown composition {composition_id!r} in {self.root}")
+        shard = rec["shard"]
+        if shard not in self._npz:
+            self._npz[shard] = np.load(self.root / shard)
+        npz = self._npz[shard]
+        prefix = composition_id + "/"
+        out = {k[len(prefix):]: npz[k] for k in npz.files if k.startswith(prefix)}
+        self._cache[composition_id] = out
+        if len(self._cache) > self._cache_size:
+            self._cache.popitem(last=False)
+        return out
+
+
+class CompassDataset(Dataset):
+    """Queries of one split as training/evaluation samples (see the module docstring for the keys)."""
+
+    def __init__(self, root: str | Path, split: str = "train", points_per_object: int | None = 512,
+                 view: str = "full", seed: int = 0):
+        if split not in SPLITS:
+            raise ValueError(f"unknown split {split!r}; choose one of {SPLITS}")
+        if view not in VIEWS:
+            raise ValueError(f"unknown view {view!r}; choose one of {VIEWS}")
+        if points_per_object is not None and points_per_object < 1:
+            raise ValueError(f"points_per_object must be >= 1 or None, got {points_per_object}")
+        self.bench = BenchmarkDir(root)
+        self.split, self.view, self.seed = split, view, seed
+        self.points_per_object = points_per_object
+        self.queries = [q for q in self.bench.queries if q["split"] == split]
+        self.epoch = 0
+
+    def set_epoch(self, epoch: int) -> None:
+        """Change the point draws (call once per epoch for fresh subsets)."""
+        self.epoch = int(epoch)
+
+    def __len__(self) -> int:
+        return len(self.queries)
+
+    def __getitem__(self, index: int) -> dict:
+        if not 0 <= index < len(self.queries):
+            raise IndexError(index)
+        q = self.queries[index]
+        arr = self.bench.arrays(q["composition"])
+        pre = "" if self.view == "full" else "pv_"
+        pts, inst, gt = arr[pre + "points"], arr[pre + "instance"].astype(np.int64), arr[pre + "gt"]
+        rng = np.random.default_rng([self.seed, self.epoch, index])
+        sel = []
+        for k in np.unique(inst):
+            idx = np.flatnonzero(inst == k)
+            if self.points_per_object is not None and len(idx) > self.points_per_object:
+                idx = rng.choice(idx, self.points_per_object, replace=False)
+            sel.append(idx)
+        sel = rng.permutation(np.concatenate(sel)) if sel else np.zeros(0, np.int64)
+        region = q["region"]
+        aff = gt[region, sel].astype(np.float32) if region >= 0 else np.zeros(len(sel), np.float32)
+        return {
+            "points": pts[sel].astype(np.float32),
+            "instance": inst[sel],
+            "affordance": aff,
+            "text": q["text"],
+            "target_instance": int(q["target_instance"]),
+            "negative": q["kind"] == "negative",
+            "affordance_name": q["affordance"],
+            "query_id": q["id"],
+            "composition_id": q["composition"],
+            "pair": q["pair"],
+        }
+
+
+def collate(samples: list[dict]) -> dict:
+    """Pad a list of samples to the longest N.
+
+    Returns torch tensors points (B,Nmax,3) float32, instance (B,Nmax) int64 (-1 = padding),
+    affordance (B,Nmax) float32 (0 on padding), lengths (B,) int64, target_instance (B,) int64,
+    negative (B,) bool, and lists text, affordance_name, query_id, composition_id, pair.
+    """
+    if not samples:
+        raise ValueError("collate needs at least one sample")
+    b = len(samples)
+    lengths = np.array([len(s["points"]) for s in samples], np.int64)
+    n = int(lengths.max())
+    points = np.zeros((b, n, 3), np.float32)
+    instance = np.full((b, n), -1, np.int64)
+    affordance = np.zeros((b, n), np.float32)
+    for i, s in enumerate(samples):
+        m = lengths[i]
+        points[i, :m], instance[i, :m], affordance[i, :m] = s["points"], s["instance"], s["affordance"]
+    return {
+        "points": torch.from_numpy(points),
+        "instance": torch.from_numpy(instance),
+        "affordance": torch.from_numpy(affordance),
+        "lengths": torch.from_numpy(lengths),
+        "target_instance": torch.tensor([s["target_instance"] for s in samples], dtype=torch.int64),
+        "negative": torch.tensor([s["negative"] for s in samples], dtype=torch.bool),
+        "text": [s["text"] for s in samples],
+        "affordance_name": [s["affordance_name"] for s in samples],
+        "query_id": [s["query_id"] for s in samples],
+        "composition_id": [s["composition_id"] for s in samples],
+        "pair": [s["pair"] for s in samples],
+    }

@@ -1,0 +1,372 @@
+"""Benchmark generation: composition plans, per-composition geometry and queries, and the on-disk format.
+
+On disk (FORMAT_VERSION 1), in DIR:
+  manifest.json       format version, size, seed, settings, counts (per split), shards, timing
+  categories.json     affordances, every category (names + synonyms used by the leak filter, parts with
+                      affordances, scene), confusing pairs
+  compositions.jsonl  one composition a line: id, split, pair, affordance, scene, shard, instances
+                      [{slot, category, role, scale, yaw, xy, parts, n_points, n_partial}], regions
+  queries.jsonl       one query a line: id, composition, split, text, affordance, target_instance (-1 for
+                      a negative), kind ("positive"/"negative"), region (index into the composition's
+                      regions, -1 for a negative), target_category, target_parts, purpose, template, ...
+  shards/shard_NNNNN.npz  per composition `<cid>/<key>` arrays:
+      points (P,3) float16 (table frame, metres, z up), instance (P,) uint8, part (P,) uint8,
+      gt (R,P) float16 soft GT of each region, region_instance (R,) int16, region_affordance (R,) int16,
+      pv_points (Q,3) float16, pv_instance (Q,) uint8, pv_part (Q,) uint8, pv_gt (R,Q) float16,
+      camera (4,4) float32 camera-to-table (OpenCV axes), intrinsics (4,) float32 fx fy cx cy,
+      poses (K,4,4) float32 object-to-table.
+Every composition is made from its own random stream default_rng([seed, index]), so the result does
+not depend on the number of workers.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import shutil
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from compass_perception.benchmark.meshes import Mesh, build_object
+from compass_perception.benchmark.queries import NameLeakFilter, QuerySampler
+from compass_perception.benchmark.render import FOV_DEG, IMAGE_HEIGHT, IMAGE_WIDTH, render_partial
+from compass_perception.benchmark.sampling import (
+    BAND,
+    MIN_POINTS_PER_PART,
+    SIGMA_MAX,
+    SIGMA_MIN,
+    SIGMA_REL,
+    footprint_radius,
+    place,
+    pose_matrix,
+    sample_surface,
+    soft_labels,
+    soft_sigma,
+)
+from compass_perception.benchmark.vocabulary import (
+    AFFORDANCE_INDEX,
+    AFFORDANCES,
+    CATEGORIES,
+    CONFUSING_PAIRS,
+    PAIRS_BY_NAME,
+)
+
+FORMAT_VERSION = 1
+SPLITS = ("train", "val", "test_seen", "test_unseen")
+SPLIT_FRACTIONS = (0.7, 0.1, 0.1, 0.1)
+#: Phrasing partition of each split: only test_unseen uses the unseen templates and purposes.
+SPLIT_PARTITION = {"train": "seen", "val": "seen", "test_seen": "seen", "test_unseen": "unseen"}
+
+
+@dataclass(frozen=True)
+class SizeConfig:
+    """How much to generate: compositions, points, queries per composition (see QuerySampler.sample)."""
+
+    compositions: int
+    points_per_object: int = 2048
+    max_partial_per_object: int = 2048
+    n_action: int = 3
+    n_hold: int = 2
+    n_distractor: int = 2
+    min_negative: int = 2
+    total_queries: int = 14
+    shard_size: int = 256
+
+
+SIZES: dict[str, SizeConfig] = {
+    "tiny": SizeConfig(compositions=40, points_per_object=1024, max_partial_per_object=1024, shard_size=16),
+    "small": SizeConfig(compositions=2000, n_distractor=1, total_queries=12),
+    "full": SizeConfig(compositions=6600),
+}
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What the main process decides for composition `index` before a worker builds it."""
+
+    index: int
+    seed: int
+    pair: str
+    split: str
+
+
+def make_plans(n: int, seed: int) -> list[Plan]:
+    """Balanced pair cycle and split assignment for `n` compositions (deterministic from `seed`)."""
+    rng = np.random.default_rng([seed, 7919])
+    pairs = []
+    while len(pairs) < n:
+        order = rng.permutation(len(CONFUSING_PAIRS))
+        pairs.extend(CONFUSING_PAIRS[i].name for i in order)
+    counts = np.floor(np.array(SPLIT_FRACTIONS) * n).astype(int)
+    counts[0] += n - counts.sum()
+    for i in range(1, len(counts)):  # every split non-empty when n allows
+        if counts[i] == 0 and counts[0] > 1:
+            counts[i] += 1
+            counts[0] -= 1
+    splits = np.repeat(np.arange(len(SPLITS)), counts)
+    splits = splits[rng.permutation(n)]
+    return [Plan(i, seed, pairs[i], SPLITS[splits[i]]) for i in range(n)]
+
+
+def _choose_distractors(rng: np.random.Generator, pair_name: str, k: int) -> list[str]:
+    pair = PAIRS_BY_NAME[pair_name]
+    scene = "room" if "room" in (CATEGORIES[pair.a].scene, CATEGORIES[pair.b].scene) else "table"
+    pool = [c for c in CATEGORIES.values()
+            if c.name not in (pair.a, pair.b) and pair.affordance not in c.affordances]
+    same = [c.name for c in pool if c.scene == scene]
+    other = [c.name for c in pool if c.scene != scene]
+    out: list[str] = []
+    while len(out) < k:
+        src = same if (rng.random() < 0.8 or not other) else other
+        cand = [c for c in src if c not in out]
+        if not cand:
+            break
+        out.append(cand[rng.integers(len(cand))])
+    return out
+
+
+def build_composition(plan: Plan, cfg: SizeConfig) -> tuple[dict[str, np.ndarray], dict, list[dict], int]:
+    """Geometry, labels and queries of one composition: (arrays, composition record, queries, rejects)."""
+    rng = np.random.default_rng([plan.seed, plan.index])
+    pair = PAIRS_BY_NAME[plan.pair]
+    cid = f"c{plan.index:06d}"
+    distractors = _choose_distractors(rng, plan.pair, int(rng.integers(0, 3)))
+    cats = [pair.a, pair.b, *distractors]
+    roles = ["pair", "pair"] + ["distractor"] * len(distractors)
+    order = rng.permutation(len(cats))  # slot order: no position shortcut for the pair members
+    cats = [cats[i] for i in order]
+    roles = [roles[i] for i in order]
+
+    objs = []
+    for c in cats:
+        parts = build_object(c, rng)
+        names = list(CATEGORIES[c].parts)
+        objs.append([parts[n] for n in names])
+    scales = rng.uniform(0.9, 1.1, size=len(cats))
+    yaws = rng.uniform(0, 2 * np.pi, size=len(cats))
+    radii = np.array([footprint_radius(o) * s for o, s in zip(objs, scales, strict=True)])
+    scene_scale = "room" if any(CATEGORIES[c].scene == "room" for c in cats) else "table"
+    xy = place(list(radii), rng, gap=0.05 if scene_scale == "room" else 0.02)
+    poses = np.stack([pose_matrix(s, y, p) for s, y, p in zip(scales, yaws, xy, strict=True)])
+    world = [[Mesh(m.v @ T[:3, :3].T + T[:3, 3], m.f) for m in o] for o, T in zip(objs, poses, strict=True)]
+
+    pts, inst, part = [], [], []
+    for k, o in enumerate(world):
+        p, lab = sample_surface(o, cfg.points_per_object, rng)
+        pts.append(p)
+        inst.append(np.full(len(p), k))
+        part.append(lab)
+    pts, inst, part = np.concatenate(pts), np.concatenate(inst), np.concatenate(part)
+    heights = np.array([max(m.v[:, 2].max() for m in o) for o in world])
+    pv = render_partial(world, rng, xy, radii, heights)
+    keep = []
+    for k in range(len(cats)):
+        idx = np.flatnonzero(pv.instance == k)
+        if len(idx) > cfg.max_partial_per_object:
+            idx = np.sort(rng.choice(idx, cfg.max_partial_per_object, replace=False))
+        keep.append(idx)
+    keep = np.concatenate(keep)
+    pv_pts, pv_inst, pv_part = pv.points[keep], pv.instance[keep], pv.part[keep]
+
+    regions, gt, pv_gt = [], [], []
+    for k, c in enumerate(cats):
+        cat = CATEGORIES[c]
+        names = list(cat.parts)
+        allv = np.concatenate([m.v for m in world[k]])
+        sigma = soft_sigma(float(np.linalg.norm(allv.max(0) - allv.min(0))))
+        for a in cat.affordances:
+            idx_parts = [names.index(p) for p in cat.parts_with(a)]
+            region = Mesh.concat([world[k][i] for i in idx_parts])
+            g = np.zeros(len(pts), np.float32)
+            sel = inst == k
+            g[sel] = soft_labels(region, pts[sel], np.isin(part[sel], idx_parts), sigma)
+            gp = np.zeros(len(pv_pts), np.float32)
+            selp = pv_inst == k
+            gp[selp] = soft_labels(region, pv_pts[selp], np.isin(pv_part[selp], idx_parts), sigma)
+            regions.append({"instance": k, "affordance": a, "parts": list(cat.parts_with(a)),
+                            "sigma": round(sigma, 5)})
+            gt.append(g)
+            pv_gt.append(gp)
+
+    sampler = QuerySampler()
+    partition = SPLIT_PARTITION[plan.split]
+    specs = sampler.sample(rng, pair, cats, partition, cfg.n_action, cfg.n_hold, cfg.n_distractor,
+                           cfg.min_negative, cfg.total_queries)
+    region_of = {(r["instance"], r["affordance"]): i for i, r in enumerate(regions)}
+    queries = []
+    for q in specs:
+        rid = -1 if q.kind == "negative" else region_of[(q.target_instance, q.affordance)]
+        queries.append({
+            "composition": cid, "split": plan.split, "text": q.text, "affordance": q.affordance,
+            "target_instance": q.target_instance, "kind": q.kind, "region": rid,
+            "target_category": q.target_category,
+            "target_parts": regions[rid]["parts"] if rid >= 0 else [],
+            "pair": plan.pair, "source": q.source, "style": q.style, "partition": partition,
+            "purpose": q.purpose, "purpose_category": q.purpose_category, "template": q.template,
+        })
+
+    arrays = {
+        "points": pts.astype(np.float16), "instance": inst.astype(np.uint8), "part": part.astype(np.uint8),
+        "gt": np.stack(gt).astype(np.float16),
+        "region_instance": np.array([r["instance"] for r in regions], np.int16),
+        "region_affordance": np.array([AFFORDANCE_INDEX[r["affordance"]] for r in regions], np.int16),
+        "pv_points": pv_pts.astype(np.float16), "pv_instance": pv_inst.astype(np.uint8),
+        "pv_part": pv_part.astype(np.uint8), "pv_gt": np.stack(pv_gt).astype(np.float16),
+        "camera": pv.camera.astype(np.float32), "intrinsics": pv.intrinsics.astype(np.float32),
+        "poses": poses.astype(np.float32),
+    }
+    record = {
+        "id": cid, "split": plan.split, "pair": plan.pair, "affordance": pair.affordance, "scene": scene_scale,
+        "instances": [
+            {"slot": k, "category": c, "role": r, "scale": round(float(scales[k]), 4),
+             "yaw": round(float(yaws[k]), 4), "xy": [round(float(v), 4) for v in xy[k]],
+             "parts": list(CATEGORIES[c].parts), "n_points": int((inst == k).sum()),
+             "n_partial": int((pv_inst == k).sum())}
+            for k, (c, r) in enumerate(zip(cats, roles, strict=True))
+        ],
+        "regions": regions,
+        "n_queries": len(queries),
+    }
+    return arrays, record, queries, sampler.rejected
+
+
+def _worker(args):
+    plan, cfg = args
+    return build_composition(plan, cfg)
+
+
+def categories_document() -> dict:
+    """The categories.json content (what the name-leak filter and the tools read)."""
+    return {
+        "format_version": FORMAT_VERSION,
+        "affordances": list(AFFORDANCES),
+        "categories": [
+            {"name": c.name, "names": list(c.names), "synonyms": list(c.synonyms),
+             "parts": {p: list(a) for p, a in c.parts.items()}, "affordances": list(c.affordances),
+             "hold_affordance": c.hold_affordance, "scene": c.scene, "primary": list(c.primary)}
+            for c in CATEGORIES.values()
+        ],
+        "pairs": [{"name": p.name, "a": p.a, "b": p.b, "affordance": p.affordance} for p in CONFUSING_PAIRS],
+    }
+
+
+def split_stats(compositions: list[dict], queries: list[dict]) -> dict:
+    """Counts per split: compositions, queries, negatives, pairs, categories, affordances."""
+    out = {}
+    for s in SPLITS:
+        comps = [c for c in compositions if c["split"] == s]
+        qs = [q for q in queries if q["split"] == s]
+        neg = sum(q["kind"] == "negative" for q in qs)
+        out[s] = {
+            "compositions": len(comps), "queries": len(qs), "negatives": neg,
+            "negative_fraction": round(neg / len(qs), 4) if qs else 0.0,
+            "pairs": len({c["pair"] for c in comps}),
+            "categories": len({i["category"] for c in comps for i in c["instances"]}),
+            "affordances": len({q["affordance"] for q in qs if q["kind"] == "positive"}),
+        }
+    return out
+
+
+def generate(size: str, seed: int, out: str | Path, workers: int | None = None, progress: bool = True,
+             compositions: int | None = None) -> dict:
+    """Generate benchmark `size` into `out` (replaced if it holds a previous benchmark); returns the manifest."""
+    if size not in SIZES:
+        raise ValueError(f"unknown size {size!r}; choose one of {sorted(SIZES)}")
+    cfg = SIZES[size]
+    if compositions is not None:
+        if compositions < 1:
+            raise ValueError("compositions must be >= 1")
+        cfg = SizeConfig(**{**asdict(cfg), "compositions": compositions})
+    out = Path(out)
+    if out.exists():
+        if not (out / "manifest.json").exists() and any(out.iterdir()):
+            raise ValueError(f"{out} exists, is not empty and holds no benchmark: refusing to overwrite it")
+        shutil.rmtree(out)
+    (out / "shards").mkdir(parents=True)
+    workers = workers if workers is not None else min(2, os.cpu_count() or 1)
+    t0 = time.perf_counter()
+    plans = make_plans(cfg.compositions, seed)
+    leak = NameLeakFilter()
+    compositions_out: list[dict] = []
+    queries_out: list[dict] = []
+    rejected = 0
+    shard: dict[str, np.ndarray] = {}
+    shard_names: list[str] = []
+
+    def flush():
+        if shard:
+            name = f"shards/shard_{len(shard_names):05d}.npz"
+            np.savez_compressed(out / name, **shard)
+            shard_names.append(name)
+            shard.clear()
+
+    jobs = [(p, cfg) for p in plans]
+    if workers > 1:
+        pool = mp.get_context("fork").Pool(workers)
+        results = pool.imap(_worker, jobs, chunksize=4)
+    else:
+        pool = None
+        results = map(_worker, jobs)
+    try:
+        for arrays, record, qs, rej in tqdm(results, total=len(jobs), desc=f"generate {size}",
+                                            disable=not progress, unit="comp"):
+            rejected += rej
+            record["shard"] = f"shards/shard_{len(shard_names):05d}.npz"
+            for k, v in arrays.items():
+                shard[f"{record['id']}/{k}"] = v
+            for q in qs:
+                leak.check(q["text"])  # the sampler already filters; this guards the written file
+                q["id"] = f"q{len(queries_out):07d}"
+                queries_out.append(q)
+            compositions_out.append(record)
+            if len(compositions_out) % cfg.shard_size == 0:
+                flush()
+        flush()
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
+
+    key_order = ["id", "composition", "split", "text", "affordance", "target_instance", "kind"]
+    with open(out / "compositions.jsonl", "w") as f:
+        for c in compositions_out:
+            f.write(json.dumps(c) + "\n")
+    with open(out / "queries.jsonl", "w") as f:
+        for q in queries_out:
+            ordered = {k: q[k] for k in key_order} | {k: v for k, v in q.items() if k not in key_order}
+            f.write(json.dumps(ordered) + "\n")
+    with open(out / "categories.json", "w") as f:
+        json.dump(categories_document(), f, indent=1)
+    neg = sum(q["kind"] == "negative" for q in queries_out)
+    manifest = {
+        "format_version": FORMAT_VERSION,
+        "name": "compass-procedural",
+        "size": size,
+        "seed": seed,
+        "settings": asdict(cfg) | {
+            "points_dtype": "float16", "gt_dtype": "float16",
+            "soft_gt": {"sigma_rel": SIGMA_REL, "sigma_min": SIGMA_MIN, "sigma_max": SIGMA_MAX, "band": BAND},
+            "min_points_per_part": MIN_POINTS_PER_PART,
+            "partial_view": {"width": IMAGE_WIDTH, "height": IMAGE_HEIGHT, "fov_deg": FOV_DEG},
+            "split_fractions": dict(zip(SPLITS, SPLIT_FRACTIONS, strict=True)),
+        },
+        "counts": {
+            "compositions": len(compositions_out), "queries": len(queries_out), "negatives": neg,
+            "pairs": len({c["pair"] for c in compositions_out}),
+            "categories": len({i["category"] for c in compositions_out for i in c["instances"]}),
+            "affordances": len({q["affordance"] for q in queries_out if q["kind"] == "positive"}),
+            "leak_rejections": rejected,
+        },
+        "splits": split_stats(compositions_out, queries_out),
+        "shards": shard_names,
+        "generation_seconds": round(time.perf_counter() - t0, 2),
+        "workers": workers,
+    }
+    with open(out / "manifest.json", "w") as f:
+        json.dump(manifest, f, indent=1)
+    return manifest
