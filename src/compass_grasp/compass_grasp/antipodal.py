@@ -65,7 +65,7 @@ class AntipodalConfig:
     anchor_oversampling: float = 3.0
     affordance_bias: float = 0.5
     seed: int = 0
-    normal_radius: float = 0.01
+    normal_radius: float = 0.02
     normal_max_nn: int = 20
     normal_orientation: str = "centroid"
     orient_k: int = 24

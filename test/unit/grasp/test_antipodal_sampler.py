@@ -1,0 +1,145 @@
+"""Antipodal sampler on objects of known geometry: every grasp is valid, results are repeatable."""
+
+import numpy as np
+import pytest
+from compass_grasp.antipodal import AntipodalConfig, estimate_normals
+from compass_grasp.planner import GraspConfig, plan_grasps
+from compass_grasp.ranking import affordance_at_grasps
+from compass_grasp.synthetic import (
+    SyntheticScene,
+    four_object_scene,
+    make_box,
+    make_cylinder,
+    make_knife,
+    make_mug,
+    make_table,
+)
+from unit.grasp.grasp_checks import collisions, lowest_corner_height
+
+N = 2048
+OBJECTS = {
+    "box": lambda: make_box(N, size=(0.05, 0.06, 0.09), yaw=0.4, seed=1),
+    "cylinder": lambda: make_cylinder(N, radius=0.03, height=0.11, seed=2),
+    "mug": lambda: make_mug(N, yaw=0.7, seed=3),
+    "knife": lambda: make_knife(N, yaw=-0.3, seed=4),
+}
+
+
+def alone_on_table(name: str) -> SyntheticScene:
+    obj = OBJECTS[name]()
+    return SyntheticScene([obj], make_table([obj], extent=0.4, spacing=0.01, seed=5))
+
+
+def check_all_grasps(scene: SyntheticScene, target: int, decision, config: GraspConfig) -> None:
+    """The contract every returned grasp must meet, checked by brute force against the true geometry."""
+    assert decision.status == "ok", decision.reason
+    g = decision.grasps
+    assert len(g) >= 1
+    obj = scene.objects[target]
+    on_target = scene.instance == target
+    obstacles = np.concatenate([scene.points[~on_target], scene.table_points])
+    assert collisions(g, config.gripper, obj.points, obstacles) == []
+    # width limits: the opening fits the gripper, the contacts are at least min_width apart
+    contact_dist = np.linalg.norm(g.contacts[:, 1] - g.contacts[:, 0], axis=1)
+    assert np.all(g.widths <= config.gripper.max_width + 1e-12)
+    assert np.all(contact_dist >= config.gripper.min_width) and np.all(contact_dist <= g.widths)
+    # contacts on the true surface (5 mm), on the closing line, symmetric about the grasp centre
+    assert np.abs(obj.sdf(g.contacts.reshape(-1, 3))).max() <= 0.005
+    np.testing.assert_allclose(g.contacts.mean(axis=1), g.translations, atol=1e-9)
+    closing = (g.contacts[:, 1] - g.contacts[:, 0]) / contact_dist[:, None]
+    np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", closing, g.rotations[:, :, 1])), 1.0, atol=1e-9)
+    # proper rotations, x = approach, y = closing
+    np.testing.assert_allclose(
+        np.einsum("gji,gjk->gik", g.rotations, g.rotations), np.tile(np.eye(3), (len(g), 1, 1)), atol=1e-9
+    )
+    np.testing.assert_allclose(np.linalg.det(g.rotations), 1.0, atol=1e-9)
+    # never through the table (z = 0, z up): approach does not point up, no gripper corner under the table
+    assert np.all(g.rotations[:, 2, 0] <= 1e-9)
+    assert lowest_corner_height(g, config.gripper, np.array([0.0, 0.0, 1.0])).min() >= 0.0
+    # scores
+    assert np.all((g.grasp_scores >= 0) & (g.grasp_scores <= 1))
+    np.testing.assert_allclose(g.scores, g.grasp_scores * g.affordances)
+    assert np.all(np.diff(g.scores) <= 0)
+
+
+@pytest.mark.parametrize("name", list(OBJECTS))
+def test_single_object_on_table(name):
+    """Box, cylinder, mug, knife alone on a table: collision-free, in limits, on the surface, not through the table."""
+    scene = alone_on_table(name)
+    aff = np.ones(len(scene.points))
+    config = GraspConfig()
+    decision = plan_grasps(scene.points, aff, scene.instance, 0, scene.scene_points, config)
+    check_all_grasps(scene, 0, decision, config)
+    assert decision.support_plane is not None
+    np.testing.assert_allclose(decision.support_plane, [0, 0, 1, 0], atol=1e-6)
+
+
+@pytest.mark.parametrize("target", [0, 1, 2, 3])
+def test_each_object_in_clutter(target):
+    """Among four objects the neighbours are obstacles too: no grasp touches them."""
+    scene = four_object_scene(N, seed=7)
+    aff = (scene.instance == target).astype(float)
+    config = GraspConfig()
+    decision = plan_grasps(scene.points, aff, scene.instance, target, scene.scene_points, config)
+    check_all_grasps(scene, target, decision, config)
+    assert np.all(decision.grasps.object_ids == target)
+
+
+def test_knife_is_grasped_by_its_handle_not_its_blade():
+    """The 2 mm blade lying on the table cannot be pinched; every grasp on the knife is on the handle."""
+    scene = alone_on_table("knife")
+    knife = scene.objects[0]
+    decision = plan_grasps(scene.points, np.ones(len(scene.points)), scene.instance, 0, scene.scene_points)
+    assert decision.status == "ok", decision.reason
+    nearest = np.argmin(np.linalg.norm(knife.points[None] - decision.grasps.translations[:, None], axis=2), axis=1)
+    assert np.all(knife.parts[nearest] == knife.part_names.index("handle"))
+
+
+def test_known_plane_without_table_points_still_blocks_the_table():
+    """With a given plane and no scene cloud, grasps still stay above the table."""
+    scene = alone_on_table("cylinder")
+    config = GraspConfig(support_plane=(0.0, 0.0, 1.0, 0.0))
+    decision = plan_grasps(scene.points, np.ones(len(scene.points)), scene.instance, 0, None, config)
+    check_all_grasps(scene, 0, decision, config)
+
+
+def test_same_seed_same_grasps_other_seed_other_grasps():
+    """Deterministic for a seed."""
+    scene = alone_on_table("mug")
+    aff = np.ones(len(scene.points))
+    runs = [
+        plan_grasps(
+            scene.points, aff, scene.instance, 0, scene.scene_points, GraspConfig(antipodal=AntipodalConfig(seed=s))
+        )
+        for s in (3, 3, 4)
+    ]
+    np.testing.assert_array_equal(runs[0].grasps.translations, runs[1].grasps.translations)
+    np.testing.assert_array_equal(runs[0].grasps.scores, runs[1].grasps.scores)
+    assert runs[0].grasps.translations.shape != runs[2].grasps.translations.shape or not np.array_equal(
+        runs[0].grasps.translations, runs[2].grasps.translations
+    )
+
+
+def test_sampler_affordance_is_the_ranking_definition():
+    """The affordance the sampler reports equals ranking.affordance_at_grasps (mean between the fingers)."""
+    scene = alone_on_table("mug")
+    mug = scene.objects[0]
+    aff = np.where(mug.part_mask("handle"), 1.0, 0.2)
+    decision = plan_grasps(scene.points, aff, scene.instance, 0, scene.scene_points)
+    want, count = affordance_at_grasps(decision.grasps, mug.points, aff, GraspConfig().gripper)
+    assert np.all(count > 0)
+    np.testing.assert_allclose(decision.grasps.affordances, want)
+
+
+def test_normals_point_out_of_the_material():
+    """Normals agree with the SDF gradient (outwards) on nearly all points, thin walls and handle included."""
+    for name in ("box", "mug", "knife"):
+        obj = OBJECTS[name]()
+        normals = estimate_normals(obj.points, AntipodalConfig())
+        eps = 1e-5
+        grad = np.stack(
+            [(obj.sdf(obj.points + eps * e) - obj.sdf(obj.points - eps * e)) / (2 * eps) for e in np.eye(3)], axis=1
+        )
+        ok = np.linalg.norm(grad, axis=1) > 0.5  # skip the few points on edges where the gradient is undefined
+        agree = np.einsum("ij,ij->i", normals[ok], grad[ok]) > 0
+        assert agree.mean() > 0.95, (name, agree.mean())
