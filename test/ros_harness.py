@@ -125,6 +125,7 @@ class RosClient:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._lock = threading.Lock()
+        self.spin_error: Exception | None = None
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
@@ -134,8 +135,14 @@ class RosClient:
         try:
             while self.context.ok():
                 self.executor.spin_once(timeout_sec=0.05)
-        except (ExternalShutdownException, Exception):  # noqa: BLE001 - the thread ends with the context
+        except ExternalShutdownException:
             pass
+        except Exception as exc:  # noqa: BLE001 - reported, then the thread ends
+            if self.context.ok():
+                import traceback
+
+                traceback.print_exc()
+                self.spin_error = exc
 
     def publisher(self, msg_type, topic: str, qos=10):
         """Create a publisher on the client node."""
