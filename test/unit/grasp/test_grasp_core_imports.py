@@ -1,0 +1,35 @@
+"""The grasp core never imports rclpy or message packages (only compass_grasp.ros may)."""
+
+import pkgutil
+import subprocess
+import sys
+
+import compass_grasp
+
+CORE = sorted(
+    m.name
+    for m in pkgutil.walk_packages(compass_grasp.__path__, "compass_grasp.")
+    if not m.name.startswith("compass_grasp.ros")
+)
+
+BLOCKER = """
+import importlib.abc, sys
+class Block(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        root = name.split(".")[0]
+        if root == "rclpy" or root.endswith("_msgs") or root.endswith("_srvs"):
+            raise ImportError(f"core module imported {name}")
+sys.meta_path.insert(0, Block())
+import importlib
+for name in sys.argv[1:]:
+    importlib.import_module(name)
+print("ok", len(sys.argv) - 1)
+"""
+
+
+def test_core_modules_import_without_ros():
+    """Every core module imports in a process where rclpy and *_msgs cannot be imported."""
+    assert "compass_grasp.planner" in CORE and "compass_grasp.antipodal" in CORE
+    out = subprocess.run([sys.executable, "-c", BLOCKER, *CORE], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == f"ok {len(CORE)}"
