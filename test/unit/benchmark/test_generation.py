@@ -196,3 +196,19 @@ def test_generate_refuses_foreign_dir(tmp_path):
     (tmp_path / "keep.txt").write_text("x")
     with pytest.raises(ValueError, match="refusing to overwrite"):
         generate("tiny", 0, tmp_path, workers=1, progress=False, compositions=2)
+
+
+@pytest.mark.parametrize("size", ["tiny", "small", "full"])
+def test_generated_data_dirs_are_leak_free(size):
+    """Every query of a size generated into the repository's data/ (when present) passes the leak filter."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[3] / "data" / size
+    if not (root / "queries.jsonl").exists():
+        pytest.skip(f"{root} not generated (compass-dataset generate --size {size} --seed 0 --out data/{size})")
+    cats = json.loads((root / "categories.json").read_text())
+    from compass_perception.benchmark.queries import _plural_forms
+    lex = {f: c["name"] for c in cats["categories"] for n in c["names"] for f in _plural_forms(n.lower())}
+    f = NameLeakFilter(lex)
+    bad = [q["text"] for q in read_jsonl(root / "queries.jsonl") if f.leaks(q["text"])]
+    assert not bad, bad[:5]
