@@ -1,0 +1,559 @@
+"""grasp_node: affordance clouds in, ranked parallel-jaw grasps out (a thin shell on compass_grasp.planner).
+
+Subscription (reliable, depth 10): /compass/affordance (compass_msgs/AffordanceCloud: cloud fields
+x, y, z, affordance, instance; `scene` for collisions, may be empty).
+Publications (reliable, depth 10), all with the input's stamp and its frame (or `output_frame`):
+/compass/grasp_candidates (compass_msgs/GraspCandidateArray, best first), /compass/grasp_result
+(compass_msgs/GraspResult: OK / NO_TARGET / NO_GRASP / ERROR with a reason), /grasp_pose
+(geometry_msgs/PoseStamped, only when a grasp exists), /compass/grasp_markers
+(visualization_msgs/MarkerArray: fingers and palm of the top `top_k_markers` grasps).
+Service: /compass/get_grasp (compass_msgs/srv/GetGrasp): answers at once with the latest result computed
+for the requested intent; when there is none yet it waits up to timeout_s (<= 0: `service_timeout_s`)
+for one, else answers ERROR with the reason.
+
+Output frame: poses are in the cloud's frame unless `output_frame` names another frame; then
+`output_from_input` = [x, y, z, qx, qy, qz, qw] is the static transform of the input frame in it
+(p_out = R p_in + t), because tf2 is not available here. On a full ROS install with tf2_ros,
+`use_tf: true` looks the transform up instead.
+
+Only the latest cloud is processed, on a worker thread, so callbacks never wait for planning; clouds
+superseded before processing are counted as dropped and the counts logged every `status_period` s.
+Bad clouds (malformed PointCloud2, missing fields) give an ERROR result and a log line; the node keeps
+running. Invalid parameters leave the node up, answering ERROR and logging why.
+
+Parameters: every GraspConfig setting under its flat name (backend, min_affordance, gripper.*,
+antipodal.*, anygrasp.*, ...) and the node's own (output_frame, output_from_input, use_tf, use_scene,
+top_k_markers, service_timeout_s, status_period); declared with descriptions and ranges below, validated
+by `validate_parameters`, defaults in config/grasp_node.yaml. They are read once at start.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+import time
+import traceback
+from dataclasses import dataclass
+
+import numpy as np
+import rclpy
+from compass_perception.ros import qos
+from compass_perception.ros.conversions import msg_to_cloud
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Vector3
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.time import Time
+from rclpy.utilities import remove_ros_args
+from std_msgs.msg import ColorRGBA, Header
+from visualization_msgs.msg import Marker, MarkerArray
+
+from compass_grasp.config import config_from_flat, config_to_flat
+from compass_grasp.grasp_set import GraspSet, quaternion_to_rotation
+from compass_grasp.planner import GraspConfig, GraspDecision, make_backend, plan_grasps
+from compass_msgs.msg import AffordanceCloud, GraspCandidate, GraspCandidateArray, GraspResult
+from compass_msgs.srv import GetGrasp
+from compass_perception import topics
+
+NODE_NAME = "grasp_node"
+
+NODE_DEFAULTS: dict[str, object] = {
+    "output_frame": "",
+    "output_from_input": [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+    "use_tf": False,
+    "use_scene": True,
+    "top_k_markers": 5,
+    "service_timeout_s": 2.0,
+    "status_period": 5.0,
+}
+
+_M = (0.0, 10.0)  # metres
+# name -> (description, range): (low, high) for numbers (and every element of a number list), a tuple of
+# strings for choices, or None.
+PARAMETERS: dict[str, tuple[str, object]] = {
+    "output_frame": ("frame of the published poses; empty = the cloud's frame", None),
+    "output_from_input": ("static transform of the cloud's frame in output_frame: x y z qx qy qz qw", (-100.0, 100.0)),
+    "use_tf": ("look the output transform up with tf2 (full ROS installs only)", None),
+    "use_scene": ("use AffordanceCloud.scene (objects + table) for collision checks", None),
+    "top_k_markers": ("grippers drawn in the MarkerArray (best first)", (0, 100)),
+    "service_timeout_s": ("default wait (s) of /compass/get_grasp for a result of the asked intent", (0.0, 600.0)),
+    "status_period": ("seconds between status lines (cloud, result and drop counts)", (0.1, 3600.0)),
+    "backend": ("grasp candidate generator", ("antipodal", "anygrasp")),
+    "min_affordance": ("target's max affordance below this -> NO_TARGET (abstention)", (0.0, 0.999)),
+    "min_grasp_affordance": ("grasps with affordance at the grasp not above this are dropped", (0.0, 0.999)),
+    "nms_translation": ("NMS: grasps closer than this (m) and nms_rotation_deg are duplicates", (0.0, 1.0)),
+    "nms_rotation_deg": ("NMS: rotation threshold (deg)", (0.0, 180.0)),
+    "max_grasps": ("at most this many candidates published", (1, 10000)),
+    "min_target_points": ("targets with fewer points -> NO_GRASP", (2, 1000000)),
+    "support_plane": ("known table plane a b c d (normal to the free side); zeros = estimate or none", (-100.0, 100.0)),
+    "estimate_support_plane": ("fit the table plane (RANSAC) to scene points outside the objects", None),
+    "plane_distance_threshold": ("RANSAC inlier distance (m)", (1e-5, 1.0)),
+    "plane_min_inlier_fraction": ("share of leftover scene points the plane must explain", (0.01, 1.0)),
+    "plane_clearance": ("gripper corners stay this far above the table (m)", (0.0, 1.0)),
+    "min_approach_elevation_deg": ("approaches descend at least this angle towards the table", (0.0, 89.0)),
+    "scene_merge_radius": ("scene points this close to an object belong to it (m)", (0.0, 1.0)),
+    "gripper.max_width": ("largest opening (m); Franka Hand 0.08", _M),
+    "gripper.min_width": ("smallest contact distance (m)", _M),
+    "gripper.width_margin": ("opening beyond the contact distance (m)", _M),
+    "gripper.finger_length": ("finger length along the approach (m)", _M),
+    "gripper.finger_width": ("finger extent along gripper z (m) = grasp height", _M),
+    "gripper.finger_thickness": ("finger extent along the closing axis (m)", _M),
+    "gripper.palm_depth": ("palm extent along the approach (m)", _M),
+    "gripper.palm_width": ("palm extent along the closing axis (m)", _M),
+    "gripper.palm_height": ("palm extent along gripper z (m)", _M),
+    "antipodal.num_candidates": ("grasp poses sampled and checked per cloud", (1, 100000)),
+    "antipodal.approaches_per_pair": ("approach directions per contact pair", (1, 64)),
+    "antipodal.depths": ("finger depths tried per approach (m)", (0.0, 0.2)),
+    "antipodal.min_depth": ("smallest depth when the table limits it (m)", (0.0, 0.2)),
+    "antipodal.friction_coef": ("friction coefficient (cone half-angle atan(mu))", (0.01, 10.0)),
+    "antipodal.anchor_oversampling": ("anchors drawn per needed pair", (1.0, 100.0)),
+    "antipodal.affordance_bias": ("share of anchors drawn by affordance", (0.0, 1.0)),
+    "antipodal.seed": ("random seed (same cloud + seed = same grasps)", (0, 2**31 - 1)),
+    "antipodal.normal_radius": ("normal estimation radius (m)", (1e-4, 1.0)),
+    "antipodal.normal_max_nn": ("normal estimation neighbours", (3, 1000)),
+    "antipodal.normal_orientation": ("normal orientation", ("centroid", "camera")),
+    "antipodal.camera_position": ("camera centre in the cloud frame (for 'camera')", (-100.0, 100.0)),
+    "antipodal.orient_k": ("neighbours of the local orientation test", (3, 1000)),
+    "antipodal.orient_tau": ("local orientation offset threshold (m)", (0.0, 1.0)),
+    "antipodal.weight_antipodal": ("confidence weight of antipodality", (0.0, 1.0)),
+    "antipodal.weight_support": ("confidence weight of contact support", (0.0, 1.0)),
+    "antipodal.weight_clearance": ("confidence weight of clearance", (0.0, 1.0)),
+    "antipodal.clearance_ref": ("clearance (m) at which the clearance term is 1", (1e-4, 1.0)),
+    "anygrasp.checkpoint_path": ("AnyGrasp SDK checkpoint (licensed; backend anygrasp)", None),
+    "anygrasp.max_gripper_width": ("SDK opening limit (m, <= 0.1)", (0.001, 0.1)),
+    "anygrasp.gripper_height": ("SDK gripper height (m)", (0.001, 1.0)),
+    "anygrasp.top_down_grasp": ("SDK: top-down grasps only", None),
+    "anygrasp.workspace_margin": ("margin (m) around the target for the SDK's lims", (0.0, 10.0)),
+    "anygrasp.apply_object_mask": ("SDK get_grasp flag", None),
+    "anygrasp.dense_grasp": ("SDK get_grasp flag", None),
+    "anygrasp.collision_detection": ("SDK get_grasp flag", None),
+    "anygrasp.steering_argument": ("get_grasp keyword taking the affordance mask, if the SDK has one", None),
+    "anygrasp.recheck_collisions": ("re-check SDK grasps with the project's collision model", None),
+}
+
+
+@dataclass(frozen=True)
+class NodeSettings:
+    """Validated settings: the planner's config and the node's own options."""
+
+    grasp: GraspConfig
+    output_frame: str
+    output_rotation: np.ndarray  # (3, 3) input frame -> output frame
+    output_translation: np.ndarray  # (3,)
+    use_tf: bool
+    use_scene: bool
+    top_k_markers: int
+    service_timeout_s: float
+    status_period: float
+
+
+def default_parameters() -> dict[str, object]:
+    """Every parameter's default: the node's own plus GraspConfig's (the one source of each)."""
+    return {**NODE_DEFAULTS, **config_to_flat()}
+
+
+def _check_range(name: str, value, bound) -> None:
+    if isinstance(bound, tuple) and bound and isinstance(bound[0], str):
+        if value not in bound:
+            raise ValueError(f"parameter '{name}' must be one of {list(bound)}, got {value!r}")
+        return
+    if not isinstance(bound, tuple):
+        return
+    items = value if isinstance(value, list | tuple) else [value]
+    for item in items:
+        if isinstance(item, bool) or not isinstance(item, int | float) or not bound[0] <= item <= bound[1]:
+            raise ValueError(f"parameter '{name}' must be a number in [{bound[0]}, {bound[1]}], got {value!r}")
+
+
+def validate_parameters(values: dict[str, object]) -> NodeSettings:
+    """Check parameter values (names, ranges, choices, consistency) -> NodeSettings; ValueError names the problem."""
+    defaults = default_parameters()
+    merged = {**defaults, **values}
+    for name, value in merged.items():
+        if name not in PARAMETERS:
+            raise ValueError(f"unknown parameter '{name}'")
+        if isinstance(defaults[name], list) and not isinstance(value, list | tuple):
+            raise ValueError(f"parameter '{name}' must be a list, got {value!r}")
+        _check_range(name, value, PARAMETERS[name][1])
+    transform = [float(v) for v in merged["output_from_input"]]
+    if len(transform) != 7:
+        raise ValueError(f"parameter 'output_from_input' must be x y z qx qy qz qw (7 numbers), got {transform}")
+    quat = np.asarray(transform[3:])
+    if np.linalg.norm(quat) < 1e-6:
+        raise ValueError("parameter 'output_from_input' has a zero quaternion")
+    if merged["use_tf"] and not merged["output_frame"]:
+        raise ValueError("use_tf needs output_frame (the frame to look the transform up in)")
+    try:
+        grasp = config_from_flat({k: v for k, v in merged.items() if k not in NODE_DEFAULTS})
+    except ValueError as exc:
+        raise ValueError(f"invalid grasp settings: {exc}") from exc
+    return NodeSettings(
+        grasp=grasp,
+        output_frame=str(merged["output_frame"]),
+        output_rotation=quaternion_to_rotation(quat[None])[0],
+        output_translation=np.asarray(transform[:3]),
+        use_tf=bool(merged["use_tf"]),
+        use_scene=bool(merged["use_scene"]),
+        top_k_markers=int(merged["top_k_markers"]),
+        service_timeout_s=float(merged["service_timeout_s"]),
+        status_period=float(merged["status_period"]),
+    )
+
+
+def _descriptor(name: str, default) -> ParameterDescriptor:
+    description, bound = PARAMETERS[name]
+    descriptor = ParameterDescriptor(description=description, read_only=True)
+    if isinstance(bound, tuple) and bound and isinstance(bound[0], str):
+        descriptor.additional_constraints = "one of: " + ", ".join(bound)
+    elif isinstance(bound, tuple) and isinstance(default, list):
+        descriptor.additional_constraints = f"every element in [{bound[0]}, {bound[1]}]"
+    elif isinstance(bound, tuple) and isinstance(default, int) and not isinstance(default, bool):
+        descriptor.integer_range = [IntegerRange(from_value=int(bound[0]), to_value=int(bound[1]), step=1)]
+    elif isinstance(bound, tuple):
+        descriptor.floating_point_range = [
+            FloatingPointRange(from_value=float(bound[0]), to_value=float(bound[1]), step=0.0)
+        ]
+    return descriptor
+
+
+# --------------------------------------------------------------------------- message building (pure)
+
+STATUS_CODES = {"ok": GraspResult.OK, "no_target": GraspResult.NO_TARGET, "no_grasp": GraspResult.NO_GRASP}
+
+
+def _pose(translation: np.ndarray, quaternion: np.ndarray) -> Pose:
+    return Pose(
+        position=Point(x=float(translation[0]), y=float(translation[1]), z=float(translation[2])),
+        orientation=Quaternion(
+            x=float(quaternion[0]), y=float(quaternion[1]), z=float(quaternion[2]), w=float(quaternion[3])
+        ),
+    )
+
+
+def candidates_of(grasps: GraspSet) -> list[GraspCandidate]:
+    """GraspCandidate messages in the set's order."""
+    poses = grasps.to_poses()
+    return [
+        GraspCandidate(
+            pose=_pose(poses[k, :3], poses[k, 3:]),
+            object_id=int(grasps.object_ids[k]),
+            score=float(grasps.scores[k]),
+            grasp_score=float(grasps.grasp_scores[k]),
+            affordance=float(grasps.affordances[k]),
+            width=float(grasps.widths[k]),
+            height=float(grasps.heights[k]),
+            depth=float(grasps.depths[k]),
+        )
+        for k in range(len(grasps))
+    ]
+
+
+def markers_of(header: Header, grasps: GraspSet, config: GraspConfig, top_k: int) -> MarkerArray:
+    """Fingers and palm of the best `top_k` grasps as CUBE markers (best opaque green, others fading)."""
+    out = MarkerArray()
+    out.markers.append(Marker(header=header, ns="grasps", id=0, action=Marker.DELETEALL))
+    shown = grasps[: max(0, top_k)]
+    if len(shown) == 0:
+        return out
+    centres, halves = config.gripper.boxes(shown.widths, shown.depths)
+    quats = shown.quaternions()
+    for k in range(len(shown)):
+        rank = k / max(1, len(shown) - 1)
+        color = ColorRGBA(r=float(rank), g=float(1.0 - 0.5 * rank), b=0.1, a=1.0 if k == 0 else 0.5)
+        for part in range(3):  # left finger, right finger, palm
+            centre = shown.translations[k] + shown.rotations[k] @ centres[k, part]
+            size = 2 * halves[k, part]
+            out.markers.append(
+                Marker(
+                    header=header,
+                    ns="grasps",
+                    id=1 + 3 * k + part,
+                    type=Marker.CUBE,
+                    action=Marker.ADD,
+                    pose=_pose(centre, quats[k]),
+                    scale=Vector3(x=float(size[0]), y=float(size[1]), z=float(size[2])),
+                    color=color,
+                )
+            )
+    return out
+
+
+def result_of(
+    header: Header, intent: str, decision: GraspDecision | None, labels: dict[int, str], error: str | None = None
+) -> GraspResult:
+    """GraspResult for a decision (or for an error when decision is None)."""
+    if decision is None:
+        return GraspResult(
+            header=header,
+            status=GraspResult.ERROR,
+            reason=error or "error",
+            intent=intent,
+            target_instance=-1,
+            has_grasp=False,
+        )
+    target = decision.target_instance if decision.status != "no_target" else -1
+    result = GraspResult(
+        header=header,
+        status=STATUS_CODES[decision.status],
+        reason=decision.reason,
+        intent=intent,
+        target_instance=int(target),
+        target_label=labels.get(int(target), ""),
+        has_grasp=decision.status == "ok",
+    )
+    if decision.status == "ok":
+        result.grasp = candidates_of(decision.best_grasp)[0]
+    return result
+
+
+class GraspNode(Node):
+    """The grasp node (see the module docstring for topics, service and parameters)."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        self.error: str | None = None
+        self.backend = None
+        self.counts = {
+            "received": 0,
+            "processed": 0,
+            "superseded": 0,
+            "ok": 0,
+            "no_target": 0,
+            "no_grasp": 0,
+            "error": 0,
+        }
+        self._last_status: tuple | None = None
+        values = self._declare()
+        self.settings: NodeSettings | None = None
+        try:
+            self.settings = validate_parameters(values)
+        except ValueError as exc:
+            self.error = f"invalid parameters: {exc}"
+        settings = self.settings or validate_parameters({})
+        if self.settings is not None:
+            try:
+                self.backend = make_backend(self.settings.grasp)
+            except (OSError, RuntimeError, ValueError) as exc:  # AnyGraspUnavailable is a RuntimeError
+                self.error = f"grasp backend '{self.settings.grasp.backend}' could not be built: {exc}"
+        if self.error:
+            self.get_logger().error(f"{self.error}; the node stays up and answers ERROR")
+        self._tf_buffer = None
+        if settings.use_tf:
+            self._tf_buffer = self._make_tf_buffer()
+
+        self.candidates_pub = self.create_publisher(GraspCandidateArray, topics.GRASP_CANDIDATES, qos.RESULTS)
+        self.result_pub = self.create_publisher(GraspResult, topics.GRASP_RESULT, qos.RESULTS)
+        self.pose_pub = self.create_publisher(PoseStamped, topics.GRASP_POSE, qos.RESULTS)
+        self.markers_pub = self.create_publisher(MarkerArray, topics.GRASP_MARKERS, qos.RESULTS)
+        # The subscription only stores the latest cloud; planning runs on the worker thread. The service
+        # may block waiting for a result, so it gets a reentrant group of its own and never stalls the rest.
+        self.create_subscription(
+            AffordanceCloud,
+            topics.AFFORDANCE,
+            self._on_cloud,
+            qos.RESULTS,
+            callback_group=MutuallyExclusiveCallbackGroup(),
+        )
+        self.create_service(
+            GetGrasp, topics.GET_GRASP_SERVICE, self._on_get_grasp, callback_group=ReentrantCallbackGroup()
+        )
+        self.create_timer(settings.status_period, self._status, callback_group=MutuallyExclusiveCallbackGroup())
+        self._results: dict[str, GraspResult] = {}  # latest result per intent
+        self._results_cond = threading.Condition()
+        self._latest: AffordanceCloud | None = None
+        self._cond = threading.Condition()
+        self._stopping = False
+        self._worker = threading.Thread(target=self._work, name="grasp_worker", daemon=True)
+        self._worker.start()
+        g = settings.grasp
+        self.get_logger().info(
+            f"{NODE_NAME} {'ready' if self.error is None else 'NOT READY'}: backend={g.backend} "
+            f"candidates={g.antipodal.num_candidates} max_width={g.gripper.max_width} m "
+            f"frame={settings.output_frame or '<input>'} {topics.AFFORDANCE} -> {topics.GRASP_RESULT}"
+        )
+
+    def _declare(self) -> dict[str, object]:
+        """Declare every parameter (defaults, descriptions, ranges); returns the values in effect."""
+        values = {}
+        for name, default in default_parameters().items():
+            try:
+                values[name] = self.declare_parameter(name, default, _descriptor(name, default)).value
+            except Exception as exc:  # noqa: BLE001 - a bad override must not kill the node at start
+                self.error = f"invalid parameter '{name}': {exc}"
+                values[name] = default
+        return values
+
+    def _make_tf_buffer(self):
+        try:
+            import tf2_ros  # noqa: PLC0415 - optional, only on full ROS installs
+        except ImportError:
+            self.error = "use_tf is set but tf2_ros is not installed; set output_from_input instead"
+            self.get_logger().error(self.error)
+            return None
+        buffer = tf2_ros.Buffer()
+        self._tf_listener = tf2_ros.TransformListener(buffer, self)
+        return buffer
+
+    # ----------------------------------------------------------------------- processing
+
+    def _on_cloud(self, msg: AffordanceCloud) -> None:
+        self.counts["received"] += 1
+        with self._cond:
+            if self._latest is not None:
+                self.counts["superseded"] += 1
+            self._latest = msg
+            self._cond.notify()
+
+    def _work(self) -> None:
+        while True:
+            with self._cond:
+                while self._latest is None and not self._stopping:
+                    self._cond.wait()
+                if self._stopping:
+                    return
+                msg, self._latest = self._latest, None
+            self._process(msg)
+
+    def _output_transform(self, header: Header) -> tuple[Header, np.ndarray | None, np.ndarray | None]:
+        """Header of the outputs and the rotation / translation into the output frame (None = identity)."""
+        settings = self.settings
+        if settings is None or not settings.output_frame or settings.output_frame == header.frame_id:
+            return header, None, None
+        out = Header(stamp=header.stamp, frame_id=settings.output_frame)
+        if self._tf_buffer is not None:
+            tf = self._tf_buffer.lookup_transform(settings.output_frame, header.frame_id, Time())
+            r, t = tf.transform.rotation, tf.transform.translation
+            return out, quaternion_to_rotation(np.array([[r.x, r.y, r.z, r.w]]))[0], np.array([t.x, t.y, t.z])
+        return out, settings.output_rotation, settings.output_translation
+
+    def _process(self, msg: AffordanceCloud) -> None:
+        header, intent = msg.header, msg.intent
+        labels = dict(zip((int(i) for i in msg.instance_ids), msg.instance_labels, strict=False))
+        try:
+            if self.error is not None or self.settings is None or self.backend is None:
+                raise RuntimeError(f"grasp planning is not running: {self.error}")
+            cloud = msg_to_cloud(msg.cloud)
+            for field in ("affordance", "instance"):
+                if field not in cloud:
+                    raise ValueError(f"AffordanceCloud.cloud has no '{field}' field (fields: {sorted(cloud)})")
+            scene = None
+            if self.settings.use_scene and msg.scene.width * msg.scene.height > 0:
+                scene = msg_to_cloud(msg.scene)["xyz"]
+            instance = cloud["instance"]
+            if not np.issubdtype(instance.dtype, np.integer):
+                instance = np.where(np.isfinite(instance), instance, -1).astype(np.int64)
+            started = time.perf_counter()
+            decision = plan_grasps(
+                cloud["xyz"],
+                cloud["affordance"],
+                instance,
+                int(msg.target_instance),
+                scene,
+                self.settings.grasp,
+                backend=self.backend,
+            )
+            elapsed = time.perf_counter() - started
+            out_header, rot, trans = self._output_transform(header)
+            grasps = decision.grasps if rot is None else decision.grasps.transformed(rot, trans)
+            decision.grasps = grasps
+            result = result_of(out_header, intent, decision, labels)
+            self.candidates_pub.publish(
+                GraspCandidateArray(header=out_header, intent=intent, candidates=candidates_of(grasps))
+            )
+            if decision.status == "ok":
+                self.pose_pub.publish(PoseStamped(header=out_header, pose=result.grasp.pose))
+            self.markers_pub.publish(markers_of(out_header, grasps, self.settings.grasp, self.settings.top_k_markers))
+            self.counts[decision.status] += 1
+            self.get_logger().info(f"'{intent}': {decision.reason} [{elapsed * 1000:.0f} ms]")
+        except Exception as exc:  # noqa: BLE001 - one bad cloud must not stop the node
+            self.counts["error"] += 1
+            detail = str(exc) if isinstance(exc, ValueError | RuntimeError) else f"{exc}\n{traceback.format_exc()}"
+            self.get_logger().error(f"cloud at {header.stamp.sec}.{header.stamp.nanosec:09d} failed: {detail}")
+            result = result_of(header, intent, None, labels, error=f"grasp planning failed: {exc}")
+        self.result_pub.publish(result)
+        self.counts["processed"] += 1
+        with self._results_cond:
+            self._results[intent.strip()] = result
+            self._results_cond.notify_all()
+
+    # ----------------------------------------------------------------------- service
+
+    def _on_get_grasp(self, request: GetGrasp.Request, response: GetGrasp.Response) -> GetGrasp.Response:
+        intent = request.intent.strip()
+        if not intent:
+            response.result = GraspResult(
+                status=GraspResult.ERROR, reason="the request's intent is empty", target_instance=-1
+            )
+            return response
+        default = self.settings.service_timeout_s if self.settings else NODE_DEFAULTS["service_timeout_s"]
+        timeout = float(request.timeout_s) if request.timeout_s > 0 else float(default)
+        with self._results_cond:
+            found = self._results_cond.wait_for(lambda: intent in self._results, timeout=timeout)
+            if found:
+                response.result = self._results[intent]
+                return response
+            known = ", ".join(f"'{k}'" for k in self._results) or "none"
+        response.result = GraspResult(
+            status=GraspResult.ERROR,
+            intent=request.intent,
+            target_instance=-1,
+            reason=f"no cloud for intent '{intent}' was processed within {timeout:.1f} s (intents seen: {known})",
+        )
+        return response
+
+    def _status(self) -> None:
+        if self.error is not None:
+            self.get_logger().error(f"grasp planning is not running: {self.error}")
+        snapshot = tuple(self.counts.values())
+        if snapshot != self._last_status:
+            self._last_status = snapshot
+            c = self.counts
+            self.get_logger().info(
+                f"clouds: received {c['received']}, processed {c['processed']}, dropped {c['superseded']}; "
+                f"results: ok {c['ok']}, no_target {c['no_target']}, no_grasp {c['no_grasp']}, error {c['error']}"
+            )
+
+    def destroy_node(self) -> None:
+        """Stop the worker thread, then the node."""
+        with self._cond:
+            self._stopping = True
+            self._cond.notify()
+        self._worker.join(timeout=10.0)
+        with self._results_cond:
+            self._results_cond.notify_all()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the node (ros2 run compass_grasp grasp_node [--ros-args ...])."""
+    argv = sys.argv if args is None else args
+    defaults = default_parameters()
+    parser = argparse.ArgumentParser(
+        prog=NODE_NAME,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=f"Compass grasp node: compass_msgs/AffordanceCloud on {topics.AFFORDANCE} -> ranked grasps on "
+        f"{topics.GRASP_CANDIDATES}, {topics.GRASP_RESULT}, {topics.GRASP_POSE}, {topics.GRASP_MARKERS}; "
+        f"service {topics.GET_GRASP_SERVICE}.\nSet parameters with --ros-args -p name:=value or --params-file "
+        "config/grasp_node.yaml.",
+        epilog="parameters (default):\n"
+        + "\n".join(f"  {name} ({defaults[name]!r}): {PARAMETERS[name][0]}" for name in defaults),
+    )
+    parser.parse_args(remove_ros_args(argv)[1:])
+    rclpy.init(args=argv)
+    node = GraspNode()
+    # Several threads: service calls may wait for a result while the subscription and timer keep running.
+    executor = MultiThreadedExecutor(num_threads=4)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
