@@ -15,8 +15,9 @@ On disk (FORMAT_VERSION 1), in DIR:
       pv_points (Q,3) float16, pv_instance (Q,) uint8, pv_part (Q,) uint8, pv_gt (R,Q) float16,
       camera (4,4) float32 camera-to-table (OpenCV axes), intrinsics (4,) float32 fx fy cx cy,
       poses (K,4,4) float32 object-to-table.
-Every composition is made from its own random stream default_rng([seed, index]), so the result does
-not depend on the number of workers.
+Every composition is made from its own random streams default_rng([seed, index, stream]) (stream 0:
+scene and full-surface samples, 1: partial view, 2: queries), so the result does not depend on the
+number of workers, and changing how views or queries are drawn leaves the scenes unchanged.
 """
 
 from __future__ import annotations
@@ -132,7 +133,9 @@ def _choose_distractors(rng: np.random.Generator, pair_name: str, k: int) -> lis
 
 def build_composition(plan: Plan, cfg: SizeConfig) -> tuple[dict[str, np.ndarray], dict, list[dict], int]:
     """Geometry, labels and queries of one composition: (arrays, composition record, queries, rejects)."""
-    rng = np.random.default_rng([plan.seed, plan.index])
+    rng = np.random.default_rng([plan.seed, plan.index, 0])
+    rng_view = np.random.default_rng([plan.seed, plan.index, 1])
+    rng_query = np.random.default_rng([plan.seed, plan.index, 2])
     pair = PAIRS_BY_NAME[plan.pair]
     cid = f"c{plan.index:06d}"
     distractors = _choose_distractors(rng, plan.pair, int(rng.integers(0, 3)))
@@ -163,12 +166,12 @@ def build_composition(plan: Plan, cfg: SizeConfig) -> tuple[dict[str, np.ndarray
         part.append(lab)
     pts, inst, part = np.concatenate(pts), np.concatenate(inst), np.concatenate(part)
     heights = np.array([max(m.v[:, 2].max() for m in o) for o in world])
-    pv = render_partial(world, rng, xy, radii, heights)
+    pv = render_partial(world, rng_view, xy, radii, heights)
     keep = []
     for k in range(len(cats)):
         idx = np.flatnonzero(pv.instance == k)
         if len(idx) > cfg.max_partial_per_object:
-            idx = np.sort(rng.choice(idx, cfg.max_partial_per_object, replace=False))
+            idx = np.sort(rng_view.choice(idx, cfg.max_partial_per_object, replace=False))
         keep.append(idx)
     keep = np.concatenate(keep)
     pv_pts, pv_inst, pv_part = pv.points[keep], pv.instance[keep], pv.part[keep]
@@ -195,7 +198,7 @@ def build_composition(plan: Plan, cfg: SizeConfig) -> tuple[dict[str, np.ndarray
 
     sampler = QuerySampler()
     partition = SPLIT_PARTITION[plan.split]
-    specs = sampler.sample(rng, pair, cats, partition, cfg.n_action, cfg.n_hold, cfg.n_distractor,
+    specs = sampler.sample(rng_query, pair, cats, partition, cfg.n_action, cfg.n_hold, cfg.n_distractor,
                            cfg.min_negative, cfg.total_queries)
     region_of = {(r["instance"], r["affordance"]): i for i, r in enumerate(regions)}
     queries = []
@@ -282,10 +285,12 @@ def generate(size: str, seed: int, out: str | Path, workers: int | None = None, 
         if compositions < 1:
             raise ValueError("compositions must be >= 1")
         cfg = SizeConfig(**{**asdict(cfg), "compositions": compositions})
-    out = Path(out)
+    final = Path(out)
+    if final.exists() and not (final / "manifest.json").exists() and any(final.iterdir()):
+        raise ValueError(f"{final} exists, is not empty and holds no benchmark: refusing to overwrite it")
+    # Write next to the target and swap at the end, so readers never see a half-written benchmark.
+    out = final.with_name(f".{final.name}.partial")
     if out.exists():
-        if not (out / "manifest.json").exists() and any(out.iterdir()):
-            raise ValueError(f"{out} exists, is not empty and holds no benchmark: refusing to overwrite it")
         shutil.rmtree(out)
     (out / "shards").mkdir(parents=True)
     workers = workers if workers is not None else min(2, os.cpu_count() or 1)
@@ -369,4 +374,13 @@ def generate(size: str, seed: int, out: str | Path, workers: int | None = None, 
     }
     with open(out / "manifest.json", "w") as f:
         json.dump(manifest, f, indent=1)
+    if final.exists():
+        stale = final.with_name(f".{final.name}.old")
+        if stale.exists():
+            shutil.rmtree(stale)
+        os.replace(final, stale)
+        os.replace(out, final)
+        shutil.rmtree(stale)
+    else:
+        os.replace(out, final)
     return manifest

@@ -12,6 +12,7 @@ from __future__ import annotations
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -153,11 +154,17 @@ def _render(rng: np.random.Generator, template: str, purpose: str, partition: st
     return (prefix + body + suffix).strip()
 
 
+@lru_cache(maxsize=1)
+def default_filter() -> NameLeakFilter:
+    """The filter over the whole category lexicon (built once per process)."""
+    return NameLeakFilter()
+
+
 class QuerySampler:
     """Samples the queries of one composition; every text passes the name-leak filter."""
 
     def __init__(self, leak_filter: NameLeakFilter | None = None, max_tries: int = 50):
-        self.filter = NameLeakFilter() if leak_filter is None else leak_filter
+        self.filter = default_filter() if leak_filter is None else leak_filter
         self.max_tries = max_tries
         self.rejected = 0
 

@@ -13,8 +13,8 @@ import open3d as o3d
 
 from compass_perception.benchmark.meshes import Mesh
 
-IMAGE_WIDTH = 320
-IMAGE_HEIGHT = 240
+IMAGE_WIDTH = 640
+IMAGE_HEIGHT = 480
 FOV_DEG = 60.0  # vertical field of view
 
 
@@ -43,13 +43,13 @@ def look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
 
 def render_partial(
     instances: list[list[Mesh]], rng: np.random.Generator, centres: np.ndarray, radii: np.ndarray,
-    heights: np.ndarray, min_points: int = 32, tries: int = 5,
+    heights: np.ndarray, min_points: int = 64, tries: int = 5,
 ) -> PartialView:
     """Ray-cast `instances` (each a list of world-frame part meshes) from a random elevated camera.
 
     `centres` (K,2), `radii` (K,) and `heights` (K,) describe the footprints, to aim the camera. A camera
     that sees fewer than `min_points` points of some instance is re-drawn (up to `tries` times; the last
-    draw is kept).
+    draw with the most points on its least visible instance is kept).
     """
     scene = o3d.t.geometry.RaycastingScene()
     part_of_tri = []
@@ -66,7 +66,7 @@ def render_partial(
     for _ in range(tries):
         elev = np.radians(rng.uniform(30, 70))
         azim = rng.uniform(0, 2 * np.pi)
-        dist = extent / np.sin(np.radians(FOV_DEG) / 2) * rng.uniform(1.0, 1.3)
+        dist = extent / np.tan(np.radians(FOV_DEG) / 2) * rng.uniform(1.0, 1.2)
         eye = target + dist * np.array([np.cos(elev) * np.cos(azim), np.cos(elev) * np.sin(azim), np.sin(elev)])
         cam = look_at(eye, target)
         k = np.array([[intr[0], 0, intr[2]], [0, intr[1], intr[3]], [0, 0, 1]])
@@ -84,7 +84,8 @@ def render_partial(
             sel = gid == k
             part[sel] = lut[pid[sel]]
         counts = np.bincount(gid, minlength=len(instances))
-        best = PartialView(pts, gid, part, cam, intr)
+        if best is None or counts.min() > best[0]:
+            best = (counts.min(), PartialView(pts, gid, part, cam, intr))
         if counts.min() >= min_points:
             break
-    return best
+    return best[1]

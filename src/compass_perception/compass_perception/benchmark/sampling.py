@@ -61,9 +61,14 @@ def mesh_distance(mesh: Mesh, points: np.ndarray) -> np.ndarray:
 
 def soft_labels(region: Mesh, points: np.ndarray, on_region: np.ndarray, sigma: float) -> np.ndarray:
     """(N,) soft GT of `points` (N,3) of one instance for `region`; `on_region` (N,) bool are exact hits."""
-    d = mesh_distance(region, points)
-    g = np.exp(-(d**2) / (2 * sigma**2))
-    g[d > BAND * sigma] = 0.0
+    g = np.zeros(len(points))
+    # Only points within the band of the region's bounding box can be non-zero: skip the rest.
+    used = region.v[np.unique(region.f)]
+    lo, hi = used.min(axis=0) - BAND * sigma, used.max(axis=0) + BAND * sigma
+    near = np.flatnonzero(((points >= lo) & (points <= hi)).all(axis=1) & ~on_region)
+    if near.size:
+        d = mesh_distance(region, points[near])
+        g[near] = np.where(d <= BAND * sigma, np.exp(-(d**2) / (2 * sigma**2)), 0.0)
     g[on_region] = 1.0
     return g
 
