@@ -61,9 +61,9 @@ class AntipodalConfig:
     approaches_per_pair: int = 4
     depths: tuple[float, ...] = (0.005, 0.015, 0.025)
     min_depth: float = 0.003
-    friction_coef: float = 0.4
+    friction_coef: float = 0.5
     anchor_oversampling: float = 3.0
-    affordance_bias: float = 0.5
+    affordance_bias: float = 0.8
     seed: int = 0
     normal_radius: float = 0.02
     normal_max_nn: int = 20

@@ -1,0 +1,146 @@
+"""grasp_node in its own process: plans on an AffordanceCloud, keeps the header, answers the service."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from compass_grasp.config import config_from_flat
+from compass_grasp.grasp_set import quaternion_to_rotation
+from compass_grasp.planner import plan_grasps
+from compass_grasp.synthetic import four_object_scene
+from compass_perception.ros.conversions import cloud_to_msg
+from compass_perception.ros.qos import RESULTS
+from geometry_msgs.msg import PoseStamped
+from std_msgs.msg import Header
+from visualization_msgs.msg import Marker, MarkerArray
+
+from compass_msgs.msg import AffordanceCloud, GraspCandidateArray, GraspResult
+from compass_msgs.srv import GetGrasp
+from compass_perception import topics
+
+pytestmark = pytest.mark.ros
+FRAME_ID = "camera_color_optical_frame"
+# The camera frame seen from base_link: half turn about z, then 10 cm along x and 50 cm up.
+TRANSFORM = [0.1, 0.0, 0.5, 0.0, 0.0, 1.0, 0.0]
+NODE = [
+    sys.executable,
+    "-m",
+    "compass_grasp.ros.grasp_node",
+    "--ros-args",
+    "--params-file",
+    "config/grasp_node.yaml",
+    "-p",
+    "output_frame:=base_link",
+    "-p",
+    f"output_from_input:=[{', '.join(map(str, TRANSFORM))}]",
+    "-p",
+    "status_period:=0.5",
+]
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return four_object_scene(2048, seed=5)
+
+
+def header(sec: int) -> Header:
+    h = Header(frame_id=FRAME_ID)
+    h.stamp.sec, h.stamp.nanosec = sec, 123_000_000
+    return h
+
+
+def affordance_msg(scene, sec, intent, affordance, target, fields=True) -> AffordanceCloud:
+    h = header(sec)
+    extra = {"affordance": affordance.astype(np.float32), "instance": scene.instance.astype(np.int32)}
+    return AffordanceCloud(
+        header=h,
+        intent=intent,
+        cloud=cloud_to_msg(h, scene.points, fields=extra if fields else {"affordance": extra["affordance"]}),
+        instance_ids=[0, 1, 2, 3],
+        instance_scores=[0.9, 0.1, 0.1, 0.1],
+        instance_labels=["mug", "box", "can", "knife"],
+        target_instance=target,
+        max_affordance=float(affordance.max()),
+        scene=cloud_to_msg(h, scene.scene_points),
+    )
+
+
+def test_help_works_without_ros():
+    """--help prints the topics and parameters and exits 0."""
+    out = subprocess.run(
+        [sys.executable, "-m", "compass_grasp.ros.grasp_node", "--help"], capture_output=True, text=True, timeout=60
+    )
+    assert out.returncode == 0 and "/compass/affordance" in out.stdout and "gripper.max_width" in out.stdout
+
+
+def test_node_end_to_end(spawn, ros_client, scene):
+    """OK with the handle grasp (transformed, stamp kept), NO_TARGET without a pose, ERROR on a bad cloud, service."""
+    node = spawn(NODE)
+    node.wait_for_log("grasp_node ready", timeout=60)
+    results = ros_client.subscribe(GraspResult, topics.GRASP_RESULT, RESULTS)
+    candidates = ros_client.subscribe(GraspCandidateArray, topics.GRASP_CANDIDATES, RESULTS)
+    poses = ros_client.subscribe(PoseStamped, topics.GRASP_POSE, RESULTS)
+    markers = ros_client.subscribe(MarkerArray, topics.GRASP_MARKERS, RESULTS)
+    pub = ros_client.publisher(AffordanceCloud, topics.AFFORDANCE, RESULTS)
+    ros_client.wait_for_subscribers(pub, timeout=30)
+    ros_client.wait_for_publishers(topics.GRASP_RESULT, timeout=30)
+
+    mug = scene.objects[0]
+    affordance = np.zeros(len(scene.points))
+    affordance[: len(mug.points)] = np.where(mug.part_mask("handle"), 1.0, 0.05)
+    pub.publish(affordance_msg(scene, 100, "pick up the mug by its handle", affordance, 0))
+    ros_client.wait_for(
+        lambda: len(results) >= 1 and len(poses) >= 1 and len(candidates) >= 1 and len(markers) >= 1,
+        timeout=60,
+        what="first grasp outputs",
+    )
+    res = results[0]
+    assert res.status == GraspResult.OK, res.reason
+    assert res.header.frame_id == "base_link" and (res.header.stamp.sec, res.header.stamp.nanosec) == (100, 123_000_000)
+    assert res.intent == "pick up the mug by its handle" and res.target_label == "mug" and res.has_grasp
+    cands = candidates[0].candidates
+    assert len(cands) >= 1 and all(a.score >= b.score for a, b in zip(cands, cands[1:], strict=False))
+    assert candidates[0].header == res.header and poses[0].header == res.header
+    assert poses[0].pose == res.grasp.pose
+    assert markers[0].markers[0].action == Marker.DELETEALL and len(markers[0].markers) == 1 + 3 * min(5, len(cands))
+
+    # Same config and seed in this process: the node's best grasp, moved by the static transform.
+    config = config_from_flat({})
+    local = plan_grasps(scene.points, affordance, scene.instance, 0, scene.scene_points, config)
+    rot = quaternion_to_rotation(np.array([TRANSFORM[3:]]))[0]
+    want = rot @ local.grasps.translations[0] + np.array(TRANSFORM[:3])
+    p = res.grasp.pose.position
+    np.testing.assert_allclose([p.x, p.y, p.z], want, atol=1e-5)
+    assert res.grasp.affordance > 0.9  # the handle
+
+    # Abstention: NO_TARGET, no pose; then a cloud without an instance field: ERROR, node alive.
+    pub.publish(affordance_msg(scene, 101, "play music", np.zeros(len(scene.points)), -1))
+    pub.publish(affordance_msg(scene, 102, "broken", affordance, 0, fields=False))
+    ros_client.wait_for(lambda: len(results) >= 3, timeout=60, what="NO_TARGET and ERROR results")
+    by_stamp = {r.header.stamp.sec: r for r in results}
+    assert by_stamp[101].status == GraspResult.NO_TARGET and "abstained" in by_stamp[101].reason
+    assert not by_stamp[101].has_grasp and by_stamp[101].target_instance == -1
+    assert by_stamp[102].status == GraspResult.ERROR and "no 'instance' field" in by_stamp[102].reason
+    assert len(poses) == 1 and node.alive()
+
+    # Service: the latest result for a known intent at once; an unknown intent times out with ERROR.
+    client = ros_client.node.create_client(GetGrasp, topics.GET_GRASP_SERVICE)
+    assert client.wait_for_service(timeout_sec=30)
+
+    def call(intent, timeout_s):
+        future = client.call_async(GetGrasp.Request(intent=intent, timeout_s=timeout_s))
+        ros_client.wait_for(future.done, timeout=30, what=f"GetGrasp({intent!r})")
+        return future.result().result
+
+    got = call("pick up the mug by its handle", 1.0)
+    assert got.status == GraspResult.OK and got.grasp.pose == res.grasp.pose
+    missing = call("cut paper", 0.3)
+    assert missing.status == GraspResult.ERROR and "no cloud for intent 'cut paper'" in missing.reason
+    ros_client.wait_for(
+        lambda: "dropped 0; results: ok 1, no_target 1, no_grasp 0, error 1" in node.log_text(),
+        timeout=30,
+        what="status line with the counts",
+    )
