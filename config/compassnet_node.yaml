@@ -1,0 +1,12 @@
+# Defaults of compassnet_node (compass_perception.ros.compassnet_node.DEFAULTS; a test keeps the two equal).
+# Edit a copy and pass it with --ros-args --params-file <file>.
+compassnet_node:
+  ros__parameters:
+    checkpoint: ""  # CompassNet checkpoint directory (compass-train output); empty = the shipped checkpoint
+    device: "cpu"  # torch device (cpu, cuda, cuda:0)
+    torch_threads: 2  # CPU threads of torch inference
+    abstain_threshold: -1.0  # abstain when the max affordance is below this; -1 = the checkpoint's
+    gravity_alignment: "scene_plane"  # scene_plane (fallback up_vector) | fixed | none
+    up_vector: [0.0, -1.0, 0.0]  # up in the camera frame when fixed or when no plane is visible
+    min_object_points: 10  # objects with fewer finite points are ignored
+    status_period: 5.0  # seconds between status lines
