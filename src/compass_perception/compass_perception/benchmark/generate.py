@@ -131,13 +131,31 @@ def _choose_distractors(rng: np.random.Generator, pair_name: str, k: int) -> lis
     return out
 
 
-def build_composition(plan: Plan, cfg: SizeConfig) -> tuple[dict[str, np.ndarray], dict, list[dict], int]:
-    """Geometry, labels and queries of one composition: (arrays, composition record, queries, rejects)."""
+@dataclass
+class SceneLayout:
+    """The objects of one composition placed on the table (z = 0, z up), before any sampling.
+
+    world[k] is instance k's list of part meshes (in CATEGORIES[categories[k]].parts order) in the table
+    frame; poses (K, 4, 4) map each object's own frame to the table. `rng` is the scene random stream,
+    positioned after the layout draws (surface sampling continues from it).
+    """
+
+    categories: list[str]
+    roles: list[str]
+    world: list[list[Mesh]]
+    poses: np.ndarray
+    scales: np.ndarray
+    yaws: np.ndarray
+    xy: np.ndarray
+    radii: np.ndarray
+    scene_scale: str
+    rng: np.random.Generator
+
+
+def compose_scene(plan: Plan) -> SceneLayout:
+    """Choose distractors, slot order, shapes, scales, yaws and placement of composition `plan`."""
     rng = np.random.default_rng([plan.seed, plan.index, 0])
-    rng_view = np.random.default_rng([plan.seed, plan.index, 1])
-    rng_query = np.random.default_rng([plan.seed, plan.index, 2])
     pair = PAIRS_BY_NAME[plan.pair]
-    cid = f"c{plan.index:06d}"
     distractors = _choose_distractors(rng, plan.pair, int(rng.integers(0, 3)))
     cats = [pair.a, pair.b, *distractors]
     roles = ["pair", "pair"] + ["distractor"] * len(distractors)
@@ -157,6 +175,19 @@ def build_composition(plan: Plan, cfg: SizeConfig) -> tuple[dict[str, np.ndarray
     xy = place(list(radii), rng, gap=0.05 if scene_scale == "room" else 0.02)
     poses = np.stack([pose_matrix(s, y, p) for s, y, p in zip(scales, yaws, xy, strict=True)])
     world = [[Mesh(m.v @ T[:3, :3].T + T[:3, 3], m.f) for m in o] for o, T in zip(objs, poses, strict=True)]
+    return SceneLayout(cats, roles, world, poses, scales, yaws, xy, radii, scene_scale, rng)
+
+
+def build_composition(plan: Plan, cfg: SizeConfig) -> tuple[dict[str, np.ndarray], dict, list[dict], int]:
+    """Geometry, labels and queries of one composition: (arrays, composition record, queries, rejects)."""
+    layout = compose_scene(plan)
+    rng = layout.rng
+    rng_view = np.random.default_rng([plan.seed, plan.index, 1])
+    rng_query = np.random.default_rng([plan.seed, plan.index, 2])
+    pair = PAIRS_BY_NAME[plan.pair]
+    cid = f"c{plan.index:06d}"
+    cats, roles, world, poses = layout.categories, layout.roles, layout.world, layout.poses
+    scales, yaws, xy, radii, scene_scale = layout.scales, layout.yaws, layout.xy, layout.radii, layout.scene_scale
 
     pts, inst, part = [], [], []
     for k, o in enumerate(world):
