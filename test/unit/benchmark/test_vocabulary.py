@@ -110,3 +110,30 @@ def test_sample_surface_is_area_weighted_with_exact_labels():
     assert np.isclose((lab == 1).mean(), 0.8, atol=0.01)  # area 24 vs 6
     assert (np.abs(pts[lab == 0]).max(axis=1) <= 0.5 + 1e-9).all()
     assert (pts[lab == 1, 0] >= 9 - 1e-9).all()
+
+
+def test_purposes_are_unique_across_categories():
+    """A purpose string belongs to one (category, affordance), so a pair intent names one member."""
+    seen: dict[str, str] = {}
+    for c in CATEGORIES.values():
+        for pur in c.purposes.values():
+            for p in pur.seen + pur.unseen:
+                assert p not in seen, (p, seen.get(p), c.name)
+                seen[p] = c.name
+
+
+def test_render_partial_labels_instances_and_parts():
+    """Ray hits carry the instance and part they hit; points lie on the hit boxes; camera looks down."""
+    from compass_perception.benchmark.meshes import box
+    from compass_perception.benchmark.render import render_partial
+
+    a = [box(0.1, 0.1, 0.1, (0, 0, 0.05)), box(0.1, 0.1, 0.02, (0, 0, 0.11))]
+    b = [box(0.2, 0.1, 0.05, (0.4, 0, 0.025))]
+    pv = render_partial([a, b], np.random.default_rng(0), np.array([[0, 0], [0.4, 0]]),
+                        np.array([0.08, 0.12]), np.array([0.12, 0.05]))
+    assert set(np.unique(pv.instance)) == {0, 1}
+    p0 = pv.points[pv.instance == 0]
+    assert (np.abs(p0[:, :2]).max(axis=1) <= 0.05 + 1e-4).all() and (p0[:, 2] <= 0.12 + 1e-4).all()
+    top = pv.points[(pv.instance == 0) & (pv.part == 1)]
+    assert len(top) > 0 and (top[:, 2] >= 0.1 - 1e-4).all()
+    assert pv.camera[2, 3] > 0.12 and pv.camera[:3, 2][2] < 0  # above the table, optical axis downwards
