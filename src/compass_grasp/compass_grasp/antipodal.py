@@ -179,25 +179,30 @@ class AntipodalSampler:
         anchors = rng.choice(m, size=n_anchor, replace=False, p=weights / weights.sum())
         cos_cone = math.cos(math.atan(cfg.friction_coef))
         pi, pj, quality = [], [], []
+        sq = np.einsum("mk,mk->m", points, points)
+        pn = np.einsum("mk,mk->m", points, normals)  # p_j . n_j
+        if scene.support_plane is not None:
+            height = scene.height(points)
+            reach = grip.width_margin / 2 + grip.finger_thickness  # the finger beyond a contact reaches this far
         for start in range(0, n_anchor, 256):  # chunks bound the (A, M) matrices to a few MB
             a = anchors[start : start + 256]
-            diff = points[None, :, :] - points[a, None, :]  # (A, M, 3) from anchor to every point
-            dist = np.linalg.norm(diff, axis=2)
+            # All (A, M) terms from matrix products, no (A, M, 3) arrays: d = p_j - p_i,
+            # |d|^2 = |p_j|^2 + |p_i|^2 - 2 p_i.p_j, d.n_i = p_j.n_i - p_i.n_i, d.n_j = p_j.n_j - p_i.n_j.
+            dist = np.sqrt(np.maximum(sq[None, :] + sq[a, None] - 2 * points[a] @ points.T, 0.0))
             with np.errstate(invalid="ignore", divide="ignore"):
-                cos_i = -np.einsum("amk,ak->am", diff, normals[a]) / dist  # closing line vs inward normal at i
-                cos_j = np.einsum("amk,mk->am", diff, normals) / dist  # closing line vs outward normal at j
+                # closing line vs inward normal at i, and vs outward normal at j
+                cos_i = -(normals[a] @ points.T - pn[a, None]) / dist
+                cos_j = (pn[None, :] - points[a] @ normals.T) / dist
             ok = (dist >= grip.min_width) & (dist <= grip.max_contact_width) & (cos_i >= cos_cone) & (cos_j >= cos_cone)
             ok &= dist > 0
-            # A random valid partner per anchor: argmax of random keys restricted to valid entries.
             if scene.support_plane is not None:
-                # The finger beyond each contact includes the point `reach` out along the closing line.
-                reach = grip.width_margin / 2 + grip.finger_thickness
+                # Drop pairs whose finger would sit under the plane: the point `reach` beyond each contact
+                # along the closing line; its height changes by reach * (h_j - h_i) / |d|.
                 with np.errstate(invalid="ignore", divide="ignore"):
-                    u = diff / dist[..., None]
-                n_up = scene.support_plane[:3]
-                h_j = (points @ n_up + scene.support_plane[3])[None, :] + reach * (u @ n_up)
-                h_i = (points[a] @ n_up + scene.support_plane[3])[:, None] - reach * (u @ n_up)
-                ok &= (h_i >= scene.plane_clearance) & (h_j >= scene.plane_clearance)
+                    rise = reach * (height[None, :] - height[a, None]) / dist
+                low = scene.plane_clearance
+                ok &= (height[a, None] - rise >= low) & (height[None, :] + rise >= low)
+            # A random valid partner per anchor: argmax of random keys restricted to valid entries.
             keys = np.where(ok, rng.random(ok.shape), -1.0)
             best = np.argmax(keys, axis=1)
             has = ok[np.arange(a.size), best]

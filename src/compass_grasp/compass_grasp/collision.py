@@ -65,10 +65,79 @@ def points_in_boxes(
     box_idx = np.repeat(np.arange(b), counts)
     local = np.einsum("kab,ka->kb", rotations[box_idx], points[point_idx] - centres[box_idx])
     excess = np.abs(local) - halves[box_idx]
-    inside = np.all(excess <= inflate, axis=1)
-    box_idx, point_idx, local, excess = box_idx[inside], point_idx[inside], local[inside], excess[inside]
-    dist = np.linalg.norm(np.maximum(excess, 0.0), axis=1)
+    keep = np.flatnonzero(np.all(excess <= inflate, axis=1))
+    box_idx, point_idx, local = box_idx[keep], point_idx[keep], local[keep]
+    if inflate > 0:
+        dist = np.linalg.norm(np.maximum(excess[keep], 0.0), axis=1)
+    else:
+        dist = np.zeros(keep.size)
     return box_idx, point_idx, local, dist
+
+
+def points_in_split_boxes(
+    tree: cKDTree,
+    points: np.ndarray,
+    centres: np.ndarray,
+    rotations: np.ndarray,
+    halves: np.ndarray,
+    splits: tuple[int, int, int],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Like points_in_boxes (no inflation), but each box is queried as splits[0] x splits[1] x splits[2] parts.
+
+    Smaller balls around the parts hold far fewer points than one ball around a long box, which matters
+    when the box is full of points (the closing region holds the grasped object).
+
+    Returns:
+        box index (K,), point index (K,) and coordinates in the (whole) box's frame (K, 3), each
+        (box, point) pair once.
+    """
+    b = centres.shape[0]
+    splits_arr = np.asarray(splits, dtype=int)
+    grid = np.stack(np.meshgrid(*[np.arange(k) for k in splits_arr], indexing="ij"), axis=-1).reshape(-1, 3)
+    parts = grid.shape[0]
+    sub_half = halves / splits_arr  # (B, 3)
+    offsets = -halves[:, None, :] + sub_half[:, None, :] * (2 * grid[None] + 1)  # (B, S, 3) in the box frame
+    sub_centres = centres[:, None, :] + np.einsum("bij,bsj->bsi", rotations, offsets)
+    owner = np.repeat(np.arange(b), parts)
+    box, point, local, _ = points_in_boxes(
+        tree, points, sub_centres.reshape(-1, 3), rotations[owner], np.repeat(sub_half, parts, axis=0)
+    )
+    parent = owner[box]
+    local = local + offsets.reshape(-1, 3)[box]
+    # A point on a face shared by two parts is found twice; keep it once.
+    _, first = np.unique(parent * points.shape[0] + point, return_index=True)
+    return parent[first], point[first], local[first]
+
+
+def closing_region_points(
+    tree: cKDTree,
+    points: np.ndarray,
+    rotations: np.ndarray,
+    translations: np.ndarray,
+    widths: np.ndarray,
+    depths: np.ndarray,
+    gripper: GripperConfig,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Points between the fingers of G grasps (the closing region), the one implementation of it.
+
+    Args:
+        tree: KD-tree over `points` (P, 3).
+        points: (P, 3) cloud, usually the target object.
+        rotations: (G, 3, 3) gripper axes.
+        translations: (G, 3) grasp centres.
+        widths: (G,) openings.
+        depths: (G,) finger depths.
+        gripper: finger dimensions.
+
+    Returns:
+        grasp index (K,), point index (K,) and point coordinates in the gripper frame (K, 3).
+    """
+    centres_local, halves = gripper.boxes(widths, depths)
+    centres = translations + np.einsum("gab,gb->ga", rotations, centres_local[:, 3])
+    # Queried in 2 x 2 parts along approach and closing axes: the region is full of target points,
+    # and four smaller balls hold about a third fewer of them than one ball around the whole region.
+    box, point, local = points_in_split_boxes(tree, points, centres, rotations, halves[:, 3], (2, 2, 1))
+    return box, point, local + centres_local[box, 3]
 
 
 def group_min(index: np.ndarray, values: np.ndarray, n: int, fill: float) -> np.ndarray:
@@ -115,7 +184,10 @@ def box_occupied(
     if b == 0 or points.shape[0] == 0:
         return hit
     half = np.asarray(half, dtype=np.float64)
-    n = np.maximum(1, np.ceil(2 * half / cell_size)).astype(int)
+    # Near-cubic cells (no edge above the box's thinnest extent): the shell between inscribed and
+    # circumscribed spheres, where cells stay undecided, is thinnest for cubes.
+    cell = min(cell_size, 2 * float(half.min()))
+    n = np.maximum(1, np.ceil(2 * half / cell - 1e-9)).astype(int)
     cell_half = half / n
     axes = [(-half[k] + cell_half[k] * (2 * np.arange(n[k]) + 1)) for k in range(3)]
     offsets = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)  # (C, 3) in the box frame
@@ -300,15 +372,20 @@ class SceneModel:
                     inflate=clearance_ref,
                 )
                 clearance[live] = np.minimum(clearance[live], group_min(box, dist, live.size, clearance_ref))
-        box, point, local, _ = points_in_boxes(
-            self.target_tree, self.target_points, centres[live, 3], rotations[live], halves[live, 3]
+        box, point, local = closing_region_points(
+            self.target_tree,
+            self.target_points,
+            rotations[live],
+            translations[live],
+            widths[live],
+            depths[live],
+            gripper,
         )
-        # Express the between-finger points in the gripper frame (the region is centred at x = depth - L/2).
-        local = local + centres_local[live[box], 3]
+        box = live[box]
         return CollisionReport(
             code=code,
             clearance=np.clip(clearance, 0.0, clearance_ref),
-            between_grasp=live[box],
+            between_grasp=box,
             between_point=point,
             between_local=local,
         )

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from compass_grasp.collision import points_in_boxes
+from compass_grasp.collision import closing_region_points
 from compass_grasp.grasp_set import GraspSet
 from compass_grasp.gripper import GripperConfig
 
@@ -41,9 +41,9 @@ def affordance_at_grasps(
     if g == 0 or len(target_points) == 0:
         return np.zeros(g), np.zeros(g, dtype=np.int64)
     tree = tree if tree is not None else cKDTree(target_points)
-    centres_local, halves = gripper.boxes(grasps.widths, grasps.depths)
-    centres = grasps.translations + np.einsum("gab,gb->ga", grasps.rotations, centres_local[:, 3])
-    box, point, _, _ = points_in_boxes(tree, target_points, centres, grasps.rotations, halves[:, 3])
+    box, point, _ = closing_region_points(
+        tree, target_points, grasps.rotations, grasps.translations, grasps.widths, grasps.depths, gripper
+    )
     count = np.bincount(box, minlength=g)
     total = np.bincount(box, weights=np.asarray(target_affordance, dtype=np.float64)[point], minlength=g)
     mean = np.divide(total, count, out=np.zeros(g), where=count > 0)
