@@ -4,8 +4,9 @@ The scene is compass_grasp.synthetic.four_object_scene (mug, box, cylinder, knif
 default, plus table points), the whole scene cloud is the collision cloud, and the target's affordance
 is 1 on one part and 0.05 elsewhere. One timed call is a full plan_grasps: normals, contact pairs,
 collision checks of every candidate, confidence, affordance at the grasp, ranking and NMS (the support
-plane is estimated from the scene each call, as the node does). Figures: latency p50 / p95 / max per
-target and overall, and candidates per second (candidates checked / wall time).
+plane is estimated from the scene each call, as the node does). Figures: wall-clock latency p50 / p95 /
+max per target and overall, the process's CPU time per call (the machine is shared: under load the wall
+time includes waiting for a core), and candidates per second (candidates checked / wall time).
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_grasp.py [--repeats 20] [--candidates 500] [--json]
 """
@@ -41,6 +42,7 @@ def main() -> None:
 
     scenes = [four_object_scene(args.points, seed=s) for s in range(args.scenes)]
     per_target: dict[str, list[float]] = {}
+    per_target_cpu: dict[str, list[float]] = {}
     candidates = statuses = 0
     total_checked = 0
     total_time = 0.0
@@ -54,10 +56,12 @@ def main() -> None:
         backend = make_backend(config)
         for _ in range(args.warmup if r == 0 else 0):
             plan_grasps(scene.points, aff, scene.instance, t, scene.scene_points, config, backend=backend)
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         decision = plan_grasps(scene.points, aff, scene.instance, t, scene.scene_points, config, backend=backend)
         elapsed = time.perf_counter() - start
         per_target.setdefault(obj.name, []).append(elapsed)
+        # CPU time of this process: what the call costs when the shared machine's other jobs take turns.
+        per_target_cpu.setdefault(obj.name, []).append(time.process_time() - start_cpu)
         checked = int(decision.stats.get("candidates", 0))
         total_checked += checked
         total_time += elapsed
@@ -78,6 +82,8 @@ def main() -> None:
         "candidates_per_call": args.candidates,
         "per_target": {name: summary(v) for name, v in per_target.items()},
         "overall": summary(all_times),
+        "per_target_cpu": {name: summary(v) for name, v in per_target_cpu.items()},
+        "overall_cpu": summary([t for v in per_target_cpu.values() for t in v]),
         "candidates_per_second": total_checked / total_time,
         "ok_share": statuses / len(all_times),
         "target_p50_ms": 100.0,
@@ -88,11 +94,14 @@ def main() -> None:
     print(f"machine: {report['machine']}, OMP_NUM_THREADS={report['omp_num_threads']}")
     print(f"scene: 4 objects x {args.points} points + table = {report['scene_points']} scene points; "
           f"{args.candidates} candidates per call")
-    print(f"{'target':<10} {'p50 ms':>8} {'p95 ms':>8} {'max ms':>8} {'calls':>6}")
-    for name, s in report["per_target"].items():
-        print(f"{name:<10} {s['p50_ms']:8.1f} {s['p95_ms']:8.1f} {s['max_ms']:8.1f} {s['n']:6d}")
+    print(f"{'target':<10} {'p50 ms':>8} {'p95 ms':>8} {'max ms':>8} {'cpu p50':>8} {'cpu p95':>8} {'calls':>6}")
+    rows = [*report["per_target"].items(), ("overall", report["overall"])]
+    cpu = {**report["per_target_cpu"], "overall": report["overall_cpu"]}
+    for name, s in rows:
+        c = cpu[name]
+        print(f"{name:<10} {s['p50_ms']:8.1f} {s['p95_ms']:8.1f} {s['max_ms']:8.1f} {c['p50_ms']:8.1f} "
+              f"{c['p95_ms']:8.1f} {s['n']:6d}")
     o = report["overall"]
-    print(f"{'overall':<10} {o['p50_ms']:8.1f} {o['p95_ms']:8.1f} {o['max_ms']:8.1f} {o['n']:6d}")
     print(f"candidates per second: {report['candidates_per_second']:.0f}; status ok in "
           f"{report['ok_share'] * 100:.0f}% of calls; target p50 <= 100 ms: "
           f"{'met' if o['p50_ms'] <= 100 else 'NOT met'}")
