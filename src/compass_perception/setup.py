@@ -36,7 +36,7 @@ setup(
             "compass-infer = compass_perception.training.infer:main",
             "compass-perceive = compass_perception.perceive_cli:main",
             "compass-grasp-frame = compass_perception.pipeline_cli:main",
-            "compass-render-scene = compass_perception.ros.render_scene:main",
+            "compass-render-scene = compass_perception.render_scene:main",
             "compass-stack = compass_perception.ros.stack:main",
             "compass-demo = compass_perception.ros.demo:main",
         ],
