@@ -22,6 +22,7 @@ import numpy as np
 import open3d as o3d
 
 from compass_perception import topics
+from compass_perception.backproject import backproject_pixels
 from compass_perception.bagfile import BagWriter, make_qos
 from compass_perception.benchmark.generate import SPLIT_PARTITION, Plan, SceneLayout, compose_scene, make_plans
 from compass_perception.benchmark.meshes import Mesh, box
@@ -91,8 +92,9 @@ def scene_extent(layout: SceneLayout) -> float:
 
 def choose_plan(seed: int, index: int | None = None, search: int = 400, max_extent: float = 0.35,
                 min_objects: int = 3) -> Plan:
-    """A tabletop composition (within max_extent m, at least min_objects objects) whose pair is told apart by
-    action intents.
+    """A tabletop composition whose confusing pair is told apart by action intents.
+
+    It spans at most max_extent metres and holds at least min_objects objects.
     """
     plans = make_plans(search, seed)
     if index is not None:
@@ -253,10 +255,7 @@ def write_recording(rec: SceneRecording, out: Path, frames_per_intent: int = 6, 
     objects, clouds = [], {}
     for k, cat in enumerate(rec.layout.categories):
         v, u = np.nonzero(view.instance == k)
-        z = view.depth_m[v, u]
-        pts = np.stack([(u - rec.intrinsics.cx) * z / rec.intrinsics.fx, (v - rec.intrinsics.cy) * z / rec.intrinsics.fy,
-                        z], axis=1).astype(np.float32)
-        clouds[f"object_{k}"] = pts
+        clouds[f"object_{k}"] = backproject_pixels(view.depth_m, rec.intrinsics, v, u)
         objects.append({
             "instance": k, "category": cat, "role": rec.layout.roles[k], "parts": list(CATEGORIES[cat].parts),
             "pose_in_camera": (table_to_cam @ rec.layout.poses[k]).round(6).tolist(),
