@@ -19,7 +19,6 @@ Parameters (read-only, defaults in config/compassnet_node.yaml): see PARAMETERS 
 from __future__ import annotations
 
 import sys
-import time
 import traceback
 from dataclasses import dataclass
 
@@ -32,7 +31,7 @@ from std_msgs.msg import String
 
 from compass_msgs.msg import AffordanceCloud, ObjectCloudArray
 from compass_perception import topics
-from compass_perception.gravity import gravity_align, rotation_to_z
+from compass_perception.affordance import AffordanceConfig, AffordanceResult, AffordanceStage, ObjectInput
 from compass_perception.ros import qos
 from compass_perception.ros.common import LatestWorker, Specs, check_values, declare_all, parse_cli, spin
 from compass_perception.ros.conversions import ConversionError, cloud_to_msg, msg_to_cloud
@@ -67,15 +66,10 @@ PARAMETERS: Specs = {
 
 @dataclass(frozen=True)
 class Settings:
-    """Validated parameters of the node."""
+    """Validated parameters: the CompassNet stage's config and the node's own."""
 
-    checkpoint: str
-    device: str
+    stage: AffordanceConfig
     torch_threads: int
-    abstain_threshold: float
-    gravity_alignment: str
-    up_vector: tuple[float, float, float]
-    min_object_points: int
     status_period: float
 
 
@@ -83,24 +77,21 @@ def validate_parameters(values: dict[str, object]) -> Settings:
     """Check every parameter (range, choice, shape) and build Settings; ValueError names the problem."""
     merged = {**DEFAULTS, **values}
     check_values(merged, PARAMETERS)
-    up = np.asarray(merged["up_vector"], dtype=np.float64)
-    if up.shape != (3,) or not np.isfinite(up).all() or np.linalg.norm(up) < 1e-6:
-        raise ValueError(f"parameter 'up_vector' must be 3 finite numbers, not all zero; got {merged['up_vector']!r}")
-    merged["up_vector"] = tuple(float(v) for v in up)
-    return Settings(**merged)
+    node_keys = ("torch_threads", "status_period")
+    stage = {k: v for k, v in merged.items() if k not in node_keys}
+    stage["up_vector"] = tuple(float(v) for v in np.asarray(stage["up_vector"], dtype=np.float64).reshape(-1))
+    return Settings(stage=AffordanceConfig(**stage), **{k: merged[k] for k in node_keys})
 
 
-def affordance_message(header, intent: str, points: np.ndarray, affordance: np.ndarray, instance: np.ndarray,
-                       ids: list[int], scores: list[float], labels: list[str], target: int, max_affordance: float,
-                       scene: PointCloud2) -> AffordanceCloud:
+def affordance_message(header, intent: str, res: AffordanceResult, scene: PointCloud2) -> AffordanceCloud:
     """Build the AffordanceCloud of one frame (points in the camera frame, as received)."""
     return AffordanceCloud(
         header=header, intent=intent,
-        cloud=cloud_to_msg(header, points, {"affordance": affordance.astype(np.float32),
-                                            "instance": instance.astype(np.int32)}),
-        instance_ids=[int(i) for i in ids], instance_scores=[float(s) for s in scores],
-        instance_labels=list(labels), target_instance=int(target), max_affordance=float(max_affordance),
-        scene=scene,
+        cloud=cloud_to_msg(header, res.points, {"affordance": res.affordance.astype(np.float32),
+                                                "instance": res.instance.astype(np.int32)}),
+        instance_ids=[int(i) for i in res.instance_ids], instance_scores=[float(v) for v in res.instance_scores],
+        instance_labels=list(res.labels), target_instance=int(res.target_instance),
+        max_affordance=float(res.max_affordance), scene=scene,
     )
 
 
@@ -115,9 +106,9 @@ class CompassNetNode(Node):
         except ValueError as exc:
             self.error = self.error or f"invalid parameters: {exc}"
             self.settings = validate_parameters({})
-        self.predictor = None
+        self.stage = None
         if self.error is None:
-            self.predictor = self._load_model()
+            self.stage = self._load_model()
         self.counts = {"objects": 0, "intents": 0, "refused_intents": 0, "results": 0, "abstained": 0,
                        "failed": 0, "dropped_points": 0}
         self._last_status: tuple | None = None
@@ -136,22 +127,23 @@ class CompassNetNode(Node):
         state = "ready" if self.error is None else f"NOT READY ({self.error})"
         self.get_logger().info(f"{NODE_NAME} {state}: {topics.OBJECTS} + {topics.INTENT} -> {topics.AFFORDANCE}")
 
-    def _load_model(self):
+    def _load_model(self) -> AffordanceStage | None:
         import torch
 
-        from compass_perception.model.predictor import CompassPredictor, default_checkpoint
+        from compass_perception.model.predictor import default_checkpoint
 
         torch.set_num_threads(self.settings.torch_threads)
-        path = self.settings.checkpoint or None
+        path = self.settings.stage.checkpoint or str(default_checkpoint())
         try:
-            predictor = CompassPredictor.from_checkpoint(path, device=self.settings.device)
+            stage = AffordanceStage(self.settings.stage)
         except (OSError, ValueError, RuntimeError, KeyError) as exc:
-            self.error = (f"CompassNet checkpoint {path or default_checkpoint()} could not be loaded ({exc}); "
+            self.error = (f"CompassNet checkpoint {path} could not be loaded ({exc}); "
                           "set parameter 'checkpoint' to a directory written by compass-train")
             self.get_logger().error(self.error)
             return None
-        self.get_logger().info(f"CompassNet loaded from {path or default_checkpoint()} on {self.settings.device}")
-        return predictor
+        self.get_logger().info(f"CompassNet loaded from {path} on {self.settings.stage.device} "
+                               f"(abstain below {stage.threshold:.2f})")
+        return stage
 
     def _on_objects(self, msg: ObjectCloudArray) -> None:
         self.counts["objects"] += 1
@@ -177,7 +169,7 @@ class CompassNetNode(Node):
 
     def _process(self, item: tuple[ObjectCloudArray, str]) -> None:
         objects, intent = item
-        if self.predictor is None:
+        if self.stage is None:
             return
         try:
             msg = self._infer(objects, intent)
@@ -195,54 +187,25 @@ class CompassNetNode(Node):
         self.counts["abstained"] += int(msg.target_instance < 0)
 
     def _infer(self, objects: ObjectCloudArray, intent: str) -> AffordanceCloud:
-        s = self.settings
+        inputs = [ObjectInput(o.instance_id, o.label, msg_to_cloud(o.cloud)["xyz"]) for o in objects.objects]
+        has_scene = objects.scene.width * objects.scene.height > 0
+        scene = msg_to_cloud(objects.scene)["xyz"] if has_scene else None
+        res = self.stage.run(inputs, intent, scene)
+        self.counts["dropped_points"] += res.dropped_points
+        for reason in res.ignored:
+            self.get_logger().warning(f"{reason}; ignored")
         header = objects.header
-        clouds, ids, labels = [], [], []
-        for obj in objects.objects:
-            xyz = msg_to_cloud(obj.cloud)["xyz"]
-            finite = np.isfinite(xyz).all(axis=1)
-            self.counts["dropped_points"] += int((~finite).sum())
-            xyz = xyz[finite]
-            if len(xyz) < s.min_object_points:
-                self.get_logger().warning(f"object {obj.instance_id} ({obj.label}) has {len(xyz)} finite points "
-                                          f"< min_object_points {s.min_object_points}; ignored")
-                continue
-            clouds.append(xyz)
-            ids.append(int(obj.instance_id))
-            labels.append(obj.label)
-        if not clouds:
+        if not res.instance_ids:
             self.get_logger().info(f"no usable object in the frame; abstaining for {intent!r}")
-            empty = np.zeros((0, 3), np.float32)
-            return affordance_message(header, intent, empty, np.zeros(0), np.zeros(0), [], [], [], -1, 0.0,
-                                      objects.scene)
-        points = np.concatenate(clouds)
-        instance = np.concatenate([np.full(len(c), i, np.int64) for c, i in zip(clouds, ids, strict=True)])
-        if s.gravity_alignment == "none":
-            model_points = points
-        elif s.gravity_alignment == "fixed":
-            model_points = (points.astype(np.float64) @ rotation_to_z(np.array(s.up_vector)).T).astype(np.float32)
         else:
-            scene = msg_to_cloud(objects.scene)["xyz"] if objects.scene.width * objects.scene.height else None
-            model_points, _ = gravity_align(points, scene, s.up_vector)
-        t0 = time.perf_counter()
-        pred = self.predictor.predict(model_points, instance, intent)
-        infer_ms = (time.perf_counter() - t0) * 1e3
-        threshold = s.abstain_threshold if s.abstain_threshold >= 0 else self.predictor.config.head.abstain_threshold
-        target = -1
-        if pred.max_affordance >= threshold and len(pred.instance_ids):
-            target = int(pred.instance_ids[int(np.argmax(pred.instance_scores))])
-        score_of = dict(zip(pred.instance_ids.tolist(), pred.instance_scores.tolist(), strict=True))
-        scores = [score_of.get(i, 0.0) for i in ids]
-        self.get_logger().info(
-            f"{intent!r}: target {target} "
-            f"({labels[ids.index(target)] if target in ids else 'abstain'}), max affordance "
-            f"{pred.max_affordance:.2f} (threshold {threshold:.2f}), {len(ids)} objects, {len(points)} points, "
-            f"{infer_ms:.0f} ms")
-        if self.cloud_pub.get_subscription_count():
-            self.cloud_pub.publish(cloud_to_msg(header, points, {"affordance": pred.affordance},
-                                                rgb=heat_colors(pred.affordance)))
-        return affordance_message(header, intent, points, pred.affordance, instance, ids, scores, labels, target,
-                                  pred.max_affordance, objects.scene)
+            self.get_logger().info(
+                f"{intent!r}: target {res.target_instance} ({res.target_label or 'abstain'}), max affordance "
+                f"{res.max_affordance:.2f} (threshold {res.threshold:.2f}), {len(res.instance_ids)} objects, "
+                f"{len(res.points)} points, {res.infer_ms:.0f} ms")
+        if self.cloud_pub.get_subscription_count() and len(res.points):
+            self.cloud_pub.publish(cloud_to_msg(header, res.points, {"affordance": res.affordance},
+                                                rgb=heat_colors(res.affordance)))
+        return affordance_message(header, intent, res, objects.scene)
 
     def _status(self) -> None:
         if self.error is not None:
