@@ -1,0 +1,14 @@
+# Parameters of the whole stack (compass-stack --params config/stack.yaml, launch/compass.launch.py,
+# compass-grasp-frame --params). Only what differs from each node's defaults (config/<node>.yaml) is here.
+perception_node:
+  ros__parameters:
+    segmenter: "geometric"
+    depth_source: "sensor"
+    geometric:
+      plane_distance: 0.006  # flat tools (pliers, knives, brushes) stand less than 1 cm above the table
+compassnet_node:
+  ros__parameters:
+    checkpoint: ""  # the shipped checkpoint
+grasp_node:
+  ros__parameters:
+    output_frame: ""  # poses in the camera frame
