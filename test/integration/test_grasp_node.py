@@ -117,13 +117,21 @@ def test_node_end_to_end(spawn, ros_client, scene):
     assert res.grasp.affordance > 0.9  # the handle
 
     # Abstention: NO_TARGET, no pose; then a cloud without an instance field: ERROR, node alive.
-    pub.publish(affordance_msg(scene, 101, "play music", np.zeros(len(scene.points)), -1))
-    pub.publish(affordance_msg(scene, 102, "broken", affordance, 0, fields=False))
-    ros_client.wait_for(lambda: len(results) >= 3, timeout=60, what="NO_TARGET and ERROR results")
+    # The node plans only the latest cloud (older ones are dropped): send one at a time.
+    empty = AffordanceCloud(header=header(103), intent="nothing there", target_instance=0)
+    empty.cloud = cloud_to_msg(empty.header, np.zeros((0, 3), np.float32))
+    for k, msg in enumerate([
+        affordance_msg(scene, 101, "play music", np.zeros(len(scene.points)), -1),
+        affordance_msg(scene, 102, "broken", affordance, 0, fields=False),
+        empty,
+    ]):
+        pub.publish(msg)
+        ros_client.wait_for(lambda k=k: len(results) >= k + 2, timeout=60, what=f"result {k + 2}")
     by_stamp = {r.header.stamp.sec: r for r in results}
     assert by_stamp[101].status == GraspResult.NO_TARGET and "abstained" in by_stamp[101].reason
     assert not by_stamp[101].has_grasp and by_stamp[101].target_instance == -1
     assert by_stamp[102].status == GraspResult.ERROR and "no 'instance' field" in by_stamp[102].reason
+    assert by_stamp[103].status == GraspResult.NO_TARGET and "empty" in by_stamp[103].reason
     assert len(poses) == 1 and node.alive()
 
     # Service: the latest result for a known intent at once; an unknown intent times out with ERROR.
@@ -140,7 +148,7 @@ def test_node_end_to_end(spawn, ros_client, scene):
     missing = call("cut paper", 0.3)
     assert missing.status == GraspResult.ERROR and "no cloud for intent 'cut paper'" in missing.reason
     ros_client.wait_for(
-        lambda: "dropped 0; results: ok 1, no_target 1, no_grasp 0, error 1" in node.log_text(),
+        lambda: "dropped 0; results: ok 1, no_target 2, no_grasp 0, error 1" in node.log_text(),
         timeout=30,
         what="status line with the counts",
     )

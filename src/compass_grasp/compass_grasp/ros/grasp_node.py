@@ -435,6 +435,9 @@ class GraspNode(Node):
             if self.error is not None or self.settings is None or self.backend is None:
                 raise RuntimeError(f"grasp planning is not running: {self.error}")
             cloud = msg_to_cloud(msg.cloud)
+            if len(cloud["xyz"]) == 0:  # an empty cloud carries no fields: it is "nothing seen", not an error
+                cloud.setdefault("affordance", np.zeros(0, np.float32))
+                cloud.setdefault("instance", np.zeros(0, np.int32))
             for field in ("affordance", "instance"):
                 if field not in cloud:
                     raise ValueError(f"AffordanceCloud.cloud has no '{field}' field (fields: {sorted(cloud)})")
