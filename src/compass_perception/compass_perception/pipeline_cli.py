@@ -13,12 +13,13 @@ import numpy as np
 from compass_grasp.grasp_set import rotation_to_quaternion
 
 from compass_perception.camera import Intrinsics
+from compass_perception.paths import config_file
 from compass_perception.perceive_cli import read_color, read_depth, summary
 from compass_perception.perception import SEGMENTERS
 from compass_perception.pipeline import Pipeline, PipelineConfig, PipelineResult
 from compass_perception.visualize import draw_result
 
-DEFAULT_PARAMS = Path(__file__).resolve().parents[3] / "config" / "stack.yaml"
+DEFAULT_PARAMS = config_file("stack.yaml")
 
 
 def build_parser() -> argparse.ArgumentParser:
