@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 
@@ -120,11 +121,13 @@ def test_node_end_to_end(spawn, ros_client, scene):
     # The node plans only the latest cloud (older ones are dropped): send one at a time.
     empty = AffordanceCloud(header=header(103), intent="nothing there", target_instance=0)
     empty.cloud = cloud_to_msg(empty.header, np.zeros((0, 3), np.float32))
-    for k, msg in enumerate([
-        affordance_msg(scene, 101, "play music", np.zeros(len(scene.points)), -1),
-        affordance_msg(scene, 102, "broken", affordance, 0, fields=False),
-        empty,
-    ]):
+    for k, msg in enumerate(
+        [
+            affordance_msg(scene, 101, "play music", np.zeros(len(scene.points)), -1),
+            affordance_msg(scene, 102, "broken", affordance, 0, fields=False),
+            empty,
+        ]
+    ):
         pub.publish(msg)
         ros_client.wait_for(lambda k=k: len(results) >= k + 2, timeout=60, what=f"result {k + 2}")
     by_stamp = {r.header.stamp.sec: r for r in results}
@@ -152,3 +155,19 @@ def test_node_end_to_end(spawn, ros_client, scene):
         timeout=30,
         what="status line with the counts",
     )
+
+    # A burst faster than planning: the node keeps only the latest cloud and counts the others as dropped.
+    n_before = len(results)
+    for sec in range(200, 206):
+        pub.publish(affordance_msg(scene, sec, "pick up the mug by its handle", affordance, 0))
+    ros_client.wait_for(
+        lambda: any(r.header.stamp.sec == 205 for r in results[n_before:]), timeout=60, what="the burst's last cloud"
+    )
+
+    def dropped() -> int:
+        counts = re.findall(r"clouds: received \d+, processed \d+, dropped (\d+)", node.log_text())
+        return int(counts[-1]) if counts else 0
+
+    planned = len(results) - n_before
+    ros_client.wait_for(lambda: dropped() == 6 - planned, timeout=30, what=f"status line: dropped {6 - planned}")
+    assert planned < 6

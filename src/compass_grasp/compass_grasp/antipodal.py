@@ -122,8 +122,11 @@ class SamplerStats:
     rejected: dict[str, int] = field(default_factory=dict)
 
 
-def estimate_normals(points: np.ndarray, config: AntipodalConfig) -> np.ndarray:
-    """Unit normals (M, 3) of a cloud (M, 3) with open3d, oriented as `config.normal_orientation` says."""
+def estimate_normals(points: np.ndarray, config: AntipodalConfig, tree: cKDTree | None = None) -> np.ndarray:
+    """Unit normals (M, 3) of a cloud (M, 3) with open3d, oriented as `config.normal_orientation` says.
+
+    `tree` (a KD-tree over `points`) is reused for the local orientation test when given.
+    """
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, dtype=np.float64)))
     pcd.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=config.normal_radius, max_nn=config.normal_max_nn))
     normals = np.asarray(pcd.normals)
@@ -132,7 +135,7 @@ def estimate_normals(points: np.ndarray, config: AntipodalConfig) -> np.ndarray:
     else:
         side = np.einsum("ij,ij->i", normals, points - points.mean(axis=0))
         k = min(config.orient_k, points.shape[0])
-        _, idx = cKDTree(points).query(points, k=k)
+        _, idx = (tree if tree is not None else cKDTree(points)).query(points, k=k)
         local = np.einsum("ij,ij->i", normals, points - points[idx].mean(axis=1))
         side = np.where(np.abs(local) > config.orient_tau, local, side)
     flip = side < 0
@@ -258,7 +261,7 @@ class AntipodalSampler:
         if points.shape[0] < 2:
             return GraspSet.empty(), stats
         rng = np.random.default_rng(cfg.seed)
-        normals = estimate_normals(points, cfg)
+        normals = estimate_normals(points, cfg, scene.target_tree if len(scene.target_points) == len(points) else None)
         i, j, quality = self._pairs(points, normals, target_affordance, scene, rng)
         stats.anchors = min(
             points.shape[0],
