@@ -48,11 +48,25 @@ def backproject_image(depth_m: np.ndarray, intrinsics: Intrinsics, stride: int =
 
 
 def mask_to_cloud(
-    mask: np.ndarray, depth_m: np.ndarray, rgb: np.ndarray, intrinsics: Intrinsics
-) -> tuple[np.ndarray, np.ndarray]:
-    """Points (N, 3) float32 and colours (N, 3) uint8 of the mask (H, W) pixels with valid depth."""
+    mask: np.ndarray,
+    depth_m: np.ndarray,
+    rgb: np.ndarray,
+    intrinsics: Intrinsics,
+    max_points: int | None = None,
+    rng: np.random.Generator | None = None,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Points (N, 3) float32, colours (N, 3) uint8 of the mask (H, W) pixels with valid depth, and their count.
+
+    With max_points, at most that many of those pixels (a uniform random subset drawn with rng, kept in
+    image order) are back-projected; the returned count is still that of all valid mask pixels.
+    """
     v, u = np.nonzero(mask & valid_depth(depth_m))
-    return backproject_pixels(depth_m, intrinsics, v, u), rgb[v, u]
+    n_valid = v.size
+    if max_points is not None and n_valid > max_points:
+        rng = rng if rng is not None else np.random.default_rng(0)
+        pick = np.sort(rng.choice(n_valid, max_points, replace=False))
+        v, u = v[pick], u[pick]
+    return backproject_pixels(depth_m, intrinsics, v, u), rgb[v, u], n_valid
 
 
 @dataclass(frozen=True)

@@ -196,11 +196,8 @@ class Perceiver:
         lap("segmentation")
         objects: list[DetectedObject] = []
         for seg in masks:
-            points, colors = mask_to_cloud(seg.mask, depth, rgb, intrinsics)
-            n_pixels = points.shape[0]
-            if n_pixels > cfg.max_object_candidates:
-                pick = np.sort(rng.choice(n_pixels, cfg.max_object_candidates, replace=False))
-                points, colors = points[pick], colors[pick]
+            points, colors, n_pixels = mask_to_cloud(seg.mask, depth, rgb, intrinsics,
+                                                     cfg.max_object_candidates, rng)
             keep = cfg.outliers.inliers(points)
             points, colors = points[keep], colors[keep]
             lap("backprojection")

@@ -63,7 +63,8 @@ def test_mask_to_cloud_drops_invalid_depth_and_keeps_colours():
     rgb = np.arange(4 * 5 * 3, dtype=np.uint8).reshape(4, 5, 3)
     mask = np.zeros((4, 5), bool)
     mask[:3, :3] = True
-    points, colors = mask_to_cloud(mask, depth, rgb, Intrinsics(1.0, 1.0, 2.0, 1.5, 5, 4))
+    points, colors, n_valid = mask_to_cloud(mask, depth, rgb, Intrinsics(1.0, 1.0, 2.0, 1.5, 5, 4))
+    assert n_valid == 6
     assert points.shape == (6, 3) and colors.shape == (6, 3) and points.dtype == np.float32
     assert np.all(points[:, 2] == 2.0)
     np.testing.assert_array_equal(colors[0], rgb[0, 1])  # (0, 0) was NaN: first point is (u=1, v=0)
@@ -132,3 +133,15 @@ def test_look_at_gives_an_optical_frame():
     t = look_at(np.array([0.0, -1.0, 0.0]), np.array([0.0, 0.0, 0.0]))
     np.testing.assert_allclose(t[:3, :3] @ [0, 1, 0], [0, 0, 1], atol=1e-12)
     np.testing.assert_allclose(t[:3, :3] @ [0, 0, 1], [0, -1, 0], atol=1e-12)
+
+
+def test_mask_to_cloud_subset_is_reproducible_and_counts_all_pixels():
+    """max_points caps the back-projected pixels (seeded subset) but n_valid counts every valid one."""
+    depth = np.full((50, 60), 1.0, np.float32)
+    rgb = np.zeros((50, 60, 3), np.uint8)
+    mask = np.ones((50, 60), bool)
+    intr = Intrinsics(50.0, 50.0, 30.0, 25.0, 60, 50)
+    a, _, n = mask_to_cloud(mask, depth, rgb, intr, 100, np.random.default_rng(5))
+    b, _, _ = mask_to_cloud(mask, depth, rgb, intr, 100, np.random.default_rng(5))
+    assert a.shape == (100, 3) and n == 3000
+    np.testing.assert_array_equal(a, b)

@@ -67,7 +67,7 @@ def test_perceiver_end_to_end_on_the_rendered_scene(frame):
         assert obj.points.shape == (512, 3) and obj.points.dtype == np.float32
         assert obj.colors.shape == (512, 3) and obj.colors.dtype == np.uint8
         gt_k = np.bincount(frame.instance[obj.mask].clip(0)).argmax()
-        truth, _ = mask_to_cloud(frame.instance == gt_k, frame.depth, frame.rgb, frame.intrinsics)
+        truth, _, _ = mask_to_cloud(frame.instance == gt_k, frame.depth, frame.rgb, frame.intrinsics)
         dist, _ = cKDTree(truth).query(obj.points)
         assert np.quantile(dist, 0.99) < 1e-3
         u0, v0, u1, v1 = obj.bbox
@@ -87,7 +87,7 @@ def test_centroids_agree_with_ground_truth(frame):
     result = Perceiver().process(frame.rgb, frame.depth, frame.intrinsics)
     truths = []
     for k in range(1, frame.n_objects + 1):
-        pts, _ = mask_to_cloud(frame.instance == k, frame.depth, frame.rgb, frame.intrinsics)
+        pts, _, _ = mask_to_cloud(frame.instance == k, frame.depth, frame.rgb, frame.intrinsics)
         truths.append(pts.mean(axis=0))
     for obj in result.objects:
         assert min(np.linalg.norm(obj.centroid - t) for t in truths) < 1e-2
