@@ -68,8 +68,11 @@ def draw_result(rgb: np.ndarray, intrinsics, points: np.ndarray, affordance: np.
         draw_gripper(out, intrinsics, np.asarray(grasp["translation"]), np.asarray(grasp["rotation"]), *boxes,
                      colour=(20, 20, 20), thickness=4)
         draw_gripper(out, intrinsics, np.asarray(grasp["translation"]), np.asarray(grasp["rotation"]), *boxes)
+    import textwrap
+
     scale = rgb.shape[1] / 640
-    for k, line in enumerate(title.split("\n")):
+    lines = [w for part in title.split("\n") for w in textwrap.wrap(part, 62) or [""]]
+    for k, line in enumerate(lines):
         y = int((22 + 22 * k) * scale)
         cv2.putText(out, line, (8, y), cv2.FONT_HERSHEY_SIMPLEX, 0.55 * scale, (0, 0, 0), 3, cv2.LINE_AA)
         cv2.putText(out, line, (8, y), cv2.FONT_HERSHEY_SIMPLEX, 0.55 * scale, (255, 255, 255), 1, cv2.LINE_AA)
