@@ -36,11 +36,11 @@ grasp_node:
       palm_height: 0.06  # palm extent along gripper z (m)
     antipodal:
       num_candidates: 500  # grasp poses sampled and checked per cloud
-      approaches_per_pair: 4  # approach directions per contact pair
-      depths: [0.005, 0.015, 0.025]  # finger depths tried per approach (m)
+      approaches_per_pair: 8  # approach directions per contact pair
+      depths: [0.01, 0.02]  # finger depths tried per approach (m)
       min_depth: 0.003  # smallest depth when the table limits it (m)
       friction_coef: 0.5  # friction coefficient (cone half-angle atan(mu))
-      anchor_oversampling: 3.0  # anchors drawn per needed pair
+      anchor_oversampling: 8.0  # anchors drawn per needed pair
       affordance_bias: 0.8  # share of anchors drawn by affordance
       seed: 0  # random seed (same cloud + seed = same grasps)
       normal_radius: 0.02  # normal estimation radius (m)

@@ -32,6 +32,7 @@ from compass_grasp.grasp_set import GraspSet
 from compass_grasp.gripper import GripperConfig
 
 NORMAL_ORIENTATIONS = ("centroid", "camera")
+MIN_NORMAL_NEIGHBOURS = 5
 
 
 @dataclass(frozen=True)
@@ -44,7 +45,8 @@ class AntipodalConfig:
         depths: finger depths past the grasp centre tried for every approach (metres).
         min_depth: near the support plane a depth is reduced to what the plane allows, but not below this.
         friction_coef: Coulomb friction coefficient mu; the friction cone half-angle is atan(mu).
-        anchor_oversampling: anchors drawn per needed pair (many anchors have no antipodal partner).
+        anchor_oversampling: at most this many anchors per needed pair; anchors are tried in rounds of
+            2 per needed pair until enough pairs are found (many anchors have no antipodal partner).
         affordance_bias: share of anchors drawn in proportion to affordance (0 = uniform).
         seed: random seed; the same inputs and seed give the same grasps.
     Normals:
@@ -58,11 +60,11 @@ class AntipodalConfig:
     """
 
     num_candidates: int = 500
-    approaches_per_pair: int = 4
-    depths: tuple[float, ...] = (0.005, 0.015, 0.025)
+    approaches_per_pair: int = 8
+    depths: tuple[float, ...] = (0.01, 0.02)
     min_depth: float = 0.003
     friction_coef: float = 0.5
-    anchor_oversampling: float = 3.0
+    anchor_oversampling: float = 8.0
     affordance_bias: float = 0.8
     seed: int = 0
     normal_radius: float = 0.02
@@ -125,21 +127,26 @@ class SamplerStats:
 def estimate_normals(points: np.ndarray, config: AntipodalConfig, tree: cKDTree | None = None) -> np.ndarray:
     """Unit normals (M, 3) of a cloud (M, 3) with open3d, oriented as `config.normal_orientation` says.
 
-    `tree` (a KD-tree over `points`) is reused for the local orientation test when given.
+    A point with fewer than MIN_NORMAL_NEIGHBOURS points (itself included) within normal_radius gets NaN:
+    open3d falls back to an arbitrary axis there, which made false antipodal pairs on sparse clouds; a
+    NaN normal fails every friction-cone test, so the point takes part in no pair. `tree` (a KD-tree
+    over `points`) is reused when given.
     """
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, dtype=np.float64)))
     pcd.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=config.normal_radius, max_nn=config.normal_max_nn))
-    normals = np.asarray(pcd.normals)
+    normals = np.asarray(pcd.normals).copy()
+    k = min(max(config.orient_k, MIN_NORMAL_NEIGHBOURS), points.shape[0])
+    dist, idx = (tree if tree is not None else cKDTree(points)).query(points, k=k)
+    dist, idx = dist.reshape(len(points), -1), idx.reshape(len(points), -1)
     if config.normal_orientation == "camera":
         side = np.einsum("ij,ij->i", normals, np.asarray(config.camera_position, dtype=np.float64) - points)
     else:
         side = np.einsum("ij,ij->i", normals, points - points.mean(axis=0))
-        k = min(config.orient_k, points.shape[0])
-        _, idx = (tree if tree is not None else cKDTree(points)).query(points, k=k)
-        local = np.einsum("ij,ij->i", normals, points - points[idx].mean(axis=1))
+        local = np.einsum("ij,ij->i", normals, points - points[idx[:, : config.orient_k]].mean(axis=1))
         side = np.where(np.abs(local) > config.orient_tau, local, side)
-    flip = side < 0
-    normals[flip] *= -1
+    normals[side < 0] *= -1
+    sparse = np.count_nonzero(dist <= config.normal_radius, axis=1) < MIN_NORMAL_NEIGHBOURS
+    normals[sparse] = np.nan
     return normals
 
 
@@ -164,8 +171,8 @@ class AntipodalSampler:
         affordance: np.ndarray | None,
         scene: SceneModel,
         rng: np.random.Generator,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Antipodal contact pairs: indices i (P,), j (P,) and antipodality in [0, 1] (P,).
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """Antipodal contact pairs: indices i (P,), j (P,), antipodality in [0, 1] (P,), anchors tried.
 
         Pairs whose finger would have to sit below the support plane (the outer side of a contact lies
         under it, e.g. closing vertically on an object resting on the table) are dropped here, because no
@@ -176,9 +183,14 @@ class AntipodalSampler:
         per_pair = cfg.approaches_per_pair * len(cfg.depths)
         n_pairs = max(1, math.ceil(cfg.num_candidates / per_pair))
         n_anchor = min(m, math.ceil(n_pairs * cfg.anchor_oversampling))
+        chunk = max(32, 2 * n_pairs)
         weights = np.full(m, 1.0 / m)
         if affordance is not None and cfg.affordance_bias > 0 and float(affordance.sum()) > 0:
             weights = (1 - cfg.affordance_bias) * weights + cfg.affordance_bias * affordance / affordance.sum()
+        weights[np.isnan(normals[:, 0])] = 0.0  # no normal, no pair
+        n_anchor = min(n_anchor, int(np.count_nonzero(weights)))
+        if n_anchor == 0:
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0), 0
         anchors = rng.choice(m, size=n_anchor, replace=False, p=weights / weights.sum())
         cos_cone = math.cos(math.atan(cfg.friction_coef))
         pi, pj, quality = [], [], []
@@ -187,8 +199,12 @@ class AntipodalSampler:
         if scene.support_plane is not None:
             height = scene.height(points)
             reach = grip.width_margin / 2 + grip.finger_thickness  # the finger beyond a contact reaches this far
-        for start in range(0, n_anchor, 256):  # chunks bound the (A, M) matrices to a few MB
-            a = anchors[start : start + 256]
+        found, tried = 0, 0
+        for start in range(0, n_anchor, chunk):  # rounds also bound the (A, M) matrices to a few MB
+            if found >= n_pairs:
+                break
+            a = anchors[start : start + chunk]
+            tried += a.size
             # All (A, M) terms from matrix products, no (A, M, 3) arrays: d = p_j - p_i,
             # |d|^2 = |p_j|^2 + |p_i|^2 - 2 p_i.p_j, d.n_i = p_j.n_i - p_i.n_i, d.n_j = p_j.n_j - p_i.n_j.
             dist = np.sqrt(np.maximum(sq[None, :] + sq[a, None] - 2 * points[a] @ points.T, 0.0))
@@ -210,12 +226,13 @@ class AntipodalSampler:
             best = np.argmax(keys, axis=1)
             has = ok[np.arange(a.size), best]
             rows = np.flatnonzero(has)
+            found += rows.size
             pi.append(a[rows])
             pj.append(best[rows])
             worst_cos = np.minimum(cos_i[rows, best[rows]], cos_j[rows, best[rows]])
             quality.append(np.clip((worst_cos - cos_cone) / (1 - cos_cone), 0.0, 1.0))
         i, j, q = np.concatenate(pi), np.concatenate(pj), np.concatenate(quality)
-        return i[:n_pairs], j[:n_pairs], q[:n_pairs]
+        return i[:n_pairs], j[:n_pairs], q[:n_pairs], tried
 
     def _approaches(self, closing: np.ndarray, plane: np.ndarray | None, rng: np.random.Generator) -> np.ndarray:
         """Approach directions (P, A, 3) perpendicular to the closing axes (P, 3)."""
@@ -262,14 +279,7 @@ class AntipodalSampler:
             return GraspSet.empty(), stats
         rng = np.random.default_rng(cfg.seed)
         normals = estimate_normals(points, cfg, scene.target_tree if len(scene.target_points) == len(points) else None)
-        i, j, quality = self._pairs(points, normals, target_affordance, scene, rng)
-        stats.anchors = min(
-            points.shape[0],
-            math.ceil(
-                max(1, math.ceil(cfg.num_candidates / (cfg.approaches_per_pair * len(cfg.depths))))
-                * cfg.anchor_oversampling
-            ),
-        )
+        i, j, quality, stats.anchors = self._pairs(points, normals, target_affordance, scene, rng)
         stats.antipodal_pairs = int(i.size)
         if i.size == 0:
             return GraspSet.empty(), stats
