@@ -21,6 +21,7 @@ setup(
     entry_points={
         "console_scripts": [
             "grasp_node = compass_grasp.ros.grasp_node:main",
+            "compass-grasp-plan = compass_grasp.cli:main",
         ],
     },
 )
