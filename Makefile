@@ -1,5 +1,7 @@
 # Compass: every target keeps DDS traffic on loopback.
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+# Whole images over a 10 MB shared-memory segment, UDP on 127.0.0.1 only.
+export FASTRTPS_DEFAULT_PROFILES_FILE ?= $(CURDIR)/config/fastdds_localhost.xml
 export ROS_DOMAIN_ID ?= 42
 export ROS_LOG_DIR ?= $(CURDIR)/build/ros_log
 export HF_HUB_OFFLINE := 1

@@ -7,12 +7,14 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from ros_harness import NodeProcess, RosClient, isolated_ros_env, next_domain_id
+from ros_harness import DDS_PROFILE, NodeProcess, RosClient, isolated_ros_env, next_domain_id
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 # Loopback-only discovery for anything this test process itself starts, before rclpy is ever imported.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+if not os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE"):
+    os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(DDS_PROFILE)
 
 
 @pytest.fixture

@@ -18,6 +18,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+DDS_PROFILE = REPO / "config" / "fastdds_localhost.xml"
 _domain_counter = itertools.count()
 
 
@@ -40,8 +41,9 @@ def isolated_ros_env(domain_id: int, log_dir: Path, base: dict[str, str] | None 
         TRANSFORMERS_OFFLINE="1",
     )
     env.pop("ROS_LOCALHOST_ONLY", None)
+    # The project's Fast DDS profile: big shared-memory segment (whole images in one piece), UDP on loopback.
     if not env.get("FASTRTPS_DEFAULT_PROFILES_FILE"):
-        env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)  # an empty value breaks Fast DDS: unset it
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(DDS_PROFILE)
     return env
 
 

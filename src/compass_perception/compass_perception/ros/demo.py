@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from compass_perception.paths import config_file
+
 BIN = Path(sys.executable).parent
 
 
@@ -34,6 +36,8 @@ def _env() -> dict[str, str]:
     env.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="compass_demo_log_"))
     env.setdefault("OMP_NUM_THREADS", "2")
     env["HF_HUB_OFFLINE"] = "1"
+    if not env.get("FASTRTPS_DEFAULT_PROFILES_FILE"):  # whole images over shared memory, UDP on loopback only
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(config_file("fastdds_localhost.xml"))
     return env
 
 
@@ -159,7 +163,6 @@ def run_demo(out: Path, seed: int, timeout: float, checkpoint: str | None) -> di
     from compass_msgs.msg import GraspResult
     from compass_perception import topics
     from compass_perception.camera import Intrinsics
-    from compass_perception.paths import config_file
 
     out.mkdir(parents=True, exist_ok=True)
     bag = out / f"scene_seed{seed}"

@@ -1,0 +1,193 @@
+"""End-to-end latency of compass-stack on a replayed 30-frame recording, at 5 Hz and 30 Hz, per stage.
+
+    .venv/bin/python benchmarks/bench_stack_latency.py [--checkpoint DIR] [--soak 300] [--json]
+
+The stack runs in its own process (geometric segmenter, sensor depth, CPU). A rendered recording of one
+intent is played with compass-bag at 5 Hz and at 30 Hz (the same bag at rate 6). This process receives
+the image and every stage's output keyed by the image stamp, so each stage's share is measured on the
+same clock: perception (image -> /compass/objects), CompassNet (objects -> /compass/affordance), grasp
+(affordance -> /compass/grasp_result). Frames without a result were dropped by the stack (it keeps to
+the latest frame). With --soak S, the bag is looped for S seconds and the stack's resident memory is
+sampled every second (flat memory = no queue growth or leak).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+from compass_perception.paths import config_file
+
+BIN = Path(sys.executable).parent
+STAGES = ("perception", "compassnet", "grasp", "end_to_end")
+
+
+def _stamp(msg) -> int:
+    return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+
+
+class Probe:
+    """Receipt times (monotonic) per image stamp for the image and each stage's output."""
+
+    def __init__(self, domain_id: int):
+        import rclpy
+        from compass_perception.ros.qos import RESULTS, SENSOR
+        from rclpy.executors import SingleThreadedExecutor
+        from sensor_msgs.msg import Image
+
+        from compass_msgs.msg import AffordanceCloud, GraspResult, ObjectCloudArray
+        from compass_perception import topics
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node("compass_latency_probe", context=self.context)
+        self.seen: dict[str, dict[int, float]] = {k: {} for k in ("image", "objects", "affordance", "result")}
+        for key, msg_type, topic, qos in (("image", Image, topics.COLOR_IMAGE, SENSOR),
+                                          ("objects", ObjectCloudArray, topics.OBJECTS, RESULTS),
+                                          ("affordance", AffordanceCloud, topics.AFFORDANCE, RESULTS),
+                                          ("result", GraspResult, topics.GRASP_RESULT, RESULTS)):
+            self.node.create_subscription(msg_type, topic, self._recorder(key), qos)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _recorder(self, key: str):
+        return lambda msg: self.seen[key].setdefault(_stamp(msg), time.monotonic())
+
+    def _spin(self) -> None:
+        while self.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:  # noqa: BLE001 - shutting down
+                return
+
+    def reset(self) -> None:
+        """Forget what was received."""
+        for d in self.seen.values():
+            d.clear()
+
+    def stage_ms(self) -> dict[str, list[float]]:
+        """Per-stage latencies (ms) of every frame that made it through the whole stack."""
+        s = self.seen
+        out = {k: [] for k in STAGES}
+        for stamp, t_img in s["image"].items():
+            if stamp in s["result"] and stamp in s["objects"] and stamp in s["affordance"]:
+                out["perception"].append((s["objects"][stamp] - t_img) * 1e3)
+                out["compassnet"].append((s["affordance"][stamp] - s["objects"][stamp]) * 1e3)
+                out["grasp"].append((s["result"][stamp] - s["affordance"][stamp]) * 1e3)
+                out["end_to_end"].append((s["result"][stamp] - t_img) * 1e3)
+        return out
+
+    def close(self) -> None:
+        """Shut down."""
+        import rclpy
+
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def _rss_mb(pid: int) -> float:
+    import psutil
+
+    proc = psutil.Process(pid)
+    return sum(p.memory_info().rss for p in [proc, *proc.children(recursive=True)]) / 2**20
+
+
+def run(checkpoint: str | None, soak: float) -> dict:
+    """Render, start the stack, replay at both rates (and soak), return the figures."""
+    work = Path(tempfile.mkdtemp(prefix="compass_latency_"))
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(60 + os.getpid() % 30),
+               ROS_LOG_DIR=str(work / "log"), HF_HUB_OFFLINE="1")
+    if not env.get("FASTRTPS_DEFAULT_PROFILES_FILE"):
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(config_file("fastdds_localhost.xml"))
+    bag = work / "scene"
+    subprocess.run([str(BIN / "compass-render-scene"), "--out", str(bag), "--seed", "0", "--frames-per-intent", "30",
+                    "--intent", "Where is the part that would let me hold some soup?"], check=True, env=env,
+                   stdout=subprocess.DEVNULL)
+    cmd = [str(BIN / "compass-stack")]
+    if checkpoint:
+        import yaml
+        doc = yaml.safe_load(config_file("stack.yaml").read_text())
+        doc["compassnet_node"]["ros__parameters"]["checkpoint"] = checkpoint
+        (work / "stack.yaml").write_text(yaml.safe_dump(doc))
+        cmd += ["--params", str(work / "stack.yaml")]
+    log = open(work / "stack.log", "w")  # noqa: SIM115 - closed below
+    stack = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
+    probe = Probe(int(env["ROS_DOMAIN_ID"]))
+    figures: dict = {"frames": 30, "rates": {}}
+    try:
+        deadline = time.monotonic() + 180
+        while "compass stack running" not in (work / "stack.log").read_text():
+            if time.monotonic() > deadline or stack.poll() is not None:
+                raise RuntimeError(f"the stack did not start; see {work / 'stack.log'}")
+            time.sleep(0.1)
+        for hz, rate in ((5, 1.0), (30, 6.0)):
+            probe.reset()
+            subprocess.run([str(BIN / "compass-bag"), "play", str(bag), "--rate", str(rate)], check=True, env=env,
+                           stdout=subprocess.DEVNULL)
+            time.sleep(3.0)  # let the last frame in flight finish (not a discovery wait)
+            stages = probe.stage_ms()
+            received = len(probe.seen["image"])
+            figures["rates"][f"{hz}Hz"] = {
+                "images_received": received, "results": len(stages["end_to_end"]),
+                "dropped": received - len(stages["end_to_end"]),
+                **{f"{k}_p50_ms": round(float(np.percentile(v, 50)), 1) for k, v in stages.items() if v},
+                **{f"{k}_p95_ms": round(float(np.percentile(v, 95)), 1) for k, v in stages.items() if v},
+            }
+        if soak > 0:
+            player = subprocess.Popen([str(BIN / "compass-bag"), "play", str(bag), "--rate", "6", "--loop"], env=env,
+                                      stdout=subprocess.DEVNULL)
+            samples, t0 = [], time.monotonic()
+            while time.monotonic() - t0 < soak:
+                samples.append((time.monotonic() - t0, _rss_mb(stack.pid)))
+                time.sleep(1.0)
+            player.terminate()
+            player.wait(10)
+            t, m = np.array(samples).T
+            first, last = m[: max(1, len(m) // 10)].mean(), m[-max(1, len(m) // 10):].mean()
+            slope = float(np.polyfit(t[len(t) // 5:], m[len(m) // 5:], 1)[0]) * 60 if len(t) > 10 else 0.0
+            figures["soak"] = {"seconds": soak, "rss_first_mb": round(float(first), 1),
+                               "rss_last_mb": round(float(last), 1), "rss_max_mb": round(float(m.max()), 1),
+                               "slope_mb_per_min_after_warmup": round(slope, 2)}
+    finally:
+        probe.close()
+        stack.terminate()
+        stack.wait(20)
+        log.close()
+    return figures
+
+
+def main() -> int:
+    """Print the figures (a table, or JSON)."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--checkpoint", help="CompassNet checkpoint (default: the shipped one)")
+    p.add_argument("--soak", type=float, default=0.0, help="seconds of looped 30 Hz replay for the memory check")
+    p.add_argument("--json", action="store_true")
+    args = p.parse_args()
+    figures = run(args.checkpoint, args.soak)
+    if args.json:
+        print(json.dumps(figures, indent=2))
+        return 0
+    for rate, f in figures["rates"].items():
+        print(f"{rate}: {f['images_received']} frames, {f['results']} results, {f['dropped']} dropped")
+        for stage in STAGES:
+            if f"{stage}_p50_ms" in f:
+                print(f"   {stage:<11} p50 {f[f'{stage}_p50_ms']:7.1f} ms   p95 {f[f'{stage}_p95_ms']:7.1f} ms")
+    if "soak" in figures:
+        s = figures["soak"]
+        print(f"soak {s['seconds']:.0f} s at 30 Hz: RSS {s['rss_first_mb']} -> {s['rss_last_mb']} MB "
+              f"(max {s['rss_max_mb']}), slope after warm-up {s['slope_mb_per_min_after_warmup']} MB/min")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
