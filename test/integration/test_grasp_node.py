@@ -150,8 +150,19 @@ def test_node_end_to_end(spawn, ros_client, scene):
     assert got.status == GraspResult.OK and got.grasp.pose == res.grasp.pose
     missing = call("cut paper", 0.3)
     assert missing.status == GraspResult.ERROR and "no cloud for intent 'cut paper'" in missing.reason
+    # A request waits for a result newer than itself: it gets the cloud published while it waits.
+    future = client.call_async(GetGrasp.Request(intent="pick up the mug by its handle", timeout_s=30.0))
     ros_client.wait_for(
-        lambda: "dropped 0; results: ok 1, no_target 2, no_grasp 0, error 1" in node.log_text(),
+        lambda: node.log_text().count("GetGrasp 'pick up the mug by its handle': waiting") == 2,
+        timeout=30,
+        what="the node waiting in GetGrasp",
+    )
+    pub.publish(affordance_msg(scene, 150, "pick up the mug by its handle", affordance, 0))
+    ros_client.wait_for(future.done, timeout=25, what="GetGrasp answered with the new cloud")
+    assert future.result().result.header.stamp.sec == 150
+    ros_client.wait_for(lambda: len(results) >= 5, timeout=30, what="the stamp-150 result")
+    ros_client.wait_for(
+        lambda: "dropped 0; results: ok 2, no_target 2, no_grasp 0, error 1" in node.log_text(),
         timeout=30,
         what="status line with the counts",
     )

@@ -7,9 +7,10 @@ Publications (reliable, depth 10), all with the input's stamp and its frame (or 
 (compass_msgs/GraspResult: OK / NO_TARGET / NO_GRASP / ERROR with a reason), /grasp_pose
 (geometry_msgs/PoseStamped, only when a grasp exists), /compass/grasp_markers
 (visualization_msgs/MarkerArray: fingers and palm of the top `top_k_markers` grasps).
-Service: /compass/get_grasp (compass_msgs/srv/GetGrasp): answers at once with the latest result computed
-for the requested intent; when there is none yet it waits up to timeout_s (<= 0: `service_timeout_s`)
-for one, else answers ERROR with the reason.
+Service: /compass/get_grasp (compass_msgs/srv/GetGrasp): waits up to timeout_s (<= 0: `service_timeout_s`)
+for a result for the requested intent computed after the request arrived and answers with it; after the
+timeout it answers with the latest older result for that intent (its stamp tells its age), or ERROR with
+the reason when there is none.
 
 Output frame: poses are in the cloud's frame unless `output_frame` names another frame; then
 `output_from_input` = [x, y, z, qx, qy, qz, qw] is the static transform of the input frame in it
@@ -360,7 +361,8 @@ class GraspNode(Node):
             GetGrasp, topics.GET_GRASP_SERVICE, self._on_get_grasp, callback_group=ReentrantCallbackGroup()
         )
         self.create_timer(settings.status_period, self._status, callback_group=MutuallyExclusiveCallbackGroup())
-        self._results: dict[str, GraspResult] = {}  # latest result per intent
+        self._results: dict[str, tuple[int, GraspResult]] = {}  # latest (sequence number, result) per intent
+        self._sequence = 0
         self._results_cond = threading.Condition()
         self._latest: AffordanceCloud | None = None
         self._cond = threading.Condition()
@@ -478,7 +480,8 @@ class GraspNode(Node):
         self.result_pub.publish(result)
         self.counts["processed"] += 1
         with self._results_cond:
-            self._results[intent.strip()] = result
+            self._sequence += 1
+            self._results[intent.strip()] = (self._sequence, result)
             self._results_cond.notify_all()
 
     # ----------------------------------------------------------------------- service
@@ -492,10 +495,16 @@ class GraspNode(Node):
             return response
         default = self.settings.service_timeout_s if self.settings else NODE_DEFAULTS["service_timeout_s"]
         timeout = float(request.timeout_s) if request.timeout_s > 0 else float(default)
+        self.get_logger().info(f"GetGrasp '{intent}': waiting up to {timeout:.1f} s for a new result")
         with self._results_cond:
-            found = self._results_cond.wait_for(lambda: intent in self._results, timeout=timeout)
-            if found:
-                response.result = self._results[intent]
+            # Prefer a result computed after the request arrived (the scene may have changed); after the
+            # timeout fall back to the latest one for this intent (its header stamp tells its age).
+            asked_at = self._sequence
+            self._results_cond.wait_for(
+                lambda: intent in self._results and self._results[intent][0] > asked_at, timeout=timeout
+            )
+            if intent in self._results:
+                response.result = self._results[intent][1]
                 return response
             known = ", ".join(f"'{k}'" for k in self._results) or "none"
         response.result = GraspResult(
