@@ -9,7 +9,7 @@ model:
     instance_bounded: true
     grouping: knn
     ref_points: 512
-    num_centres: [128, 32]
+    num_centres: [64, 16]
     radii: [0.2, 0.45]
     group_sizes: [32, 16]
     sa_dims: [64, 128]
@@ -63,8 +63,8 @@ train:
   points_per_object: 512
   eval_points_per_object: 2048
   view: full
-  lr_ici: 3.0e-4
-  lr_bcr: 1.0e-4
+  lr_ici: 1.0e-3              # paper: 3e-4 at batch 96 with a pretrained encoder; from scratch at batch 16, 1e-3 learns faster
+  lr_bcr: 3.0e-4              # paper: 1e-4 (same 3:1 ratio to lr_ici)
   lr_text: 1.0e-6
   weight_decay: 1.0e-3
   warmup_steps: 50

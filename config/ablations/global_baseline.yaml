@@ -6,7 +6,7 @@ model:
   fusion: global
   encoder:
     instance_bounded: false
-    num_centres: [384, 96]
+    num_centres: [192, 48]
     radii: [0.07, 0.16]
   bcr:
     enabled: false

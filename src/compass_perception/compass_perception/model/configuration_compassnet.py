@@ -40,7 +40,7 @@ class PointEncoderConfig:
     # "ball": first k points within a radius (PointNet++ convention)
     grouping: str = "knn"
     ref_points: int = 512
-    num_centres: tuple[int, int] = (128, 32)
+    num_centres: tuple[int, int] = (64, 16)
     # radii in the grouping frame: instance-normalised (unit sphere per instance) when instance_bounded,
     # scene-normalised otherwise
     radii: tuple[float, float] = (0.2, 0.45)

@@ -36,7 +36,7 @@ def inverse_distance_interpolate(
     w = 1.0 / (d.pow(power) + eps)
     w = w / w.sum(-1, keepdim=True)
     g, p, _ = idx.shape
-    gathered = torch.gather(
-        features.unsqueeze(1).expand(g, p, -1, -1), 2, idx.unsqueeze(-1).expand(-1, -1, -1, features.shape[-1])
-    )
+    c = features.shape[-1]
+    # gather from the (G, S, C) tensor itself: expanding it to (G, P, S, C) makes backward allocate that
+    gathered = torch.gather(features, 1, idx.reshape(g, p * k, 1).expand(-1, -1, c)).view(g, p, k, c)
     return (w.unsqueeze(-1) * gathered).sum(2)

@@ -19,15 +19,20 @@ def sample_farthest_points(points: torch.Tensor, mask: torch.Tensor, k: int) -> 
     g, p, _ = points.shape
     if not bool(mask.any(dim=1).all()):
         raise ValueError("sample_farthest_points: every cloud needs at least one real point")
+    points = points.detach()
     idx = torch.empty(g, k, dtype=torch.long, device=points.device)
     # padding gets -1 so it is never the farthest; chosen real points drop to 0
     inf = torch.full((g, p), float("inf"), device=points.device, dtype=points.dtype)
     dist = torch.where(mask, inf, torch.full_like(inf, -1.0))
     cur = mask.to(torch.int8).argmax(dim=1)
     rows = torch.arange(g, device=points.device)
+    pt = points.transpose(1, 2).contiguous()  # (G, 3, P)
+    sq = (pt * pt).sum(1, keepdim=True)  # (G, 1, P)
     for i in range(k):
         idx[:, i] = cur
-        d = ((points - points[rows, cur].unsqueeze(1)) ** 2).sum(-1)
+        c = points[rows, cur].unsqueeze(1)  # (G, 1, 3)
+        # |p - c|^2 = |p|^2 - 2 p.c + |c|^2 in one batched matmul (the loop is the hot spot of training)
+        d = (torch.baddbmm(sq, c, pt, alpha=-2.0) + (c * c).sum(-1, keepdim=True)).squeeze(1)
         dist = torch.where(mask, torch.minimum(dist, d), dist)
         cur = dist.argmax(dim=1)
     return idx

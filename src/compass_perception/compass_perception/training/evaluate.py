@@ -1,0 +1,192 @@
+"""compass-eval: evaluate a CompassNet checkpoint on a benchmark split.
+
+Positives (queries some object satisfies): aIoU, AUC, SIM, MAE (LASO/IAGNet definitions, from
+compass_perception.metrics) and target-instance accuracy; negatives (no object fits): abstention
+accuracy and false activation; plus a per-affordance table. Evaluates at
+train.eval_points_per_object (2048) points per object unless --points says otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Subset
+from tqdm import tqdm
+
+from compass_perception import metrics
+from compass_perception.model.configuration_compassnet import save_config
+from compass_perception.model.modeling_compassnet import (
+    AFFORDANCE,
+    CONFIG_FILE,
+    LENGTHS,
+    NEGATIVE,
+    TARGET_INSTANCE,
+    CompassNet,
+    CompassNetOutput,
+)
+
+SPLITS = ("train", "val", "test_seen", "test_unseen")
+
+
+def accumulate(acc: metrics.MetricAccumulator, out: CompassNetOutput, batch: dict) -> None:
+    """Add one batch's samples to `acc` (metrics from compass_perception.metrics), by affordance."""
+    aff = out.affordance.cpu().numpy()
+    gt_all = batch[AFFORDANCE].cpu().numpy()
+    lengths = batch[LENGTHS].tolist() if LENGTHS in batch else [aff.shape[1]] * aff.shape[0]
+    names = batch.get("affordance_name") or [""] * aff.shape[0]
+    for b, n in enumerate(lengths):
+        acc.add(
+            aff[b, :n],
+            gt_all[b, :n],
+            negative=bool(batch[NEGATIVE][b]),
+            target_instance=int(batch[TARGET_INSTANCE][b]),
+            pred_target_instance=int(out.target_instance[b]),
+            affordance=names[b],
+            max_affordance=float(out.max_affordance[b]),
+        )
+
+
+def _finite(x: object) -> object:
+    """NaN -> None so the JSON is strict."""
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, float) and not np.isfinite(x):
+        return None
+    return x
+
+
+def summarise(acc: metrics.MetricAccumulator) -> dict:
+    """Overall figures plus the per-affordance table (positives only)."""
+    res = acc.summary()
+    res["per_affordance"] = {
+        name: {k: v for k, v in row.items() if k not in ("abstention_accuracy", "false_activation", "n_negative")}
+        for name, row in acc.breakdown("affordance").items()
+        if row["n_positive"] > 0
+    }
+    return _finite(res)
+
+
+@torch.no_grad()
+def calibrate_abstention(model: CompassNet, loader: DataLoader, progress: bool = True) -> dict:
+    """Pick head.abstain_threshold on a held-out split (val).
+
+    The chosen threshold on max affordance maximises the mean of target-instance accuracy (positives)
+    and abstention accuracy (negatives).
+    """
+    model.eval()
+    max_aff, negative, ranked = [], [], []
+    for batch in tqdm(loader, disable=not progress, desc="calibrate", dynamic_ncols=True):
+        out = model.predict(batch)
+        best = out.instance_ids.gather(1, out.instance_scores.argmax(1, keepdim=True)).squeeze(1)
+        max_aff += out.max_affordance.tolist()
+        negative += batch[NEGATIVE].tolist()
+        ranked += (best == batch[TARGET_INSTANCE].to(best.device)).tolist()
+    m, neg, ok = np.asarray(max_aff), np.asarray(negative, bool), np.asarray(ranked, bool)
+    best_thr, best_score, table = None, -1.0, []
+    for thr in np.round(np.linspace(0.02, 0.98, 49), 4):
+        pos_acc = float((ok[~neg] & (m[~neg] >= thr)).mean()) if (~neg).any() else float("nan")
+        neg_acc = float((m[neg] < thr).mean()) if neg.any() else float("nan")
+        score = float(np.nanmean([pos_acc, neg_acc]))
+        table.append((float(thr), pos_acc, neg_acc))
+        if score > best_score:
+            best_thr, best_score = float(thr), score
+    return {"abstain_threshold": best_thr, "balanced_accuracy": best_score, "sweep": table}
+
+
+@torch.no_grad()
+def evaluate(model: CompassNet, loader: DataLoader, progress: bool = True) -> dict:
+    """Run the model over a loader and summarise."""
+    model.eval()
+    acc = metrics.MetricAccumulator()
+    t0 = time.time()
+    for batch in tqdm(loader, disable=not progress, desc="eval", dynamic_ncols=True):
+        accumulate(acc, model.predict(batch), batch)
+    res = summarise(acc)
+    res["wall_s"] = round(time.time() - t0, 1)
+    return res
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """CLI of compass-eval."""
+    p = argparse.ArgumentParser(prog="compass-eval", description=__doc__.split("\n")[0])
+    p.add_argument("--checkpoint", required=True, help="checkpoint dir (runs/NAME/final)")
+    p.add_argument("--data", required=True, help="benchmark root")
+    p.add_argument("--split", default="test_unseen", choices=SPLITS)
+    p.add_argument("--points", type=int, help="points per object (default: the config's eval_points_per_object)")
+    p.add_argument("--view", choices=("full", "partial"), help="default: the config's train.view")
+    p.add_argument("--batch-size", type=int, default=8)
+    p.add_argument(
+        "--max-samples", type=int, help="evaluate N evenly spaced samples of the split (same subset every run)"
+    )
+    p.add_argument(
+        "--calibrate", action="store_true",
+        help="choose head.abstain_threshold on this split (use val) and write it into the checkpoint's config",
+    )
+    p.add_argument("--threads", type=int, help="torch CPU threads")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--out", help="also write the JSON result to this file")
+    p.add_argument("--no-progress", action="store_true")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of compass-eval."""
+    args = build_parser().parse_args(argv)
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    from compass_perception.benchmark.dataset import CompassDataset, collate
+
+    try:
+        model = CompassNet.from_pretrained(args.checkpoint)
+        t = model.experiment.train
+        points = args.points or t.eval_points_per_object
+        view = args.view or t.view
+        ds = CompassDataset(Path(args.data), args.split, points_per_object=points, view=view, seed=t.seed)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"compass-eval: {exc}", file=sys.stderr)
+        return 2
+    if args.max_samples and args.max_samples < len(ds):
+        ds = Subset(ds, np.linspace(0, len(ds) - 1, args.max_samples).round().astype(int).tolist())
+    loader = DataLoader(ds, batch_size=args.batch_size, collate_fn=collate)
+    if args.calibrate:
+        if args.split.startswith("test"):
+            print("compass-eval: calibrate on val (or train), never on a test split", file=sys.stderr)
+            return 2
+        res = calibrate_abstention(model, loader, progress=not args.no_progress)
+        exp = model.experiment
+        old = exp.model.head.abstain_threshold
+        exp.model.head.abstain_threshold = res["abstain_threshold"]
+        save_config(exp, Path(args.checkpoint) / CONFIG_FILE)
+        res.update(previous_threshold=old, checkpoint=str(args.checkpoint), split=args.split)
+        print(json.dumps(res) if args.json else f"abstain_threshold {old} -> {res['abstain_threshold']} "
+              f"(balanced accuracy {res['balanced_accuracy']:.3f} on {args.split})")
+        return 0
+    res = evaluate(model, loader, progress=not args.no_progress)
+    res.update(
+        checkpoint=str(args.checkpoint), split=args.split, points_per_object=points, view=view,
+        fusion=model.cfg.fusion,
+    )
+    if args.out:
+        Path(args.out).write_text(json.dumps(res, indent=1))
+    if args.json:
+        print(json.dumps(res))
+    else:
+        for key in ("aiou", "auc", "sim", "mae", "target_instance_accuracy", "abstention_accuracy", "false_activation"):
+            val = res[key]
+            print(f"{key:>22}: {'n/a' if val is None else f'{val:.4f}'}")
+        print(f"{'affordance':>12} {'n':>5} {'aIoU':>7} {'AUC':>7} {'SIM':>7} {'MAE':>7} {'target':>7}")
+        for name, r in res["per_affordance"].items():
+            keys = ("aiou", "auc", "sim", "mae", "target_instance_accuracy")
+            vals = [r[k] if r[k] is not None else float("nan") for k in keys]
+            print(f"{name:>12} {r['n_positive']:>5} " + " ".join(f"{v:7.3f}" for v in vals))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

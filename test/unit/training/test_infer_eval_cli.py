@@ -1,0 +1,74 @@
+import json
+
+import numpy as np
+import pytest
+import torch
+from compass_perception.model.modeling_compassnet import CompassNet
+from compass_perception.training import infer
+from compassnet_helpers import tiny_config
+
+
+@pytest.fixture
+def checkpoint(tiny_text_dir, tmp_path):
+    torch.manual_seed(0)
+    cfg = tiny_config(tiny_text_dir, ici={"component_radius": 0.05})
+    CompassNet(cfg.model).save_pretrained(tmp_path / "ck", cfg)
+    return tmp_path / "ck"
+
+
+def _cloud(path, with_instance=True):
+    rng = np.random.default_rng(0)
+    pts = np.concatenate([rng.normal(size=(40, 3)) * 0.01 + [0.3 * k, 0, 0] for k in range(2)]).astype(np.float32)
+    arrays = {"points": pts}
+    if with_instance:
+        arrays["instance"] = np.repeat([0, 1], 40)
+    np.savez(path, **arrays)
+    return path
+
+
+@pytest.mark.parametrize("with_instance", [True, False])
+def test_infer_prints_json_and_writes_affordance(checkpoint, tmp_path, capsys, with_instance):
+    """compass-infer prints target/scores/max and writes per-point affordance with --out."""
+    cloud = _cloud(tmp_path / "c.npz", with_instance)
+    rc = infer.main(["--cloud", str(cloud), "--intent", "cut paper", "--checkpoint", str(checkpoint),
+                     "--json", "--out", str(tmp_path / "o.npz"), "--threads", "1"])
+    assert rc == 0
+    res = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert set(res) >= {"target_instance", "instance_scores", "max_affordance"}
+    assert len(res["instance_scores"]) == 2
+    out = np.load(tmp_path / "o.npz")
+    assert out["affordance"].shape == (80,)
+
+
+@pytest.mark.parametrize(
+    ("arrays", "intent", "match"),
+    [
+        ({"points": np.zeros((0, 3), np.float32)}, "cut", "empty"),
+        ({"points": np.zeros((4, 4), np.float32)}, "cut", "shape"),
+        ({"points": np.full((4, 3), np.nan, np.float32)}, "cut", "NaN"),
+        ({"xyz": np.zeros((4, 3), np.float32)}, "cut", "no 'points'"),
+        ({"points": np.zeros((4, 3), np.float32)}, "", "non-empty"),
+    ],
+)
+def test_infer_bad_input_exit_code_and_message(checkpoint, tmp_path, capsys, arrays, intent, match):
+    """Bad clouds or intents exit with code 2 and a message naming the problem."""
+    np.savez(tmp_path / "bad.npz", **arrays)
+    rc = infer.main(["--cloud", str(tmp_path / "bad.npz"), "--intent", intent, "--checkpoint", str(checkpoint)])
+    assert rc == 2
+    assert match in capsys.readouterr().err
+
+
+def test_eval_accumulates_with_the_metrics_module(checkpoint):
+    """evaluate() over synthetic batches reports positives' metrics, negatives' abstention, per-affordance."""
+    from compass_perception.training.evaluate import calibrate_abstention, evaluate
+    from compassnet_helpers import SyntheticScenes, collate_scenes
+    from torch.utils.data import DataLoader
+
+    model = CompassNet.from_pretrained(checkpoint)
+    loader = DataLoader(SyntheticScenes(8, seed=3), batch_size=4, collate_fn=collate_scenes)
+    res = evaluate(model, loader, progress=False)
+    assert res["n_positive"] == 6 and res["n_negative"] == 2
+    assert 0 <= res["aiou"] <= 1 and 0 <= res["abstention_accuracy"] <= 1
+    assert set(res["per_affordance"]) == {"cut"}
+    cal = calibrate_abstention(model, loader, progress=False)
+    assert 0 < cal["abstain_threshold"] < 1

@@ -1,0 +1,94 @@
+import json
+import os
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import torch
+from compass_perception.model.modeling_compassnet import CompassNet
+from compass_perception.training.train import build_optimizer, clip_gradients, cosine_lambda, train
+from compassnet_helpers import SyntheticScenes, collate_scenes, tiny_config
+
+HELPERS = Path(__file__).resolve().parents[1] / "model"
+
+
+def test_tiny_run_writes_model_log_curve_and_resumes(tiny_text_dir, tmp_path):
+    """A 6-step run writes final/, metrics.jsonl, curve.png; --resume continues to a larger max_steps."""
+    cfg = tiny_config(tiny_text_dir, train={"epochs": 3, "max_steps": 6, "checkpoint_every_steps": 2})
+    data, val = SyntheticScenes(12, seed=0), SyntheticScenes(4, seed=1)
+    final = train(cfg, data, val, tmp_path / "run", collate_scenes, progress=False)
+    assert (final / "model.safetensors").is_file() and (final / "config.yaml").is_file()
+    assert (tmp_path / "run" / "curve.png").stat().st_size > 1000
+    rows = [json.loads(x) for x in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
+    steps = [r["step"] for r in rows if r["kind"] == "train"]
+    assert steps == [1, 2, 3, 4, 5, 6]
+    assert any(r["kind"] == "val" and "val_loss" in r for r in rows)
+    assert {"ici_lr", "bcr_lr", "backbone_lr", "loss", "gn_backbone"} <= set(rows[0])
+    CompassNet.from_pretrained(final)
+    cfg2 = tiny_config(tiny_text_dir, train={"epochs": 3, "max_steps": 8, "checkpoint_every_steps": 2})
+    train(cfg2, data, val, tmp_path / "run", collate_scenes, resume=True, progress=False)
+    rows = [json.loads(x) for x in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
+    assert [r["step"] for r in rows if r["kind"] == "train"][-2:] == [7, 8]
+    summary = json.loads((tmp_path / "run" / "train_summary.json").read_text())
+    assert summary["steps"] == 8
+
+
+def test_same_seed_same_weights(tiny_text_dir, tmp_path):
+    """Two runs with the same seed and data give identical weights."""
+    cfg = tiny_config(tiny_text_dir, train={"epochs": 1, "max_steps": 3})
+    data = SyntheticScenes(12, seed=0)
+    a = CompassNet.from_pretrained(train(cfg, data, None, tmp_path / "a", collate_scenes, progress=False))
+    b = CompassNet.from_pretrained(train(cfg, data, None, tmp_path / "b", collate_scenes, progress=False))
+    for (ka, va), (_, vb) in zip(a.state_dict().items(), b.state_dict().items(), strict=True):
+        assert torch.equal(va, vb), ka
+
+
+def test_optimizer_groups_and_clipping(tiny_text_dir):
+    """Module-specific learning rates; backbone clipped at 1.0 and auxiliary modules at 5.0."""
+    cfg = tiny_config(tiny_text_dir)
+    model = CompassNet(cfg.model)
+    opt = build_optimizer(model, cfg)
+    lrs = {g["name"]: g["lr"] for g in opt.param_groups}
+    assert lrs == {"backbone": 3e-4, "ici": 3e-4, "bcr": 1e-4}
+    for p in model.parameters():
+        p.grad = torch.full_like(p, 10.0)
+    clip_gradients(model, cfg)
+    groups = model.parameter_groups()
+    norm = lambda ps: float(torch.norm(torch.stack([p.grad.norm() for p in ps])))  # noqa: E731
+    assert abs(norm(groups["backbone"]) - 1.0) < 1e-4
+    assert abs(norm(groups["ici"] + groups["bcr"]) - 5.0) < 1e-4
+    f = cosine_lambda(100, 10)
+    assert f(0) == 0.1 and f(9) == 1.0 and abs(f(100)) < 1e-9
+
+
+DDP_SCRIPT = """
+import sys
+sys.path.insert(0, {helpers!r})
+import torch
+torch.set_num_threads(1)
+from pathlib import Path
+from compassnet_helpers import SyntheticScenes, collate_scenes, tiny_config
+from compass_perception.training.train import train
+cfg = tiny_config(Path({text!r}), train={{"epochs": 1, "max_steps": 3, "batch_size": 2}})
+train(cfg, SyntheticScenes(8, seed=0), None, Path({out!r}), collate_scenes, progress=False)
+"""
+
+
+def test_ddp_two_processes_gloo(tiny_text_dir, tmp_path):
+    """Torchrun with 2 CPU processes (gloo) trains without code changes and writes one final model."""
+    script = tmp_path / "ddp_run.py"
+    script.write_text(DDP_SCRIPT.format(helpers=str(HELPERS), text=str(tiny_text_dir), out=str(tmp_path / "run")))
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    with socket.socket() as sock:  # a free port for the rendezvous (port 0 hangs torchrun)
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    cmd = [
+        sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2",
+        "--master_addr", "127.0.0.1", "--master_port", str(port), str(script),
+    ]
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    summary = json.loads((tmp_path / "run" / "train_summary.json").read_text())
+    assert summary["world_size"] == 2 and summary["steps"] == 3
+    CompassNet.from_pretrained(tmp_path / "run" / "final")
