@@ -143,3 +143,23 @@ def test_normals_point_out_of_the_material():
         ok = np.linalg.norm(grad, axis=1) > 0.5  # skip the few points on edges where the gradient is undefined
         agree = np.einsum("ij,ij->i", normals[ok], grad[ok]) > 0
         assert agree.mean() > 0.95, (name, agree.mean())
+
+
+@pytest.mark.parametrize(("name", "status"), [("box", "no_grasp"), ("knife", "no_grasp"), ("cylinder", "ok")])
+def test_single_camera_view_limit(name, status):
+    """A known limit, kept visible: from one view a box or a knife shows no opposite faces, so no pair.
+
+    The status says so (no crash, no invented far side); the cylinder's silhouette still gives pairs.
+    """
+    camera = np.array([0.45, 0.0, 0.45])
+    obj = OBJECTS[name]()
+    eps = 1e-5
+    grad = np.stack(
+        [(obj.sdf(obj.points + eps * e) - obj.sdf(obj.points - eps * e)) / (2 * eps) for e in np.eye(3)], axis=1
+    )
+    seen = obj.points[np.einsum("ij,ij->i", grad, camera - obj.points) > 0]
+    config = GraspConfig(antipodal=AntipodalConfig(normal_orientation="camera", camera_position=tuple(camera)))
+    d = plan_grasps(seen, np.ones(len(seen)), np.zeros(len(seen), int), 0, make_table([obj], extent=0.4), config)
+    assert d.status == status, d.reason
+    if status == "no_grasp":
+        assert "no antipodal contact pair" in d.reason
