@@ -24,6 +24,8 @@ grasp_node:
     plane_clearance: 0.002  # gripper corners stay this far above the table (m)
     min_approach_elevation_deg: 0.0  # approaches descend at least this angle towards the table
     scene_merge_radius: 0.004  # scene points this close to an object belong to it (m)
+    complete_to_plane: false  # single camera views: extrude the target's footprint to the table first
+    completion_spacing: 0.004  # cell size / wall point spacing of that completion (m)
     gripper:
       max_width: 0.08  # largest opening (m); Franka Hand 0.08
       min_width: 0.002  # smallest contact distance (m)

@@ -18,6 +18,7 @@ from scipy.spatial import cKDTree
 from compass_grasp.antipodal import AntipodalConfig, AntipodalSampler
 from compass_grasp.anygrasp_backend import AnyGraspBackend, AnyGraspConfig
 from compass_grasp.collision import SceneModel
+from compass_grasp.completion import extrude_to_plane
 from compass_grasp.grasp_set import GraspSet
 from compass_grasp.gripper import GripperConfig
 from compass_grasp.ranking import affordance_at_grasps, rank_grasps
@@ -42,6 +43,11 @@ class GraspConfig:
     plane_clearance: gripper box corners must stay this far above the plane (metres).
     min_approach_elevation_deg: approaches must descend at least this angle towards the plane.
     scene_merge_radius: scene points this close to an object point belong to that object (metres).
+    complete_to_plane: for single camera views: add walls of points along the target's footprint boundary
+        down to the support plane (completion.extrude_to_plane) before sampling, so that hidden far faces
+        exist; needs a support plane; antipodal backend only. The new points carry the affordance of
+        the seen point they extend.
+    completion_spacing: cell size and wall point spacing of that completion (metres).
     """
 
     backend: str = "antipodal"
@@ -61,6 +67,8 @@ class GraspConfig:
     plane_clearance: float = 0.002
     min_approach_elevation_deg: float = 0.0
     scene_merge_radius: float = 0.004
+    complete_to_plane: bool = False
+    completion_spacing: float = 0.004
 
     def __post_init__(self) -> None:
         if self.backend not in BACKENDS:
@@ -80,6 +88,8 @@ class GraspConfig:
                 )
         if self.plane_distance_threshold <= 0 or not 0 < self.plane_min_inlier_fraction <= 1:
             raise ValueError("GraspConfig.plane_distance_threshold must be > 0, plane_min_inlier_fraction in (0, 1]")
+        if self.completion_spacing <= 0:
+            raise ValueError(f"GraspConfig.completion_spacing must be > 0, got {self.completion_spacing}")
         if self.plane_clearance < 0 or self.scene_merge_radius < 0:
             raise ValueError("GraspConfig.plane_clearance and scene_merge_radius must be >= 0")
         if not 0 <= self.min_approach_elevation_deg < 90:
@@ -255,9 +265,15 @@ def plan_grasps(
         plane = plane / np.linalg.norm(plane[:3])
     elif config.estimate_support_plane:
         plane = estimate_plane(leftover, centroid, config)
+    backend = backend if backend is not None else make_backend(config)
+    completed = 0
+    if config.complete_to_plane and plane is not None and not isinstance(backend, AnyGraspBackend):
+        extra, source = extrude_to_plane(target_pts, plane, config.completion_spacing)
+        target_pts = np.concatenate([target_pts, extra])
+        target_aff = np.concatenate([target_aff, target_aff[source]])
+        completed = len(extra)
     scene_model = SceneModel(target_pts, obstacle_pts, plane, config.plane_clearance, config.min_approach_elevation_deg)
 
-    backend = backend if backend is not None else make_backend(config)
     if isinstance(backend, AnyGraspBackend):
         scene_colors = None
         if col is not None:
@@ -273,6 +289,7 @@ def plan_grasps(
         "target_points": int(target_pts.shape[0]),
         "obstacle_points": int(len(obstacle_pts)),
         "support_plane": plane is not None,
+        "completed_points": completed,
         **sampler_stats,
     }
 

@@ -14,7 +14,7 @@ from compass_grasp.synthetic import (
     make_mug,
     make_table,
 )
-from unit.grasp.grasp_checks import collisions, lowest_corner_height
+from unit.grasp.grasp_checks import collisions, lowest_corner_height, part_boxes
 
 N = 2048
 OBJECTS = {
@@ -147,9 +147,10 @@ def test_normals_point_out_of_the_material():
 
 @pytest.mark.parametrize(("name", "status"), [("box", "no_grasp"), ("knife", "no_grasp"), ("cylinder", "ok")])
 def test_single_camera_view_limit(name, status):
-    """A known limit, kept visible: from one view a box or a knife shows no opposite faces, so no pair.
+    """From one view a box or a knife shows no opposite faces: without completion there is no pair.
 
     The status says so (no crash, no invented far side); the cylinder's silhouette still gives pairs.
+    GraspConfig.complete_to_plane is the remedy (next test).
     """
     camera = np.array([0.45, 0.0, 0.45])
     obj = OBJECTS[name]()
@@ -163,3 +164,41 @@ def test_single_camera_view_limit(name, status):
     assert d.status == status, d.reason
     if status == "no_grasp":
         assert "no antipodal contact pair" in d.reason
+
+
+@pytest.mark.parametrize("name", list(OBJECTS))
+def test_single_camera_view_with_completion(name):
+    """complete_to_plane: every object grasped from one view, and the grasps hold against the TRUE shape.
+
+    Checked against the seen cloud and the table by brute force, and against the exact SDF of the whole
+    object (hidden side included): no finger or palm point deeper inside than half the completion cell
+    (the walls sit at cell centres) plus 0.5 mm, contacts within 5 mm of the true surface.
+    """
+    camera = np.array([0.45, 0.0, 0.45])
+    obj = OBJECTS[name]()
+    eps = 1e-5
+    grad = np.stack(
+        [(obj.sdf(obj.points + eps * e) - obj.sdf(obj.points - eps * e)) / (2 * eps) for e in np.eye(3)], axis=1
+    )
+    seen = obj.points[np.einsum("ij,ij->i", grad, camera - obj.points) > 0]
+    table = make_table([obj], extent=0.4, seed=5)
+    config = GraspConfig(
+        complete_to_plane=True,
+        antipodal=AntipodalConfig(normal_orientation="camera", camera_position=tuple(camera)),
+    )
+    d = plan_grasps(seen, np.ones(len(seen)), np.zeros(len(seen), int), 0, table, config)
+    assert d.status == "ok", d.reason
+    assert d.stats["completed_points"] > 0
+    g = d.grasps
+    assert collisions(g, config.gripper, seen, table) == []
+    assert np.all(g.widths <= config.gripper.max_width + 1e-12)
+    assert np.all(g.rotations[:, 2, 0] <= 1e-9)
+    assert lowest_corner_height(g, config.gripper, np.array([0.0, 0.0, 1.0])).min() >= 0.0
+    assert np.abs(obj.sdf(g.contacts.reshape(-1, 3))).max() <= 0.005
+    allowed = config.completion_spacing / 2 + 0.0005
+    for k in range(len(g)):
+        for part in ("left", "right", "palm"):
+            lo, hi = part_boxes(config.gripper, g.widths[k], g.depths[k])[part]
+            axes = [np.linspace(lo[a], hi[a], max(2, int(np.ceil((hi[a] - lo[a]) / 0.002)) + 1)) for a in range(3)]
+            grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+            assert obj.sdf(grid @ g.rotations[k].T + g.translations[k]).min() > -allowed, (name, k, part)
