@@ -182,3 +182,18 @@ def test_node_end_to_end(spawn, ros_client, scene):
     planned = len(results) - n_before
     ros_client.wait_for(lambda: dropped() == 6 - planned, timeout=30, what=f"status line: dropped {6 - planned}")
     assert planned < 6
+
+
+def test_node_without_its_backend_stays_up_and_answers_error(spawn, ros_client, scene):
+    """Backend anygrasp without the licensed SDK: the node logs why, keeps running and answers ERROR."""
+    node = spawn([sys.executable, "-m", "compass_grasp.ros.grasp_node", "--ros-args", "-p", "backend:=anygrasp"])
+    node.wait_for_log("NOT READY", timeout=60)
+    assert "checkpoint not found" in node.log_text() and "licensed" in node.log_text()
+    results = ros_client.subscribe(GraspResult, topics.GRASP_RESULT, RESULTS)
+    pub = ros_client.publisher(AffordanceCloud, topics.AFFORDANCE, RESULTS)
+    ros_client.wait_for_subscribers(pub, timeout=30)
+    ros_client.wait_for_publishers(topics.GRASP_RESULT, timeout=30)
+    pub.publish(affordance_msg(scene, 7, "pick up the mug", np.ones(len(scene.points)), 0))
+    ros_client.wait_for(lambda: len(results) >= 1, timeout=60, what="an ERROR result")
+    assert results[0].status == GraspResult.ERROR and "could not be built" in results[0].reason
+    assert results[0].header.stamp.sec == 7 and node.alive()
