@@ -403,8 +403,8 @@ class GraspNode(Node):
     # ----------------------------------------------------------------------- processing
 
     def _on_cloud(self, msg: AffordanceCloud) -> None:
-        self.counts["received"] += 1
-        with self._cond:
+        with self._cond:  # the worker thread reads and clears _latest; the counts share its lock
+            self.counts["received"] += 1
             if self._latest is not None:
                 self.counts["superseded"] += 1
             self._latest = msg
