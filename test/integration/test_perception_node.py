@@ -164,6 +164,16 @@ def test_missing_weights_keep_the_node_up_and_reported(spawn, ros_client, frame,
     assert node.alive()
 
 
+def test_missing_depth_stream_is_explained(spawn, ros_client, frame):
+    """Colour and CameraInfo without depth: frames count as dropped and the log names the silent topic."""
+    node = spawn(NODE + ["--ros-args", "-p", "status_period:=0.3"])
+    node.wait_for_log("perception_node ready", timeout=60)
+    cam = Camera(ros_client, depth=False)
+    _until(lambda: f"nothing received on {topics.DEPTH_IMAGE}" in node.log_text(),
+           lambda: cam.send(11, frame.rgb, frame.intrinsics), timeout=20)
+    assert "processed 0" in node.log_text() and node.alive()
+
+
 def test_invalid_parameters_are_reported_not_fatal(spawn):
     """An out-of-range or inconsistent parameter is logged with its name; the process keeps running."""
     node = spawn(NODE + ["--ros-args", "-p", "use_depth:=false", "-p", "status_period:=0.3"])

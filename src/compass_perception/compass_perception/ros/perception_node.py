@@ -183,6 +183,7 @@ class PerceptionNode(Node):
         self.counts = {"received": 0, "processed": 0, "unmatched": 0, "superseded": 0, "rejected": 0,
                        "failed": 0}
         self._last_status: tuple | None = None
+        self._matched = self._matched_at_status = 0  # matched frames, and their count at the last status
         self._last_logged: dict[str, float] = {}
         values = self._declare()
         self.settings: NodeSettings | None = None
@@ -253,6 +254,7 @@ class PerceptionNode(Node):
         self.counts["unmatched"] += self.sync.dropped - dropped_before
         if match is None:
             return
+        self._matched += 1
         with self._cond:
             if self._latest is not None:
                 self.counts["superseded"] += 1
@@ -319,12 +321,33 @@ class PerceptionNode(Node):
             self.get_logger().error(f"perception is not running: {self.error}")
         snapshot = tuple(self.counts.values())
         if snapshot != self._last_status:
+            previous = dict(zip(self.counts, self._last_status or (0,) * len(self.counts), strict=True))
             self._last_status = snapshot
             c = self.counts
+            if c["received"] > previous["received"] and self._matched == self._matched_at_status:
+                self._explain_no_match()
+            self._matched_at_status = self._matched
             self.get_logger().info(
                 f"frames: received {c['received']}, processed {c['processed']}, dropped "
                 f"{c['unmatched'] + c['superseded']} (unmatched {c['unmatched']}, superseded {c['superseded']}), "
                 f"rejected {c['rejected']}, failed {c['failed']}"
+            )
+
+    def _explain_no_match(self) -> None:
+        """Colour frames arrive but none matched this period: say which input is missing or late."""
+        topic = {"info": topics.CAMERA_INFO, "depth": topics.DEPTH_IMAGE}
+        silent = [s for s, n in self.sync.pending().items() if s != "color" and n == 0]
+        if silent:
+            self.get_logger().warning(
+                "colour frames arrive but no frame could be matched: nothing received on "
+                + ", ".join(topic[s] for s in silent)
+                + (" (set use_depth false with depth_source depth_anything for RGB only)" if "depth" in silent
+                   else "")
+            )
+        else:
+            self.get_logger().warning(
+                f"colour frames arrive but none matched: the input stamps differ by more than slop "
+                f"({self.sync.slop_ns / 1e9:g} s)"
             )
 
     def destroy_node(self) -> None:
