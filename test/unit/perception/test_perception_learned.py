@@ -143,6 +143,14 @@ def test_missing_depth_weights(tmp_path):
                                    depth_anything=DepthAnythingSettings(depth_anything_path=str(tmp_path))))
 
 
+def test_too_many_phrases_for_the_detector(models):
+    """A prompt longer than the detector's max_text_len is refused before any frame."""
+    with pytest.raises(ValueError, match="max_text_len"):
+        GroundedSamSegmenter(GroundedSamConfig(grounding_dino_path=str(models["gdino"]),
+                                               sam_path=str(models["sam"]),
+                                               phrases=tuple(f"thing number {i}" for i in range(20))))
+
+
 def test_grounded_sam_config_validates():
     """Bad phrases and thresholds are refused with the field name."""
     with pytest.raises(ValueError, match="phrases"):

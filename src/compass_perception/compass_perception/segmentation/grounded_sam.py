@@ -121,6 +121,10 @@ class GroundedSamSegmenter:
             [i for i, (a, b) in enumerate(encoded["offset_mapping"]) if b > a and start <= a and b <= end]
             for start, end in spans
         ]
+        max_len = int(self.detector.config.max_text_len)
+        if len(self.input_ids) > max_len:
+            raise ValueError(f"the phrases make a prompt of {len(self.input_ids)} tokens; GroundingDINO reads at "
+                             f"most {max_len} (max_text_len): use fewer or shorter phrases")
         if any(not tokens for tokens in self.phrase_tokens):
             raise ValueError(f"a phrase in {list(config.phrases)} produced no tokens")
 
