@@ -12,3 +12,7 @@ compassnet_node:
 grasp_node:
   ros__parameters:
     output_frame: ""  # poses in the camera frame
+    complete_to_plane: true  # a camera sees one side: extend each object down to the table before sampling
+    antipodal:
+      normal_orientation: "camera"  # orient normals towards the camera (the cloud's frame origin)
+      camera_position: [0.0, 0.0, 0.0]

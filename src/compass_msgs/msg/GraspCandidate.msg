@@ -1,5 +1,6 @@
 # One parallel-jaw grasp in the graspnetAPI / AnyGrasp convention.
-# Gripper frame: x = approach direction, y = closing direction, origin between the finger tips' centre line.
+# Gripper frame: x = approach direction, y = closing direction, origin midway between the two contacts;
+# the finger tips are at x = +depth.
 
 # Pose of the gripper frame in the header's frame.
 geometry_msgs/Pose pose
