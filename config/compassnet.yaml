@@ -51,6 +51,7 @@ model:
     lambda_grp: 1.0
     lambda_tg: 0.1
     lambda_tp: 0.1
+    lambda_inst: 0.5          # project addition: instance choice + abstention (see configuration_compassnet.py)
   head:
     hidden: 64
     instance_score: max

@@ -167,3 +167,20 @@ def test_tiny_training_fits_synthetic_scenes(tiny_bert_dir):
         loss.backward()
         opt.step()
     assert float(loss) < 0.8 * first
+
+
+def test_instance_choice_loss_prefers_the_target(tiny_bert_dir):
+    """loss.lambda_inst adds a cross-entropy that is low when the target instance has the top logit."""
+    torch.manual_seed(0)
+    model = CompassNet(tiny_model_config(tiny_bert_dir, loss={"lambda_inst": 1.0}))
+    batch = _batch(4)
+    out = model._run(batch)
+    assert "inst" in model.compute_loss(out, batch)[1]
+    target = batch["target_instance"]
+    good = torch.full_like(out["logits_i"], -5.0)
+    for j, (b, k) in enumerate(zip(out["ib"].batch.tolist(), out["ib"].instance_id.tolist(), strict=True)):
+        if int(target[b]) == k:
+            good[j] = 5.0
+    bad = -good
+    assert float(model._instance_choice_loss({**out, "logits_i": good}, batch)) < 0.05
+    assert float(model._instance_choice_loss({**out, "logits_i": bad}, batch)) > 1.0

@@ -143,10 +143,14 @@ class LossConfig:
     lambda_grp: float = 1.0
     lambda_tg: float = 0.1
     lambda_tp: float = 0.1
+    # project addition (not in the paper): softmax over the scene's instances plus "none" of the instance
+    # scores (max point logit per instance; "none" = logit(head.abstain_threshold)), target = the target
+    # instance or "none" for negatives. It trains target choice and abstention directly. 0 = off.
+    lambda_inst: float = 0.0
 
     def __post_init__(self) -> None:
         _check(0.0 <= self.focal_alpha <= 1.0, "loss.focal_alpha must be in [0, 1]")
-        for name in ("focal_gamma", "dice_weight", "lambda_grp", "lambda_tg", "lambda_tp"):
+        for name in ("focal_gamma", "dice_weight", "lambda_grp", "lambda_tg", "lambda_tp", "lambda_inst"):
             _check(getattr(self, name) >= 0, f"loss.{name} must be >= 0")
 
 

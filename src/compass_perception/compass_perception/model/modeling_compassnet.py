@@ -269,18 +269,24 @@ class CompassNet(nn.Module):
             return top.sum(1) / ib.counts.clamp_max(k).clamp_min(1), prob_i
         return torch.sigmoid(out["region_logits"]).amax(1), prob_i
 
-    def _outputs(self, out: dict) -> CompassNetOutput:
-        ib: InstanceBatch = out["ib"]
-        bsz = out["valid"].shape[0]
-        scores, _ = self._instance_scores(out)
+    @staticmethod
+    def _scene_layout(ib: InstanceBatch, values: torch.Tensor, bsz: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """Per-instance values (G,) -> ids (B, K) padded with -1 and values (B, K) padded with -inf."""
         kmax = int(torch.bincount(ib.batch, minlength=bsz).max())
-        ids = torch.full((bsz, kmax), -1, dtype=torch.long, device=scores.device)
-        sc = torch.full((bsz, kmax), float("-inf"), device=scores.device)
+        ids = torch.full((bsz, kmax), -1, dtype=torch.long, device=values.device)
+        vals = values.new_full((bsz, kmax), float("-inf"))
         slot = torch.zeros_like(ib.batch)
         for j in range(1, len(ib.batch)):
             slot[j] = slot[j - 1] + 1 if ib.batch[j] == ib.batch[j - 1] else 0
         ids[ib.batch, slot] = ib.instance_id
-        sc[ib.batch, slot] = scores
+        vals = vals.index_put((ib.batch, slot), values)
+        return ids, vals
+
+    def _outputs(self, out: dict) -> CompassNetOutput:
+        ib: InstanceBatch = out["ib"]
+        bsz = out["valid"].shape[0]
+        scores, _ = self._instance_scores(out)
+        ids, sc = self._scene_layout(ib, scores, bsz)
         prob = torch.sigmoid(out["logits"]) * out["valid"]
         max_aff = prob.amax(1)
         best = ids.gather(1, sc.argmax(1, keepdim=True)).squeeze(1)
@@ -318,6 +324,10 @@ class CompassNet(nn.Module):
             l_grp = F.binary_cross_entropy_with_logits(out["region_logits"], y_bar)
             loss = loss + cfg.loss.lambda_grp * l_grp
             logs["grp"] = float(l_grp.detach())
+        if cfg.loss.lambda_inst > 0:
+            l_inst = self._instance_choice_loss(out, batch)
+            loss = loss + cfg.loss.lambda_inst * l_inst
+            logs["inst"] = float(l_inst.detach())
         if self.bcr is not None:
             t = (out["tokens"] * out["tmask"].unsqueeze(-1)).sum(1) / out["tmask"].sum(1, keepdim=True).clamp_min(1)
             a = self.bcr.adapter(t)  # (B, D)
@@ -332,6 +342,19 @@ class CompassNet(nn.Module):
                 logs["tp"] = float(l_tp.detach())
         logs["loss"] = float(loss.detach())
         return loss, logs
+
+    def _instance_choice_loss(self, out: dict, batch: dict) -> torch.Tensor:
+        """Cross-entropy over [instances..., none] of max point logits per instance (see LossConfig)."""
+        ib: InstanceBatch = out["ib"]
+        bsz = out["valid"].shape[0]
+        inst_logit = out["logits_i"].masked_fill(~ib.mask, float("-inf")).amax(1)  # (G,)
+        ids, logits = self._scene_layout(ib, inst_logit, bsz)  # (B, K)
+        thr = min(max(self.cfg.head.abstain_threshold, 1e-4), 1 - 1e-4)
+        none = logits.new_full((bsz, 1), math.log(thr / (1 - thr)))
+        target = batch[TARGET_INSTANCE].to(ids.device).view(-1, 1)
+        hit = (ids == target) & (target >= 0)
+        label = torch.where(hit.any(1), hit.float().argmax(1), torch.full_like(target[:, 0], ids.shape[1]))
+        return F.cross_entropy(torch.cat([logits, none], dim=1), label)
 
     def _tg_softmax(self, t_tg: torch.Tensor, g_hat: torch.Tensor, y_bar: torch.Tensor) -> torch.Tensor:
         """TG-Softmax over the regions of each instance with any affordance.

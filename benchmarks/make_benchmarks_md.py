@@ -1,0 +1,270 @@
+"""Write BENCHMARKS.md from the stored evaluation JSONs of CompassNet, the baseline and the ablations.
+
+    # 1. copy run outputs into the repo (benchmarks/results/compassnet/), 2. render BENCHMARKS.md
+    .venv/bin/python benchmarks/make_benchmarks_md.py \
+        --collect-main compassnet=runs/compassnet_main global_baseline=runs/global_main \
+        --collect-ablations runs/ablations
+    .venv/bin/python benchmarks/make_benchmarks_md.py          # re-render from the stored JSONs only
+
+Each run directory holds eval_test_seen.json / eval_test_unseen.json (compass-eval --json --out),
+eval_val_calibration.json, train_summary.json and final/config.yaml. Latency and parameter counts come
+from benchmarks/results/compassnet/latency.json (benchmarks/bench_compassnet.py --out).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+from pathlib import Path
+
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+RESULTS = REPO / "benchmarks" / "results" / "compassnet"
+FILES = (
+    "eval_test_seen.json", "eval_test_unseen.json", "eval_val_calibration.json", "train_summary.json", "row.json",
+)
+ROW_LABELS = {
+    "full": "CompassNet (ICI + BCR)",
+    "no_ici": "without ICI (global fusion, BCR kept)",
+    "no_background": "without background token",
+    "no_group_loss": "without group loss L_grp",
+    "no_gated_propagation": "without gated propagation",
+    "no_bcr": "without BCR",
+    "no_tg_softmax": "without TG-Softmax",
+    "no_tp_hardneg": "without TP-HardNeg",
+    "global_baseline": "global-fusion baseline (without ICI and BCR)",
+}
+MAIN_LABELS = {
+    "compassnet": "CompassNet (ours, ICI + BCR)",
+    "global_baseline": "Global-fusion baseline (PointRefer-style)",
+}
+PAPER_MAIN = [
+    ("PointRefer (LASO)", 10.52, 79.3, 0.260, 0.079, 8.47, 75.8, 0.232, 0.082),
+    ("GLANCE", 14.18, 87.5, 0.296, 0.077, 11.82, 85.2, 0.268, 0.075),
+    ("CompassNet", 18.20, 89.2, 0.368, 0.061, 15.36, 87.4, 0.339, 0.059),
+]
+PAPER_ABLATION = {
+    "full": 18.20, "no_ici": 15.24, "no_background": 17.58, "no_group_loss": 17.26, "no_gated_propagation": 16.93,
+    "no_bcr": 16.70, "no_tg_softmax": 17.28, "no_tp_hardneg": 17.62, "global_baseline": 13.80,
+}
+
+
+def collect(src: Path, dst: Path) -> None:
+    """Copy a run's result files (not its weights) into the repo."""
+    dst.mkdir(parents=True, exist_ok=True)
+    for name in FILES:
+        if (src / name).is_file():
+            shutil.copy2(src / name, dst / name)
+    if (src / "final" / "config.yaml").is_file():
+        shutil.copy2(src / "final" / "config.yaml", dst / "config.yaml")
+
+
+def load(d: Path, name: str) -> dict | None:
+    """JSON file or None."""
+    p = d / name
+    return json.loads(p.read_text()) if p.is_file() else None
+
+
+def pct(x: float | None) -> str:
+    """Fraction as a percentage with 2 decimals."""
+    return "n/a" if x is None else f"{100 * x:.2f}"
+
+
+def num(x: float | None, nd: int = 3) -> str:
+    """Number with nd decimals."""
+    return "n/a" if x is None else f"{x:.{nd}f}"
+
+
+def budget(d: Path) -> str:
+    """'steps x batch at points/object' from the stored config and summary."""
+    summ, cfg = load(d, "train_summary.json"), d / "config.yaml"
+    if summ is None or not cfg.is_file():
+        return "n/a"
+    t = yaml.safe_load(cfg.read_text())["train"]
+    samples = summ["steps"] * t["batch_size"]
+    return f"{summ['steps']} steps x batch {t['batch_size']} ({samples} samples), {t['points_per_object']} pts/object"
+
+
+def n_eval(d: Path) -> str:
+    """Samples evaluated per test split."""
+    s, u = load(d, "eval_test_seen.json"), load(d, "eval_test_unseen.json")
+    if not s or not u:
+        return "n/a"
+    return f"{s['n_positive'] + s['n_negative']} seen / {u['n_positive'] + u['n_negative']} unseen"
+
+
+def main_table(lines: list[str]) -> dict:
+    """Paper-style main table; returns the unseen figures for the targets section."""
+    lines += [
+        "| method | seen aIoU | AUC | SIM | MAE | unseen aIoU | AUC | SIM | MAE "
+        "| unseen target-instance acc. | unseen abstention acc. | unseen false activation |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    out = {}
+    for key, label in MAIN_LABELS.items():
+        d = RESULTS / "main" / key
+        s, u = load(d, "eval_test_seen.json"), load(d, "eval_test_unseen.json")
+        if not s or not u:
+            lines.append(f"| {label} | not run | | | | | | | | | | |")
+            continue
+        out[key] = {"seen": s, "unseen": u}
+        lines.append(
+            f"| {label} | {pct(s['aiou'])} | {pct(s['auc'])} | {num(s['sim'])} | {num(s['mae'])} | "
+            f"{pct(u['aiou'])} | {pct(u['auc'])} | {num(u['sim'])} | {num(u['mae'])} | "
+            f"{pct(u['target_instance_accuracy'])} | {pct(u['abstention_accuracy'])} | {num(u['false_activation'])} |"
+        )
+    lines.append("")
+    for key in MAIN_LABELS:
+        d = RESULTS / "main" / key
+        if (d / "config.yaml").is_file():
+            cal = load(d, "eval_val_calibration.json") or {}
+            lines.append(
+                f"- {MAIN_LABELS[key]}: budget {budget(d)}; evaluated on {n_eval(d)} samples at 2048 pts/object; "
+                f"abstention threshold {cal.get('abstain_threshold', 'n/a')} chosen on val."
+            )
+    return out
+
+
+def targets(lines: list[str], main: dict) -> None:
+    """Issue targets, measured."""
+    if "compassnet" not in main:
+        lines.append("No CompassNet evaluation stored yet.")
+        return
+    u = main["compassnet"]["unseen"]
+    rows = []
+    if "global_baseline" in main and main["global_baseline"]["unseen"]["aiou"]:
+        ratio = u["aiou"] / main["global_baseline"]["unseen"]["aiou"]
+        rows.append(("CompassNet unseen aIoU / baseline unseen aIoU >= 1.28", f"{ratio:.2f}x", ratio >= 1.28))
+    rows.append(("target-instance accuracy (unseen positives) >= 90%", pct(u["target_instance_accuracy"]) + "%",
+                 (u["target_instance_accuracy"] or 0) >= 0.9))
+    rows.append(("abstention accuracy (unseen negatives) >= 90%", pct(u["abstention_accuracy"]) + "%",
+                 (u["abstention_accuracy"] or 0) >= 0.9))
+    lat = load(RESULTS, "latency.json")
+    if lat:
+        p50 = lat["latency_ms"]["4x2048"]["with_bcr/cached_intent"]["p50"]
+        rows.append(("inference p50, 4 x 2048 points, 2 threads <= 100 ms", f"{p50:.1f} ms", p50 <= 100))
+    lines += ["| target | measured | met |", "|---|---|---|"]
+    lines += [f"| {a} | {b} | {'yes' if c else 'NO'} |" for a, b, c in rows]
+
+
+def ablation_table(lines: list[str]) -> None:
+    """Ablation rows with one reduced budget."""
+    lines += [
+        "| row | seen aIoU | unseen aIoU | unseen AUC | unseen SIM | unseen target acc. | unseen abstention "
+        "| paper seen aIoU (their data) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    budgets, missing = set(), []
+    for row, label in ROW_LABELS.items():
+        d = RESULTS / "ablations" / row
+        s, u = load(d, "eval_test_seen.json"), load(d, "eval_test_unseen.json")
+        if not s or not u:
+            missing.append(label)
+            lines.append(f"| {label} | not run | | | | | | {PAPER_ABLATION[row]:.2f} |")
+            continue
+        budgets.add(budget(d) + f"; eval {n_eval(d)}")
+        lines.append(
+            f"| {label} | {pct(s['aiou'])} | {pct(u['aiou'])} | {pct(u['auc'])} | {num(u['sim'])} | "
+            f"{pct(u['target_instance_accuracy'])} | {pct(u['abstention_accuracy'])} | {PAPER_ABLATION[row]:.2f} |"
+        )
+    lines.append("")
+    for b in sorted(budgets):
+        lines.append(f"- Budget of every ablation row: {b}.")
+    if missing:
+        lines.append(f"- Not run in the time available: {', '.join(missing)}.")
+
+
+def latency(lines: list[str]) -> None:
+    """Latency and parameter counts."""
+    lat = load(RESULTS, "latency.json")
+    if not lat:
+        lines.append("Not measured yet (run benchmarks/bench_compassnet.py).")
+        return
+    lines += [
+        f"Measured by `benchmarks/bench_compassnet.py --threads {lat['threads']}` through CompassPredictor.predict, "
+        f"{lat['reps']} calls per cell, on a machine with {lat['cpus_visible']} visible CPUs and 1-min load average "
+        f"{lat['load_average_1min']:.1f} -> {lat['load_average_1min_after']:.1f} (other jobs were running).",
+        "",
+        "| scene | p50 ms (cached intent) | p95 ms | p50 ms (new intent, MiniLM runs) | p95 ms "
+        "| p50 ms without BCR (cached) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for scene, row in lat["latency_ms"].items():
+        a, b, c = row["with_bcr/cached_intent"], row["with_bcr/new_intent"], row["without_bcr/cached_intent"]
+        cells = [a["p50"], a["p95"], b["p50"], b["p95"], c["p50"]]
+        lines.append(f"| {scene} | " + " | ".join(f"{v:.1f}" for v in cells) + " |")
+    w, wo = lat["parameters_with_bcr"], lat["parameters_without_bcr"]
+    lines += [
+        "",
+        "| parameters | model trained with BCR | model trained without BCR |",
+        "|---|---|---|",
+    ]
+    for key in ("point_encoder", "fusion_and_heads", "inference_without_text_backbone", "text_backbone",
+                "inference_total", "bcr_training_only"):
+        lines.append(f"| {key} | {w[key]:,} | {wo[key]:,} |")
+    lines.append("")
+    lines.append("BCR's heads exist only during training; `predict` never runs them, so the inference parameter "
+                 "count and code path are the same with and without BCR.")
+
+
+def render() -> str:
+    """The whole BENCHMARKS.md text."""
+    lines = [
+        "# Benchmarks",
+        "",
+        "Generated by `benchmarks/make_benchmarks_md.py` from the JSON files in `benchmarks/results/compassnet/`",
+        "(written by `compass-eval --json --out` and `benchmarks/bench_compassnet.py`). Do not edit by hand.",
+        "",
+        "Data: the project's procedural CompassAD-style benchmark, size `small`",
+        "(`compass-dataset generate --size small --seed 0`), full surface samples.",
+        "Metrics: `compass_perception.metrics` (LASO/IAGNet definitions; aIoU and AUC in percent).",
+        "All rows: seed 0, trained at 512 points/object, evaluated at 2048 points/object, on the CPU of this",
+        "machine (2 cores shared with other jobs), so budgets are far below the paper's 15 epochs.",
+        "",
+        "## Main table (test_seen / test_unseen)",
+        "",
+    ]
+    main = main_table(lines)
+    lines += ["", "## Targets (issue 7)", ""]
+    targets(lines, main)
+    lines += ["", "## Ablations (same reduced budget for every row)", ""]
+    ablation_table(lines)
+    lines += ["", "## Inference latency and parameters", ""]
+    latency(lines)
+    lines += [
+        "",
+        "## The paper's numbers (CompassAD, a different dataset: for reference only, not comparable)",
+        "",
+        "| method | seen aIoU | AUC | SIM | MAE | unseen aIoU | AUC | SIM | MAE |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    lines += ["| " + " | ".join([r[0]] + [str(v) for v in r[1:]]) + " |" for r in PAPER_MAIN]
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    """Collect (optional) and render."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--collect-main", nargs="*", default=[], metavar="KEY=RUN_DIR")
+    p.add_argument(
+        "--collect-ablations", default=None, metavar="DIR", help="a compass_perception.training.ablations --out dir"
+    )
+    p.add_argument("--out", default=str(REPO / "BENCHMARKS.md"))
+    args = p.parse_args()
+    for item in args.collect_main:
+        key, path = item.split("=", 1)
+        if key not in MAIN_LABELS:
+            raise SystemExit(f"unknown main row {key!r}; use {sorted(MAIN_LABELS)}")
+        collect(Path(path), RESULTS / "main" / key)
+    if args.collect_ablations:
+        for d in sorted(Path(args.collect_ablations).iterdir()):
+            if d.is_dir() and d.name in ROW_LABELS and (d / "eval_test_unseen.json").is_file():
+                collect(d, RESULTS / "ablations" / d.name)
+    Path(args.out).write_text(render())
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
