@@ -9,7 +9,6 @@ from compass_grasp.config import config_from_flat, config_to_flat
 from compass_grasp.planner import GraspConfig, plan_grasps
 from compass_grasp.ros.grasp_node import (
     PARAMETERS,
-    _descriptor,
     candidates_of,
     default_parameters,
     markers_of,
@@ -17,6 +16,7 @@ from compass_grasp.ros.grasp_node import (
     validate_parameters,
 )
 from compass_grasp.synthetic import make_cylinder
+from compass_perception.ros.common import descriptor
 from std_msgs.msg import Header
 
 from compass_msgs.msg import GraspResult
@@ -46,7 +46,7 @@ def test_every_parameter_is_described_and_ranged():
     """Each parameter has a description; numbers carry a range, choices and lists a constraint."""
     assert set(PARAMETERS) == set(default_parameters())
     for name, value in default_parameters().items():
-        d = _descriptor(name, value)
+        d = descriptor(*PARAMETERS[name], value)
         assert d.description and d.read_only
         if isinstance(value, int | float) and not isinstance(value, bool):
             assert d.integer_range or d.floating_point_range, name

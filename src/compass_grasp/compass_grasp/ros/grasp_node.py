@@ -30,7 +30,6 @@ by `validate_parameters`, defaults in config/grasp_node.yaml. They are read once
 
 from __future__ import annotations
 
-import argparse
 import sys
 import threading
 import time
@@ -40,14 +39,12 @@ from dataclasses import dataclass
 import numpy as np
 import rclpy
 from compass_perception.ros import qos
+from compass_perception.ros.common import LatestWorker, check_values, declare_all, parse_cli, spin
 from compass_perception.ros.conversions import msg_to_cloud
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Vector3
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.time import Time
-from rclpy.utilities import remove_ros_args
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -157,29 +154,11 @@ def default_parameters() -> dict[str, object]:
     return {**NODE_DEFAULTS, **config_to_flat()}
 
 
-def _check_range(name: str, value, bound) -> None:
-    if isinstance(bound, tuple) and bound and isinstance(bound[0], str):
-        if value not in bound:
-            raise ValueError(f"parameter '{name}' must be one of {list(bound)}, got {value!r}")
-        return
-    if not isinstance(bound, tuple):
-        return
-    items = value if isinstance(value, list | tuple) else [value]
-    for item in items:
-        if isinstance(item, bool) or not isinstance(item, int | float) or not bound[0] <= item <= bound[1]:
-            raise ValueError(f"parameter '{name}' must be a number in [{bound[0]}, {bound[1]}], got {value!r}")
-
-
 def validate_parameters(values: dict[str, object]) -> NodeSettings:
     """Check parameter values (names, ranges, choices, consistency) -> NodeSettings; ValueError names the problem."""
     defaults = default_parameters()
     merged = {**defaults, **values}
-    for name, value in merged.items():
-        if name not in PARAMETERS:
-            raise ValueError(f"unknown parameter '{name}'")
-        if isinstance(defaults[name], list) and not isinstance(value, list | tuple):
-            raise ValueError(f"parameter '{name}' must be a list, got {value!r}")
-        _check_range(name, value, PARAMETERS[name][1])
+    check_values(merged, PARAMETERS, defaults)
     transform = [float(v) for v in merged["output_from_input"]]
     if len(transform) != 7:
         raise ValueError(f"parameter 'output_from_input' must be x y z qx qy qz qw (7 numbers), got {transform}")
@@ -203,22 +182,6 @@ def validate_parameters(values: dict[str, object]) -> NodeSettings:
         service_timeout_s=float(merged["service_timeout_s"]),
         status_period=float(merged["status_period"]),
     )
-
-
-def _descriptor(name: str, default) -> ParameterDescriptor:
-    description, bound = PARAMETERS[name]
-    descriptor = ParameterDescriptor(description=description, read_only=True)
-    if isinstance(bound, tuple) and bound and isinstance(bound[0], str):
-        descriptor.additional_constraints = "one of: " + ", ".join(bound)
-    elif isinstance(bound, tuple) and isinstance(default, list):
-        descriptor.additional_constraints = f"every element in [{bound[0]}, {bound[1]}]"
-    elif isinstance(bound, tuple) and isinstance(default, int) and not isinstance(default, bool):
-        descriptor.integer_range = [IntegerRange(from_value=int(bound[0]), to_value=int(bound[1]), step=1)]
-    elif isinstance(bound, tuple):
-        descriptor.floating_point_range = [
-            FloatingPointRange(from_value=float(bound[0]), to_value=float(bound[1]), step=0.0)
-        ]
-    return descriptor
 
 
 # --------------------------------------------------------------------------- message building (pure)
@@ -321,14 +284,13 @@ class GraspNode(Node):
         self.counts = {
             "received": 0,
             "processed": 0,
-            "superseded": 0,
             "ok": 0,
             "no_target": 0,
             "no_grasp": 0,
             "error": 0,
         }
         self._last_status: tuple | None = None
-        values = self._declare()
+        values, self.error = declare_all(self, default_parameters(), PARAMETERS)
         self.settings: NodeSettings | None = None
         try:
             self.settings = validate_parameters(values)
@@ -366,28 +328,13 @@ class GraspNode(Node):
         self._results: dict[str, tuple[int, GraspResult]] = {}  # latest (sequence number, result) per intent
         self._sequence = 0
         self._results_cond = threading.Condition()
-        self._latest: AffordanceCloud | None = None
-        self._cond = threading.Condition()
-        self._stopping = False
-        self._worker = threading.Thread(target=self._work, name="grasp_worker", daemon=True)
-        self._worker.start()
+        self.worker = LatestWorker(self._process, "grasp_worker")
         g = settings.grasp
         self.get_logger().info(
             f"{NODE_NAME} {'ready' if self.error is None else 'NOT READY'}: backend={g.backend} "
             f"candidates={g.antipodal.num_candidates} max_width={g.gripper.max_width} m "
             f"frame={settings.output_frame or '<input>'} {topics.AFFORDANCE} -> {topics.GRASP_RESULT}"
         )
-
-    def _declare(self) -> dict[str, object]:
-        """Declare every parameter (defaults, descriptions, ranges); returns the values in effect."""
-        values = {}
-        for name, default in default_parameters().items():
-            try:
-                values[name] = self.declare_parameter(name, default, _descriptor(name, default)).value
-            except Exception as exc:  # noqa: BLE001 - a bad override must not kill the node at start
-                self.error = f"invalid parameter '{name}': {exc}"
-                values[name] = default
-        return values
 
     def _make_tf_buffer(self):
         try:
@@ -403,22 +350,8 @@ class GraspNode(Node):
     # ----------------------------------------------------------------------- processing
 
     def _on_cloud(self, msg: AffordanceCloud) -> None:
-        with self._cond:  # the worker thread reads and clears _latest; the counts share its lock
-            self.counts["received"] += 1
-            if self._latest is not None:
-                self.counts["superseded"] += 1
-            self._latest = msg
-            self._cond.notify()
-
-    def _work(self) -> None:
-        while True:
-            with self._cond:
-                while self._latest is None and not self._stopping:
-                    self._cond.wait()
-                if self._stopping:
-                    return
-                msg, self._latest = self._latest, None
-            self._process(msg)
+        self.counts["received"] += 1
+        self.worker.submit(msg)
 
     def _output_transform(self, header: Header) -> tuple[Header, np.ndarray | None, np.ndarray | None]:
         """Header of the outputs and the rotation / translation into the output frame (None = identity)."""
@@ -520,21 +453,18 @@ class GraspNode(Node):
     def _status(self) -> None:
         if self.error is not None:
             self.get_logger().error(f"grasp planning is not running: {self.error}")
-        snapshot = tuple(self.counts.values())
+        snapshot = (*self.counts.values(), self.worker.superseded)
         if snapshot != self._last_status:
             self._last_status = snapshot
             c = self.counts
             self.get_logger().info(
-                f"clouds: received {c['received']}, processed {c['processed']}, dropped {c['superseded']}; "
+                f"clouds: received {c['received']}, processed {c['processed']}, dropped {self.worker.superseded}; "
                 f"results: ok {c['ok']}, no_target {c['no_target']}, no_grasp {c['no_grasp']}, error {c['error']}"
             )
 
     def destroy_node(self) -> None:
         """Stop the worker thread, then the node."""
-        with self._cond:
-            self._stopping = True
-            self._cond.notify()
-        self._worker.join(timeout=10.0)
+        self.worker.stop()
         with self._results_cond:
             self._results_cond.notify_all()
         super().destroy_node()
@@ -543,30 +473,13 @@ class GraspNode(Node):
 def main(args: list[str] | None = None) -> None:
     """Run the node (ros2 run compass_grasp grasp_node [--ros-args ...])."""
     argv = sys.argv if args is None else args
-    defaults = default_parameters()
-    parser = argparse.ArgumentParser(
-        prog=NODE_NAME,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        description=f"Compass grasp node: compass_msgs/AffordanceCloud on {topics.AFFORDANCE} -> ranked grasps on "
-        f"{topics.GRASP_CANDIDATES}, {topics.GRASP_RESULT}, {topics.GRASP_POSE}, {topics.GRASP_MARKERS}; "
-        f"service {topics.GET_GRASP_SERVICE}.\nSet parameters with --ros-args -p name:=value or --params-file "
-        "config/grasp_node.yaml.",
-        epilog="parameters (default):\n"
-        + "\n".join(f"  {name} ({defaults[name]!r}): {PARAMETERS[name][0]}" for name in defaults),
-    )
-    parser.parse_args(remove_ros_args(argv)[1:])
+    parse_cli(argv, NODE_NAME,
+              f"Compass grasp node: compass_msgs/AffordanceCloud on {topics.AFFORDANCE} -> ranked grasps on "
+              f"{topics.GRASP_CANDIDATES}, {topics.GRASP_RESULT}, {topics.GRASP_POSE}, {topics.GRASP_MARKERS}; "
+              f"service {topics.GET_GRASP_SERVICE}.", default_parameters(), PARAMETERS, "config/grasp_node.yaml")
     rclpy.init(args=argv)
-    node = GraspNode()
     # Several threads: service calls may wait for a result while the subscription and timer keep running.
-    executor = MultiThreadedExecutor(num_threads=4)
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin(GraspNode(), threads=4)
 
 
 if __name__ == "__main__":

@@ -25,6 +25,8 @@ def descriptor(description: str, bound: object, default: object, read_only: bool
     out = ParameterDescriptor(description=description, read_only=read_only)
     if _is_choice(bound):
         out.additional_constraints = "one of: " + ", ".join(bound)
+    elif isinstance(bound, tuple) and isinstance(default, list):
+        out.additional_constraints = f"every element in [{bound[0]}, {bound[1]}]"
     elif isinstance(bound, tuple) and isinstance(default, int) and not isinstance(default, bool):
         out.integer_range = [IntegerRange(from_value=int(bound[0]), to_value=int(bound[1]), step=1)]
     elif isinstance(bound, tuple):
@@ -33,18 +35,26 @@ def descriptor(description: str, bound: object, default: object, read_only: bool
     return out
 
 
-def check_values(values: dict[str, object], specs: Specs) -> None:
-    """Raise ValueError naming the first parameter that is unknown, out of range or not an allowed choice."""
+def check_values(values: dict[str, object], specs: Specs, defaults: dict[str, object] | None = None) -> None:
+    """Raise ValueError naming the first parameter that is unknown, out of range or not an allowed choice.
+
+    A numeric range applies to every element of a list value; with `defaults`, a parameter whose default
+    is a list must be given a list.
+    """
     for name, value in values.items():
         if name not in specs:
             raise ValueError(f"unknown parameter '{name}'")
+        if defaults is not None and isinstance(defaults.get(name), list) and not isinstance(value, list | tuple):
+            raise ValueError(f"parameter '{name}' must be a list, got {value!r}")
         bound = specs[name][1]
         if _is_choice(bound):
             if value not in bound:
                 raise ValueError(f"parameter '{name}' must be one of {list(bound)}, got {value!r}")
         elif isinstance(bound, tuple):
-            if isinstance(value, bool) or not isinstance(value, int | float) or not bound[0] <= value <= bound[1]:
-                raise ValueError(f"parameter '{name}' must be a number in [{bound[0]}, {bound[1]}], got {value!r}")
+            for item in value if isinstance(value, list | tuple) else [value]:
+                if isinstance(item, bool) or not isinstance(item, int | float) or not bound[0] <= item <= bound[1]:
+                    raise ValueError(f"parameter '{name}' must be a number in [{bound[0]}, {bound[1]}], "
+                                     f"got {value!r}")
 
 
 def declare_all(node, defaults: dict[str, object], specs: Specs) -> tuple[dict[str, object], str | None]:
