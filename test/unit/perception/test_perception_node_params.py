@@ -7,9 +7,9 @@ from pathlib import Path
 import pytest
 import yaml
 from compass_perception.perception import flatten_node_yaml
+from compass_perception.ros.common import descriptor
 from compass_perception.ros.perception_node import (
     PARAMETERS,
-    _descriptor,
     default_parameters,
     validate_parameters,
 )
@@ -27,7 +27,7 @@ def test_every_parameter_is_described_and_ranged():
     """Each declared parameter has a description; numbers carry a range, choices a constraint."""
     assert set(PARAMETERS) == set(default_parameters())
     for name, value in default_parameters().items():
-        d = _descriptor(name)
+        d = descriptor(*PARAMETERS[name], default_parameters()[name])
         assert d.description and d.read_only
         if isinstance(value, int | float) and not isinstance(value, bool):
             assert d.integer_range or d.floating_point_range, name

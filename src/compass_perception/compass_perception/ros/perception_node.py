@@ -22,9 +22,7 @@ once at start (read-only).
 
 from __future__ import annotations
 
-import argparse
 import sys
-import threading
 import time
 import traceback
 from dataclasses import dataclass
@@ -32,11 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 import rclpy
 from geometry_msgs.msg import Point
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
-from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import CameraInfo, Image
 
 from compass_msgs.msg import ObjectCloud, ObjectCloudArray
@@ -44,6 +39,7 @@ from compass_perception import topics
 from compass_perception.overlay import draw_overlay
 from compass_perception.perception import Perceiver, PerceptionConfig, PerceptionResult
 from compass_perception.ros import qos
+from compass_perception.ros.common import LatestWorker, check_values, declare_all, parse_cli, spin
 from compass_perception.ros.conversions import (
     array_to_image,
     camera_info_to_intrinsics,
@@ -139,34 +135,12 @@ def default_parameters() -> dict[str, object]:
 def validate_parameters(values: dict[str, object]) -> NodeSettings:
     """Check parameter values (ranges, choices, consistency) and build NodeSettings; ValueError names the problem."""
     merged = {**default_parameters(), **values}
-    for name, value in merged.items():
-        if name not in PARAMETERS:
-            raise ValueError(f"unknown parameter '{name}'")
-        bound = PARAMETERS[name][1]
-        if isinstance(bound, tuple) and bound and isinstance(bound[0], str):
-            if value not in bound:
-                raise ValueError(f"parameter '{name}' must be one of {list(bound)}, got {value!r}")
-        elif isinstance(bound, tuple):
-            if isinstance(value, bool) or not isinstance(value, int | float) or not bound[0] <= value <= bound[1]:
-                raise ValueError(f"parameter '{name}' must be a number in [{bound[0]}, {bound[1]}], got {value!r}")
+    check_values(merged, PARAMETERS)
     node = {k: merged[k] for k in NODE_DEFAULTS}
     perception = PerceptionConfig.from_flat({k: v for k, v in merged.items() if k not in NODE_DEFAULTS})
     if perception.depth_source == "sensor" and not node["use_depth"]:
         raise ValueError("depth_source 'sensor' needs use_depth true (or set depth_source 'depth_anything')")
     return NodeSettings(perception=perception, **node)
-
-
-def _descriptor(name: str) -> ParameterDescriptor:
-    description, bound = PARAMETERS[name]
-    descriptor = ParameterDescriptor(description=description, read_only=True)
-    if isinstance(bound, tuple) and bound and isinstance(bound[0], str):
-        descriptor.additional_constraints = "one of: " + ", ".join(bound)
-    elif isinstance(bound, tuple) and isinstance(NODE_DEFAULTS.get(name, default_parameters()[name]), int):
-        descriptor.integer_range = [IntegerRange(from_value=int(bound[0]), to_value=int(bound[1]), step=1)]
-    elif isinstance(bound, tuple):
-        descriptor.floating_point_range = [FloatingPointRange(from_value=float(bound[0]),
-                                                              to_value=float(bound[1]), step=0.0)]
-    return descriptor
 
 
 def _stamp_ns(msg) -> int:
@@ -180,12 +154,12 @@ class PerceptionNode(Node):
         super().__init__(NODE_NAME)
         self.error: str | None = None
         self.perceiver: Perceiver | None = None
-        self.counts = {"received": 0, "processed": 0, "unmatched": 0, "superseded": 0, "rejected": 0,
+        self.counts = {"received": 0, "processed": 0, "unmatched": 0, "rejected": 0,
                        "failed": 0}
         self._last_status: tuple | None = None
         self._matched = self._matched_at_status = 0  # matched frames, and their count at the last status
         self._last_logged: dict[str, float] = {}
-        values = self._declare()
+        values, self.error = declare_all(self, default_parameters(), PARAMETERS)
         self.settings: NodeSettings | None = None
         try:
             self.settings = validate_parameters(values)
@@ -216,27 +190,12 @@ class PerceptionNode(Node):
             self.create_subscription(Image, topics.DEPTH_IMAGE, lambda m: self._on("depth", m), qos.SENSOR,
                                      callback_group=inputs)
         self.create_timer(settings.status_period, self._status, callback_group=MutuallyExclusiveCallbackGroup())
-        self._latest: Match | None = None
-        self._cond = threading.Condition()
-        self._stopping = False
-        self._worker = threading.Thread(target=self._work, name="perception_worker", daemon=True)
-        self._worker.start()
+        self.worker = LatestWorker(self._process, "perception_worker")
         cfg = settings.perception
         self.get_logger().info(
             f"{NODE_NAME} {'ready' if self.error is None else 'NOT READY'}: segmenter={cfg.segmenter} "
             f"depth_source={cfg.depth_source} inputs={streams} slop={settings.slop}s -> {topics.OBJECTS}"
         )
-
-    def _declare(self) -> dict[str, object]:
-        """Declare every parameter (defaults, descriptions, ranges); returns the values in effect."""
-        values = {}
-        for name, default in default_parameters().items():
-            try:
-                values[name] = self.declare_parameter(name, default, _descriptor(name)).value
-            except Exception as exc:  # noqa: BLE001 - a bad override must not kill the node at start
-                self.error = f"invalid parameter '{name}': {exc}"
-                values[name] = default
-        return values
 
     def _log_once_per_period(self, key: str, text: str, error: bool = False) -> None:
         """Log text now unless the same key was logged within status_period (bad frames repeat at 30 Hz)."""
@@ -255,21 +214,7 @@ class PerceptionNode(Node):
         if match is None:
             return
         self._matched += 1
-        with self._cond:
-            if self._latest is not None:
-                self.counts["superseded"] += 1
-            self._latest = match
-            self._cond.notify()
-
-    def _work(self) -> None:
-        while True:
-            with self._cond:
-                while self._latest is None and not self._stopping:
-                    self._cond.wait()
-                if self._stopping:
-                    return
-                match, self._latest = self._latest, None
-            self._process(match)
+        self.worker.submit(match)
 
     def _process(self, match: Match) -> None:
         color = match.messages["color"]
@@ -319,9 +264,9 @@ class PerceptionNode(Node):
     def _status(self) -> None:
         if self.error is not None:
             self.get_logger().error(f"perception is not running: {self.error}")
-        snapshot = tuple(self.counts.values())
+        snapshot = (*self.counts.values(), self.worker.superseded)
         if snapshot != self._last_status:
-            previous = dict(zip(self.counts, self._last_status or (0,) * len(self.counts), strict=True))
+            previous = dict(zip(self.counts, self._last_status or (0,) * len(self.counts), strict=False))
             self._last_status = snapshot
             c = self.counts
             if c["received"] > previous["received"] and self._matched == self._matched_at_status:
@@ -329,7 +274,8 @@ class PerceptionNode(Node):
             self._matched_at_status = self._matched
             self.get_logger().info(
                 f"frames: received {c['received']}, processed {c['processed']}, dropped "
-                f"{c['unmatched'] + c['superseded']} (unmatched {c['unmatched']}, superseded {c['superseded']}), "
+                f"{c['unmatched'] + self.worker.superseded} (unmatched {c['unmatched']}, superseded "
+                f"{self.worker.superseded}), "
                 f"rejected {c['rejected']}, failed {c['failed']}"
             )
 
@@ -352,38 +298,17 @@ class PerceptionNode(Node):
 
     def destroy_node(self) -> None:
         """Stop the worker thread, then the node."""
-        with self._cond:
-            self._stopping = True
-            self._cond.notify()
-        self._worker.join(timeout=10.0)
+        self.worker.stop()
         super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> None:
     """Run the node (ros2 run compass_perception perception_node [--ros-args ...])."""
     argv = sys.argv if args is None else args
-    defaults = default_parameters()
-    parser = argparse.ArgumentParser(
-        prog=NODE_NAME,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        description=f"Compass perception node: colour (+ depth) -> compass_msgs/ObjectCloudArray on "
-                    f"{topics.OBJECTS}.\nSet parameters with --ros-args -p name:=value or --params-file "
-                    "config/perception_node.yaml.",
-        epilog="parameters (default):\n" + "\n".join(
-            f"  {name} ({defaults[name]!r}): {PARAMETERS[name][0]}" for name in defaults),
-    )
-    parser.parse_args(remove_ros_args(argv)[1:])
+    parse_cli(argv, NODE_NAME, f"Compass perception node: colour (+ depth) -> compass_msgs/ObjectCloudArray on "
+              f"{topics.OBJECTS}.", default_parameters(), PARAMETERS, "config/perception_node.yaml")
     rclpy.init(args=argv)
-    node = PerceptionNode()
-    executor = MultiThreadedExecutor(num_threads=2)
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin(PerceptionNode())
 
 
 if __name__ == "__main__":
