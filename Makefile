@@ -19,7 +19,7 @@ setup:  ## create/update .venv (idempotent; seconds when nothing changed)
 
 demo: setup  ## run the whole stack on a rendered recording: two intents, one abstention, a PNG
 	@mkdir -p $(ROS_LOG_DIR)
-	$(PY) -m compass_perception.ros.demo --out out/demo
+	$(PY) -m compass_bringup.ros.demo --out out/demo
 
 test: setup  ## run the test suite (unit, integration with real nodes, replay)
 	@mkdir -p $(ROS_LOG_DIR)

@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from compass_perception.paths import config_file
+from compass_bringup.paths import config_file
 
 BIN = Path(sys.executable).parent
 STAGES = ("perception", "compassnet", "grasp", "end_to_end")

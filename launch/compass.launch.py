@@ -1,6 +1,6 @@
 """Launch the Compass stack on a full ROS 2 Jazzy install: three nodes, one parameter file.
 
-ros2 launch compass_perception compass.launch.py [params:=/path/to/stack.yaml]
+ros2 launch compass_bringup compass.launch.py [params:=/path/to/stack.yaml]
 """
 
 import os
@@ -15,7 +15,7 @@ from launch import LaunchDescription
 
 def generate_launch_description():
     """Perception, CompassNet and grasp nodes with config/stack.yaml."""
-    default_params = os.path.join(get_package_share_directory("compass_perception"), "config", "stack.yaml")
+    default_params = os.path.join(get_package_share_directory("compass_bringup"), "config", "stack.yaml")
     params = LaunchConfiguration("params")
     return LaunchDescription([
         DeclareLaunchArgument("params", default_value=default_params, description="stack parameter file"),

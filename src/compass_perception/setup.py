@@ -1,7 +1,5 @@
 """ament_python / pip build of compass_perception."""
 
-from glob import glob
-
 from setuptools import find_packages, setup
 
 PACKAGE = "compass_perception"
@@ -14,8 +12,6 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.rviz")),
-        (f"share/{PACKAGE}/launch", glob("launch/*.py")),
     ],
     install_requires=["setuptools"],
     zip_safe=False,
@@ -35,10 +31,7 @@ setup(
             "compass-eval = compass_perception.training.evaluate:main",
             "compass-infer = compass_perception.training.infer:main",
             "compass-perceive = compass_perception.perceive_cli:main",
-            "compass-grasp-frame = compass_perception.pipeline_cli:main",
             "compass-render-scene = compass_perception.render_scene:main",
-            "compass-stack = compass_perception.ros.stack:main",
-            "compass-demo = compass_perception.ros.demo:main",
         ],
     },
 )

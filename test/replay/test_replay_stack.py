@@ -17,7 +17,7 @@ from sensor_msgs.msg import Image
 
 from compass_msgs.msg import GraspResult
 from compass_perception import topics
-from compass_perception.ros.demo import grasp_object
+from compass_bringup.ros.demo import grasp_object
 from compass_perception.ros.qos import RESULTS, SENSOR
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]

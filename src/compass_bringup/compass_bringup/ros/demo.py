@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compass_perception.paths import config_file
+from compass_bringup.paths import config_file
 
 BIN = Path(sys.executable).parent
 
@@ -46,12 +46,12 @@ class _Collector:
 
     def __init__(self, domain_id: int):
         import rclpy
+        from compass_perception.ros.qos import LATCHED, RESULTS
         from rclpy.executors import SingleThreadedExecutor
         from std_msgs.msg import String
 
         from compass_msgs.msg import AffordanceCloud, GraspResult
         from compass_perception import topics
-        from compass_perception.ros.qos import LATCHED, RESULTS
 
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
@@ -139,7 +139,6 @@ def grasp_object(result, gt, n_objects: int) -> tuple[int, float]:
 def _panel(rgb: np.ndarray, intr, result, affordance_msg, text: str, verdict: str) -> np.ndarray:
     from compass_grasp.grasp_set import quaternion_to_rotation
     from compass_grasp.gripper import GripperConfig
-
     from compass_perception.ros.conversions import msg_to_cloud
     from compass_perception.visualize import draw_result
 
@@ -159,10 +158,10 @@ def _panel(rgb: np.ndarray, intr, result, affordance_msg, text: str, verdict: st
 def run_demo(out: Path, seed: int, timeout: float, checkpoint: str | None) -> dict:
     """Render (if needed), run the stack, ask every intent, write demo.png and summary.json."""
     import cv2
+    from compass_perception.camera import Intrinsics
 
     from compass_msgs.msg import GraspResult
     from compass_perception import topics
-    from compass_perception.camera import Intrinsics
 
     out.mkdir(parents=True, exist_ok=True)
     bag = out / f"scene_seed{seed}"

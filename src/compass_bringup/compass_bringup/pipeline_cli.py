@@ -11,13 +11,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 from compass_grasp.grasp_set import rotation_to_quaternion
-
 from compass_perception.camera import Intrinsics
-from compass_perception.paths import config_file
 from compass_perception.perceive_cli import read_color, read_depth, summary
 from compass_perception.perception import SEGMENTERS
-from compass_perception.pipeline import Pipeline, PipelineConfig, PipelineResult
 from compass_perception.visualize import draw_result
+
+from compass_bringup.paths import config_file
+from compass_bringup.pipeline import Pipeline, PipelineConfig, PipelineResult
 
 DEFAULT_PARAMS = config_file("stack.yaml")
 

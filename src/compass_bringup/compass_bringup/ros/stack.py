@@ -16,7 +16,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.utilities import remove_ros_args
 
-from compass_perception.paths import config_file
+from compass_bringup.paths import config_file
 
 DEFAULT_PARAMS = config_file("stack.yaml")
 
@@ -45,7 +45,6 @@ def main(argv: list[str] | None = None) -> int:
     import signal
 
     from compass_grasp.ros.grasp_node import GraspNode
-
     from compass_perception.ros.compassnet_node import CompassNetNode
     from compass_perception.ros.perception_node import PerceptionNode
 
