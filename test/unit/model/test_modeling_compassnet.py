@@ -184,3 +184,22 @@ def test_instance_choice_loss_prefers_the_target(tiny_bert_dir):
     bad = -good
     assert float(model._instance_choice_loss({**out, "logits_i": good}, batch)) < 0.05
     assert float(model._instance_choice_loss({**out, "logits_i": bad}, batch)) > 1.0
+
+
+def test_multi_query_batch_equals_one_query_per_row(tiny_bert_dir):
+    """SCENE_INDEX batches (encoder once per scene) give the same outputs and loss as repeated scenes."""
+    torch.manual_seed(0)
+    model = CompassNet(tiny_model_config(tiny_bert_dir, bcr={"tp_hardneg": False})).eval()
+    scenes = SyntheticScenes(2, seed=5)
+    texts = ["I want to cut paper", "something to pour water with", "I want to play music"]
+    rows = [dict(scenes[s], text=t) for s in range(2) for t in texts]
+    plain = collate_scenes(rows)
+    multi = dict(plain, points=plain["points"][::3], instance=plain["instance"][::3],
+                 scene_index=torch.tensor([0, 0, 0, 1, 1, 1]))
+    a, b = model.predict(plain), model.predict(multi)
+    assert torch.allclose(a.affordance, b.affordance, atol=1e-6)
+    torch.manual_seed(1)
+    la = model(plain)[0]
+    torch.manual_seed(1)
+    lb = model(multi)[0]
+    assert float(la) == pytest.approx(float(lb), rel=1e-5)

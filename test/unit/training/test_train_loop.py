@@ -92,3 +92,19 @@ def test_ddp_two_processes_gloo(tiny_text_dir, tmp_path):
     summary = json.loads((tmp_path / "run" / "train_summary.json").read_text())
     assert summary["world_size"] == 2 and summary["steps"] == 3
     CompassNet.from_pretrained(tmp_path / "run" / "final")
+
+
+def test_composition_queries_collate(tmp_path):
+    """CompositionQueries + collate_multi on a generated tiny benchmark: one point draw, Q GT rows."""
+    import pytest
+    from compass_perception.training.multiquery import CompositionQueries, collate_multi
+
+    root = Path(__file__).resolve().parents[3] / "data" / "tiny"
+    if not (root / "manifest.json").is_file():
+        pytest.skip("data/tiny not generated (compass-dataset generate --size tiny --seed 0 --out data/tiny)")
+    ds = CompositionQueries(root, "train", points_per_object=64, queries=3)
+    batch = collate_multi([ds[0], ds[1]])
+    q = len(batch["text"])
+    assert batch["points"].shape[0] == 2 and batch["affordance"].shape == (q, batch["points"].shape[1])
+    assert batch["scene_index"].tolist() == [0] * (q // 2) + [1] * (q - q // 2)
+    assert ((batch["affordance"].sum(1) == 0) == batch["negative"]).all()

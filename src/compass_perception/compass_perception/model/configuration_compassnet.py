@@ -203,7 +203,10 @@ class TrainConfig:
 
     epochs: int = 15
     max_steps: int | None = None  # stops early when set (budgeted runs)
-    batch_size: int = 16
+    batch_size: int = 16  # queries per step, or compositions per step when queries_per_composition > 0
+    # > 0: each batch item is one composition with this many of its queries; the point encoder runs
+    # once per composition (much cheaper per query). 0: one query per item (CompassDataset).
+    queries_per_composition: int = 0
     points_per_object: int = 512
     eval_points_per_object: int = 2048
     view: str = "full"
@@ -225,6 +228,7 @@ class TrainConfig:
         _check(self.epochs >= 1, "train.epochs must be >= 1")
         _check(self.max_steps is None or self.max_steps >= 1, "train.max_steps must be >= 1 or null")
         _check(self.batch_size >= 1, "train.batch_size must be >= 1")
+        _check(self.queries_per_composition >= 0, "train.queries_per_composition must be >= 0")
         _check(self.points_per_object >= 16, "train.points_per_object must be >= 16")
         _check(self.view in ("full", "partial"), "train.view must be 'full' or 'partial'")
         for name in ("lr_ici", "lr_bcr", "lr_text", "clip_backbone", "clip_auxiliary"):

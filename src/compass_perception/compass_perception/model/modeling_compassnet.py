@@ -28,6 +28,9 @@ LENGTHS = "lengths"  # (B,)
 TEXT = "text"  # list[str]
 TARGET_INSTANCE = "target_instance"  # (B,) int64, -1 = negative query
 NEGATIVE = "negative"  # (B,) bool
+# optional, multi-query batches: POINTS/INSTANCE hold S scenes, every other key Q queries, and
+# SCENE_INDEX (Q,) int64 says which scene each query is about (the point encoder runs once per scene)
+SCENE_INDEX = "scene_index"
 
 WEIGHTS_FILE = "model.safetensors"
 CONFIG_FILE = "config.yaml"
@@ -229,17 +232,20 @@ class CompassNet(nn.Module):
         points = batch[POINTS].to(dev)
         inst = batch[INSTANCE].to(dev)
         valid = inst >= 0
-        bsz, n = inst.shape
-        xyz = normalise_scene(points, valid)  # (B, N, 3)
+        n = inst.shape[1]
+        xyz = normalise_scene(points, valid)  # (S, N, 3)
         tokens, tmask = self.text_encoder(list(batch[TEXT]))  # (B, L, D), (B, L)
-        ib = group_by_instance(inst)
         if self.cfg.encoder.instance_bounded:
-            feats = ib.scatter(self.point_encoder(ib.gather(xyz), ib.mask), n)  # (B, N, D)
+            scene = group_by_instance(inst)
         else:
             scene = group_by_instance(torch.where(valid, 0, -1))
-            feats = scene.scatter(self.point_encoder(scene.gather(xyz), scene.mask), n)
+        feats = scene.scatter(self.point_encoder(scene.gather(xyz), scene.mask), n)  # (S, N, D)
+        if batch.get(SCENE_INDEX) is not None:  # one row per query from here on
+            idx = batch[SCENE_INDEX].to(dev)
+            xyz, feats, inst, valid = xyz[idx], feats[idx], inst[idx], valid[idx]
+        ib = group_by_instance(inst)
         xyz_i, feats_i = ib.gather(xyz), ib.gather(feats)  # (G, P, 3), (G, P, D)
-        out = {"ib": ib, "valid": valid, "tokens": tokens, "tmask": tmask, "n": n}
+        out = {"ib": ib, "valid": valid, "inst": inst, "tokens": tokens, "tmask": tmask, "n": n}
         if self.ici is not None:
             ici = self.ici(xyz_i, feats_i, ib.mask, tokens[ib.batch], tmask[ib.batch])
             out.update(ici)
@@ -337,7 +343,7 @@ class CompassNet(nn.Module):
                 logs["tg"] = float(l_tg.detach())
             if cfg.bcr.tp_hardneg and cfg.loss.lambda_tp > 0:
                 fused = ib.scatter(out["fused_i"], out["n"])  # (B, N, D)
-                l_tp = self._tp_hardneg(self.bcr.to_tp(a), fused, y, valid, batch)
+                l_tp = self._tp_hardneg(self.bcr.to_tp(a), fused, y, out, batch)
                 loss = loss + cfg.loss.lambda_tp * l_tp
                 logs["tp"] = float(l_tp.detach())
         logs["loss"] = float(loss.detach())
@@ -373,17 +379,18 @@ class CompassNet(nn.Module):
         return -(target * F.log_softmax(sim[keep], dim=1)).sum(1).mean()
 
     def _tp_hardneg(
-        self, t_tp: torch.Tensor, fused: torch.Tensor, y: torch.Tensor, valid: torch.Tensor, batch: dict
+        self, t_tp: torch.Tensor, fused: torch.Tensor, y: torch.Tensor, out: dict, batch: dict
     ) -> torch.Tensor:
         """TP-HardNeg on positive queries: N+ affordance points vs the smooth-max of N- hard negatives.
 
         s_hat- = tau_h log sum_j exp(cos(t_tp, f_j-) / tau_h) over wrong-object points and same-object
         non-affordance points; L_tp = mean_i log(1 + exp(m - cos(t_tp, f_i+) + s_hat-)).
-        t_tp (B, Dc), fused (B, N, D), y / valid (B, N).
+        t_tp (B, Dc), fused (B, N, D), y (B, N); out: the forward's internals (valid, inst).
         """
         c = self.cfg.bcr
         dev = fused.device
-        inst = batch[INSTANCE].to(dev)
+        valid = out["valid"]
+        inst = out["inst"]
         target = batch[TARGET_INSTANCE].to(dev).view(-1, 1)
         pos = valid & (y >= c.pos_threshold)
         low = valid & (y < c.neg_threshold)

@@ -164,6 +164,8 @@ def main(argv: list[str] | None = None) -> int:
         exp.model.head.abstain_threshold = res["abstain_threshold"]
         save_config(exp, Path(args.checkpoint) / CONFIG_FILE)
         res.update(previous_threshold=old, checkpoint=str(args.checkpoint), split=args.split)
+        if args.out:
+            Path(args.out).write_text(json.dumps(res, indent=1))
         print(json.dumps(res) if args.json else f"abstain_threshold {old} -> {res['abstain_threshold']} "
               f"(balanced accuracy {res['balanced_accuracy']:.3f} on {args.split})")
         return 0

@@ -163,6 +163,7 @@ def train(
     collate_fn: Callable,
     resume: bool = False,
     progress: bool = True,
+    val_collate: Callable | None = None,
 ) -> Path:
     """Train and return the final model directory (out/final). Works under torchrun (DDP)."""
     rank, world, device = setup_distributed()
@@ -204,7 +205,8 @@ def train(
     val_loader = None
     if val_set is not None and rank == 0:
         n_val = min(len(val_set), t.val_max_samples)
-        val_loader = DataLoader(Subset(val_set, range(n_val)), batch_size=t.batch_size, collate_fn=collate_fn)
+        spaced = np.linspace(0, len(val_set) - 1, n_val).round().astype(int).tolist()
+        val_loader = DataLoader(Subset(val_set, spaced), batch_size=16, collate_fn=val_collate or collate_fn)
     model.train()
     bar = tqdm(total=total, initial=step, disable=not progress or rank != 0, desc="train", dynamic_ncols=True)
     t0 = time.time()
@@ -300,12 +302,24 @@ def main(argv: list[str] | None = None) -> int:
         print(f"compass-train: data dir {root} not found (make one with compass-dataset generate)", file=sys.stderr)
         return 2
     t = cfg.train
-    train_set = CompassDataset(root, "train", points_per_object=t.points_per_object, view=t.view, seed=t.seed)
+    if t.queries_per_composition > 0:
+        from compass_perception.training.multiquery import CompositionQueries, collate_multi
+
+        train_set = CompositionQueries(
+            root, "train", t.points_per_object, t.queries_per_composition, view=t.view, seed=t.seed
+        )
+        train_collate = collate_multi
+    else:
+        train_set = CompassDataset(root, "train", points_per_object=t.points_per_object, view=t.view, seed=t.seed)
+        train_collate = collate
     try:
         val_set = CompassDataset(root, "val", points_per_object=t.points_per_object, view=t.view, seed=t.seed)
     except (FileNotFoundError, ValueError):
         val_set = None
-    final = train(cfg, train_set, val_set, Path(args.out), collate, resume=args.resume, progress=not args.no_progress)
+    final = train(
+        cfg, train_set, val_set, Path(args.out), train_collate, resume=args.resume, progress=not args.no_progress,
+        val_collate=collate,
+    )
     if int(os.environ.get("RANK", "0")) == 0:
         print(json.dumps({"final": str(final)}))
     return 0

@@ -1,0 +1,115 @@
+"""Multi-query training batches: several queries of one composition share one point draw.
+
+The point encoder is the expensive part of CompassNet and does not depend on the query, so a batch of
+S compositions x Q queries runs it S times and ICI + heads S*Q times (batch key SCENE_INDEX). Samples
+follow the benchmark's conventions (compass_perception.benchmark.dataset): `points_per_object` points
+drawn per instance, shuffled, draws fixed by (seed, epoch, index).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from compass_perception.benchmark.dataset import BenchmarkDir
+from compass_perception.model.modeling_compassnet import (
+    AFFORDANCE,
+    INSTANCE,
+    LENGTHS,
+    NEGATIVE,
+    POINTS,
+    SCENE_INDEX,
+    TARGET_INSTANCE,
+    TEXT,
+)
+
+
+class CompositionQueries(Dataset):
+    """One item = one composition of `split` with up to `queries` of its queries (a fresh subset per epoch)."""
+
+    def __init__(self, root: str | Path, split: str, points_per_object: int = 512, queries: int = 8,
+                 view: str = "full", seed: int = 0):
+        if queries < 1:
+            raise ValueError("queries per composition must be >= 1")
+        self.bench = BenchmarkDir(root)
+        self.split, self.points_per_object, self.queries = split, points_per_object, queries
+        self.view, self.seed = view, seed
+        by_comp: dict[str, list[dict]] = {}
+        for q in self.bench.queries:
+            if q["split"] == split:
+                by_comp.setdefault(q["composition"], []).append(q)
+        if not by_comp:
+            raise ValueError(f"split {split!r} of {root} has no queries")
+        self.compositions = sorted(by_comp)
+        self.by_comp = by_comp
+        self.epoch = 0
+
+    def set_epoch(self, epoch: int) -> None:
+        """Fresh point draws and query subsets."""
+        self.epoch = int(epoch)
+
+    def __len__(self) -> int:
+        return len(self.compositions)
+
+    def __getitem__(self, index: int) -> dict:
+        cid = self.compositions[index]
+        arr = self.bench.arrays(cid)
+        pre = "" if self.view == "full" else "pv_"
+        pts, inst, gt = arr[pre + "points"], arr[pre + "instance"].astype(np.int64), arr[pre + "gt"]
+        rng = np.random.default_rng([self.seed, self.epoch, index, 7])
+        sel = []
+        for k in np.unique(inst):
+            idx = np.flatnonzero(inst == k)
+            if len(idx) > self.points_per_object:
+                idx = rng.choice(idx, self.points_per_object, replace=False)
+            sel.append(idx)
+        sel = rng.permutation(np.concatenate(sel))
+        qs = self.by_comp[cid]
+        pick = rng.choice(len(qs), min(self.queries, len(qs)), replace=False)
+        queries = [qs[i] for i in pick]
+        aff = np.stack([
+            gt[q["region"], sel].astype(np.float32) if q["region"] >= 0 else np.zeros(len(sel), np.float32)
+            for q in queries
+        ])
+        return {
+            "points": pts[sel].astype(np.float32),
+            "instance": inst[sel],
+            "affordance": aff,
+            "text": [q["text"] for q in queries],
+            "target_instance": [int(q["target_instance"]) for q in queries],
+            "negative": [q["kind"] == "negative" for q in queries],
+            "affordance_name": [q["affordance"] for q in queries],
+        }
+
+
+def collate_multi(samples: list[dict]) -> dict:
+    """Pad S compositions to the longest N; flatten their queries (Q rows) with SCENE_INDEX (Q,)."""
+    s = len(samples)
+    n = max(len(x["points"]) for x in samples)
+    points = torch.zeros(s, n, 3)
+    inst = torch.full((s, n), -1, dtype=torch.long)
+    rows, scene, lengths = [], [], []
+    for i, x in enumerate(samples):
+        m = len(x["points"])
+        points[i, :m] = torch.from_numpy(x["points"])
+        inst[i, :m] = torch.from_numpy(x["instance"])
+        for a in x["affordance"]:
+            row = torch.zeros(n)
+            row[:m] = torch.from_numpy(a)
+            rows.append(row)
+            scene.append(i)
+            lengths.append(m)
+    return {
+        POINTS: points,
+        INSTANCE: inst,
+        SCENE_INDEX: torch.tensor(scene, dtype=torch.long),
+        AFFORDANCE: torch.stack(rows),
+        LENGTHS: torch.tensor(lengths),
+        TEXT: [t for x in samples for t in x["text"]],
+        TARGET_INSTANCE: torch.tensor([t for x in samples for t in x["target_instance"]], dtype=torch.long),
+        NEGATIVE: torch.tensor([v for x in samples for v in x["negative"]], dtype=torch.bool),
+        "affordance_name": [a for x in samples for a in x["affordance_name"]],
+    }
