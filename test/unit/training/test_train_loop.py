@@ -70,7 +70,7 @@ torch.set_num_threads(1)
 from pathlib import Path
 from compassnet_helpers import SyntheticScenes, collate_scenes, tiny_config
 from compass_perception.training.train import train
-cfg = tiny_config(Path({text!r}), train={{"epochs": 1, "max_steps": 3, "batch_size": 2}})
+cfg = tiny_config(Path({text!r}), train={{"epochs": 2, "max_steps": 3, "batch_size": 2}})
 train(cfg, SyntheticScenes(8, seed=0), None, Path({out!r}), collate_scenes, progress=False)
 """
 

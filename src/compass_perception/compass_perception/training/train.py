@@ -219,6 +219,8 @@ def train(
         if hasattr(train_set, "set_epoch"):
             train_set.set_epoch(epoch)  # fresh point draws per epoch (CompassDataset)
         skip = step - epoch * steps_per_epoch  # batches of this epoch already done before a resume
+        if not 0 <= skip < steps_per_epoch:  # resumed with another loader (batching changed): start afresh
+            skip = 0
         for i, batch in enumerate(loader):
             if i < skip:
                 continue
