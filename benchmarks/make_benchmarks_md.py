@@ -39,6 +39,7 @@ ROW_LABELS = {
 MAIN_LABELS = {
     "compassnet": "CompassNet (ours, ICI + BCR)",
     "global_baseline": "Global-fusion baseline (PointRefer-style)",
+    "compassnet_shipped": "CompassNet, shipped checkpoint (longer budget: not the same-budget comparison)",
 }
 PAPER_MAIN = [
     ("PointRefer (LASO)", 10.52, 79.3, 0.260, 0.079, 8.47, 75.8, 0.232, 0.082),
@@ -137,10 +138,14 @@ def targets(lines: list[str], main: dict) -> None:
     if "global_baseline" in main and main["global_baseline"]["unseen"]["aiou"]:
         ratio = u["aiou"] / main["global_baseline"]["unseen"]["aiou"]
         rows.append(("CompassNet unseen aIoU / baseline unseen aIoU >= 1.28", f"{ratio:.2f}x", ratio >= 1.28))
-    rows.append(("target-instance accuracy (unseen positives) >= 90%", pct(u["target_instance_accuracy"]) + "%",
-                 (u["target_instance_accuracy"] or 0) >= 0.9))
-    rows.append(("abstention accuracy (unseen negatives) >= 90%", pct(u["abstention_accuracy"]) + "%",
-                 (u["abstention_accuracy"] or 0) >= 0.9))
+    for key in ("compassnet", "compassnet_shipped"):
+        if key not in main:
+            continue
+        u = main[key]["unseen"]
+        rows.append((f"{MAIN_LABELS[key]}: target-instance accuracy (unseen positives) >= 90%",
+                     pct(u["target_instance_accuracy"]) + "%", (u["target_instance_accuracy"] or 0) >= 0.9))
+        rows.append((f"{MAIN_LABELS[key]}: abstention accuracy (unseen negatives) >= 90%",
+                     pct(u["abstention_accuracy"]) + "%", (u["abstention_accuracy"] or 0) >= 0.9))
     lat = load(RESULTS, "latency.json")
     if lat:
         p50 = lat["latency_ms"]["4x2048"]["with_bcr/cached_intent"]["p50"]
@@ -244,15 +249,40 @@ def render() -> str:
     return "\n".join(lines) + "\n"
 
 
+SHIPPED = REPO / "src" / "compass_perception" / "compass_perception" / "checkpoints" / "compassnet_small"
+
+
+def ship(run: Path) -> None:
+    """Copy a run's final model + config into the package and write metrics.json from its eval JSONs."""
+    final = run / "final"
+    if not (final / "model.safetensors").is_file():
+        raise SystemExit(f"{final} has no model.safetensors")
+    SHIPPED.mkdir(parents=True, exist_ok=True)
+    for name in ("model.safetensors", "config.yaml"):
+        shutil.copy2(final / name, SHIPPED / name)
+    metrics = {"run": run.name, "train_summary": load(run, "train_summary.json")}
+    for key, name in (("val_calibration", "eval_val_calibration.json"), ("test_seen", "eval_test_seen.json"),
+                      ("test_unseen", "eval_test_unseen.json")):
+        data = load(run, name)
+        if data is not None:
+            data.pop("sweep", None)
+        metrics[key] = data
+    (SHIPPED / "metrics.json").write_text(json.dumps(metrics, indent=1))
+    print(f"shipped {final} -> {SHIPPED}")
+
+
 def main() -> None:
-    """Collect (optional) and render."""
+    """Collect (optional), ship (optional) and render."""
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--collect-main", nargs="*", default=[], metavar="KEY=RUN_DIR")
     p.add_argument(
         "--collect-ablations", default=None, metavar="DIR", help="a compass_perception.training.ablations --out dir"
     )
+    p.add_argument("--ship", default=None, metavar="RUN_DIR", help="copy RUN_DIR/final into the package checkpoint")
     p.add_argument("--out", default=str(REPO / "BENCHMARKS.md"))
     args = p.parse_args()
+    if args.ship:
+        ship(Path(args.ship))
     for item in args.collect_main:
         key, path = item.split("=", 1)
         if key not in MAIN_LABELS:

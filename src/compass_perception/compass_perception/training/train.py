@@ -95,7 +95,7 @@ def plot_curve(log_path: Path, png_path: Path) -> None:
     train = [r for r in rows if r.get("kind") == "train"]
     val = [r for r in rows if r.get("kind") == "val"]
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
-    for key in ("loss", "focal", "dice", "grp", "tg", "tp"):
+    for key in ("loss", "focal", "dice", "grp", "tg", "tp", "inst"):
         pts = [(r["step"], r[key]) for r in train if key in r]
         if pts:
             ax[0].plot(*zip(*pts, strict=True), label=key, linewidth=1)
