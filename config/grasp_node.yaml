@@ -9,6 +9,7 @@ grasp_node:
     use_scene: true  # use AffordanceCloud.scene (objects + table) for collision checks
     top_k_markers: 5  # grippers drawn in the MarkerArray (best first)
     service_timeout_s: 2.0  # default wait (s) of /compass/get_grasp for a result of the asked intent
+    service_sets_intent: true  # a GetGrasp request for another intent than the current one publishes it on /intent
     status_period: 5.0  # seconds between status lines (cloud, result and drop counts)
     backend: "antipodal"  # grasp candidate generator
     min_affordance: 0.05  # target's max affordance below this -> NO_TARGET (abstention)

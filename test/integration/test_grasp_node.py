@@ -13,9 +13,9 @@ from compass_grasp.grasp_set import quaternion_to_rotation
 from compass_grasp.planner import plan_grasps
 from compass_grasp.synthetic import four_object_scene
 from compass_perception.ros.conversions import cloud_to_msg
-from compass_perception.ros.qos import RESULTS
+from compass_perception.ros.qos import LATCHED, RESULTS
 from geometry_msgs.msg import PoseStamped
-from std_msgs.msg import Header
+from std_msgs.msg import Header, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from compass_msgs.msg import AffordanceCloud, GraspCandidateArray, GraspResult
@@ -146,10 +146,13 @@ def test_node_end_to_end(spawn, ros_client, scene):
         ros_client.wait_for(future.done, timeout=30, what=f"GetGrasp({intent!r})")
         return future.result().result
 
+    intents = ros_client.subscribe(String, topics.INTENT, LATCHED)
     got = call("pick up the mug by its handle", 1.0)
     assert got.status == GraspResult.OK and got.grasp.pose == res.grasp.pose
     missing = call("cut paper", 0.3)
     assert missing.status == GraspResult.ERROR and "no cloud for intent 'cut paper'" in missing.reason
+    # A request for another intent than the current one publishes it, so the service alone drives the stack.
+    ros_client.wait_for(lambda: intents and intents[-1].data == "cut paper", timeout=30, what="/intent 'cut paper'")
     # A request waits for a result newer than itself: it gets the cloud published while it waits.
     future = client.call_async(GetGrasp.Request(intent="pick up the mug by its handle", timeout_s=30.0))
     ros_client.wait_for(

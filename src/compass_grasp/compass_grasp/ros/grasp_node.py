@@ -7,7 +7,9 @@ Publications (reliable, depth 10), all with the input's stamp and its frame (or 
 (compass_msgs/GraspResult: OK / NO_TARGET / NO_GRASP / ERROR with a reason), /grasp_pose
 (geometry_msgs/PoseStamped, only when a grasp exists), /compass/grasp_markers
 (visualization_msgs/MarkerArray: fingers and palm of the top `top_k_markers` grasps).
-Service: /compass/get_grasp (compass_msgs/srv/GetGrasp): waits up to timeout_s (<= 0: `service_timeout_s`)
+Service: /compass/get_grasp (compass_msgs/srv/GetGrasp): publishes the requested intent on /intent
+(latched) when it is not the current one (`service_sets_intent`), so a request alone drives the stack;
+then waits up to timeout_s (<= 0: `service_timeout_s`)
 for a result for the requested intent computed after the request arrived and answers with it; after the
 timeout it answers with the latest older result for that intent (its stamp tells its age), or ERROR with
 the reason when there is none.
@@ -45,7 +47,7 @@ from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Vector3
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.time import Time
-from std_msgs.msg import ColorRGBA, Header
+from std_msgs.msg import ColorRGBA, Header, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from compass_grasp.config import config_from_flat, config_to_flat
@@ -64,6 +66,7 @@ NODE_DEFAULTS: dict[str, object] = {
     "use_scene": True,
     "top_k_markers": 5,
     "service_timeout_s": 2.0,
+    "service_sets_intent": True,
     "status_period": 5.0,
 }
 
@@ -77,6 +80,7 @@ PARAMETERS: dict[str, tuple[str, object]] = {
     "use_scene": ("use AffordanceCloud.scene (objects + table) for collision checks", None),
     "top_k_markers": ("grippers drawn in the MarkerArray (best first)", (0, 100)),
     "service_timeout_s": ("default wait (s) of /compass/get_grasp for a result of the asked intent", (0.0, 600.0)),
+    "service_sets_intent": ("a GetGrasp request for another intent than the current one publishes it on /intent", None),
     "status_period": ("seconds between status lines (cloud, result and drop counts)", (0.1, 3600.0)),
     "backend": ("grasp candidate generator", ("antipodal", "anygrasp")),
     "min_affordance": ("target's max affordance below this -> NO_TARGET (abstention)", (0.0, 0.999)),
@@ -146,6 +150,7 @@ class NodeSettings:
     use_scene: bool
     top_k_markers: int
     service_timeout_s: float
+    service_sets_intent: bool
     status_period: float
 
 
@@ -180,6 +185,7 @@ def validate_parameters(values: dict[str, object]) -> NodeSettings:
         use_scene=bool(merged["use_scene"]),
         top_k_markers=int(merged["top_k_markers"]),
         service_timeout_s=float(merged["service_timeout_s"]),
+        service_sets_intent=bool(merged["service_sets_intent"]),
         status_period=float(merged["status_period"]),
     )
 
@@ -324,6 +330,9 @@ class GraspNode(Node):
         self.create_service(
             GetGrasp, topics.GET_GRASP_SERVICE, self._on_get_grasp, callback_group=ReentrantCallbackGroup()
         )
+        # The service alone can drive the stack: a request for a new intent is published on /intent.
+        self._current_intent = ""
+        self.intent_pub = self.create_publisher(String, topics.INTENT, qos.LATCHED)
         self.create_timer(settings.status_period, self._status, callback_group=MutuallyExclusiveCallbackGroup())
         self._results: dict[str, tuple[int, GraspResult]] = {}  # latest (sequence number, result) per intent
         self._sequence = 0
@@ -367,6 +376,7 @@ class GraspNode(Node):
 
     def _process(self, msg: AffordanceCloud) -> None:
         header, intent = msg.header, msg.intent
+        self._current_intent = intent.strip()
         labels = dict(zip((int(i) for i in msg.instance_ids), msg.instance_labels, strict=False))
         try:
             if self.error is not None or self.settings is None or self.backend is None:
@@ -430,6 +440,8 @@ class GraspNode(Node):
             return response
         default = self.settings.service_timeout_s if self.settings else NODE_DEFAULTS["service_timeout_s"]
         timeout = float(request.timeout_s) if request.timeout_s > 0 else float(default)
+        if intent != self._current_intent and (self.settings is None or self.settings.service_sets_intent):
+            self.intent_pub.publish(String(data=intent))
         self.get_logger().info(f"GetGrasp '{intent}': waiting up to {timeout:.1f} s for a new result")
         with self._results_cond:
             # Prefer a result computed after the request arrived (the scene may have changed); after the
