@@ -5,6 +5,8 @@ export FASTRTPS_DEFAULT_PROFILES_FILE ?= $(CURDIR)/config/fastdds_localhost.xml
 export ROS_DOMAIN_ID ?= 42
 export ROS_LOG_DIR ?= $(CURDIR)/build/ros_log
 export HF_HUB_OFFLINE := 1
+# One BLAS/OpenMP thread per process: the nodes share 2 cores, and spinning thread pools starve each other.
+export OMP_NUM_THREADS ?= 1
 export TRANSFORMERS_OFFLINE := 1
 PY := .venv/bin/python
 PYTEST_ARGS ?=

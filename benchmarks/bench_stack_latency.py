@@ -67,7 +67,9 @@ class Probe:
         while self.context.ok():
             try:
                 self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # noqa: BLE001 - shutting down
+            except Exception as exc:  # noqa: BLE001 - report, then stop (the context is shutting down)
+                if self.context.ok():
+                    print(f"probe stopped: {exc!r}", file=sys.stderr)
                 return
 
     def reset(self) -> None:
@@ -106,13 +108,17 @@ def run(checkpoint: str | None, soak: float) -> dict:
     """Render, start the stack, replay at both rates (and soak), return the figures."""
     work = Path(tempfile.mkdtemp(prefix="compass_latency_"))
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(60 + os.getpid() % 30),
-               ROS_LOG_DIR=str(work / "log"), HF_HUB_OFFLINE="1")
+               ROS_LOG_DIR=str(work / "log"), HF_HUB_OFFLINE="1",
+               OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "1"))
     if not env.get("FASTRTPS_DEFAULT_PROFILES_FILE"):
         env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(config_file("fastdds_localhost.xml"))
-    bag = work / "scene"
-    subprocess.run([str(BIN / "compass-render-scene"), "--out", str(bag), "--seed", "0", "--frames-per-intent", "30",
-                    "--intent", "Where is the part that would let me hold some soup?"], check=True, env=env,
-                   stdout=subprocess.DEVNULL)
+    bags = {}
+    for hz, start in ((5, 1.7e9), (30, 1.8e9)):  # distinct stamps: a late result of one run is not the other's
+        bags[hz] = work / f"scene_{hz}hz"
+        subprocess.run([str(BIN / "compass-render-scene"), "--out", str(bags[hz]), "--seed", "0",
+                        "--frames-per-intent", "30", "--start-stamp", str(start),
+                        "--intent", "Where is the part that would let me hold some soup?"], check=True, env=env,
+                       stdout=subprocess.DEVNULL)
     cmd = [str(BIN / "compass-stack")]
     if checkpoint:
         import yaml
@@ -132,8 +138,8 @@ def run(checkpoint: str | None, soak: float) -> dict:
             time.sleep(0.1)
         for hz, rate in ((5, 1.0), (30, 6.0)):
             probe.reset()
-            subprocess.run([str(BIN / "compass-bag"), "play", str(bag), "--rate", str(rate)], check=True, env=env,
-                           stdout=subprocess.DEVNULL)
+            subprocess.run([str(BIN / "compass-bag"), "play", str(bags[hz]), "--rate", str(rate)], check=True,
+                           env=env, stdout=subprocess.DEVNULL)
             time.sleep(3.0)  # let the last frame in flight finish (not a discovery wait)
             stages = probe.stage_ms()
             received = len(probe.seen["image"])
@@ -144,7 +150,7 @@ def run(checkpoint: str | None, soak: float) -> dict:
                 **{f"{k}_p95_ms": round(float(np.percentile(v, 95)), 1) for k, v in stages.items() if v},
             }
         if soak > 0:
-            player = subprocess.Popen([str(BIN / "compass-bag"), "play", str(bag), "--rate", "6", "--loop"], env=env,
+            player = subprocess.Popen([str(BIN / "compass-bag"), "play", str(bags[30]), "--rate", "6", "--loop"], env=env,
                                       stdout=subprocess.DEVNULL)
             samples, t0 = [], time.monotonic()
             while time.monotonic() - t0 < soak:

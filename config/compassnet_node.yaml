@@ -4,7 +4,7 @@ compassnet_node:
   ros__parameters:
     checkpoint: ""  # CompassNet checkpoint directory (compass-train output); empty = the shipped checkpoint
     device: "cpu"  # torch device (cpu, cuda, cuda:0)
-    torch_threads: 2  # CPU threads of torch inference
+    torch_threads: 1  # CPU threads of torch inference; 1 unless CompassNet has cores to itself
     abstain_threshold: -1.0  # abstain when the max affordance is below this; -1 = the checkpoint's
     gravity_alignment: "scene_plane"  # scene_plane (fallback up_vector) | fixed | none
     up_vector: [0.0, -1.0, 0.0]  # up in the camera frame when fixed or when no plane is visible

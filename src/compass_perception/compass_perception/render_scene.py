@@ -225,7 +225,7 @@ def _messages(store, rec: SceneRecording, stamp_ns: int, noise_rng: np.random.Ge
 
 
 def write_recording(rec: SceneRecording, out: Path, frames_per_intent: int = 6, rate_hz: float = 5.0,
-                    depth_noise: float = 0.001, seed: int = 0) -> dict:
+                    depth_noise: float = 0.001, seed: int = 0, start_stamp_ns: int = BASE_STAMP_NS) -> dict:
     """Write the bag and the ground-truth sidecar; returns the ground-truth document."""
     writer = BagWriter(out)
     store = writer.store
@@ -236,10 +236,10 @@ def write_recording(rec: SceneRecording, out: Path, frames_per_intent: int = 6, 
     writer.add_topic(topics.INTENT, "std_msgs/msg/String", make_qos(transient_local=True, depth=1))
     noise_rng = np.random.default_rng([seed, 99])
     period_ns = int(1e9 / rate_hz)
-    stamp = BASE_STAMP_NS
+    stamp = start_stamp_ns
     frames = []
     for intent in rec.intents:
-        intent.start_s = (stamp - BASE_STAMP_NS) / 1e9
+        intent.start_s = (stamp - start_stamp_ns) / 1e9
         writer.write(topics.INTENT, stamp, store.types["std_msgs/msg/String"](data=intent.text))
         for _ in range(frames_per_intent):
             stamp += period_ns
@@ -290,6 +290,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--frames-per-intent", type=int, default=6, help="frames after each intent (default 6)")
     p.add_argument("--rate", type=float, default=5.0, help="frame rate in Hz (default 5)")
     p.add_argument("--depth-noise", type=float, default=0.001, help="depth noise std in metres (default 0.001)")
+    p.add_argument("--start-stamp", type=float, default=BASE_STAMP_NS / 1e9,
+                   help="header stamp of the first message, seconds (default 1.7e9); recordings with other "
+                        "start stamps can be told apart downstream")
     p.add_argument("--json", action="store_true", help="print the ground truth as JSON")
     return p
 
@@ -304,7 +307,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.intents and any(not t.strip() for t in args.intents):
         raise SystemExit("compass-render-scene: --intent must not be empty")
     rec = build_recording(args.seed, args.index, args.intents, depth_noise=args.depth_noise)
-    doc = write_recording(rec, args.out, args.frames_per_intent, args.rate, args.depth_noise, args.seed)
+    doc = write_recording(rec, args.out, args.frames_per_intent, args.rate, args.depth_noise, args.seed,
+                          int(round(args.start_stamp * 1e9)))
     if args.json:
         print(json.dumps(doc, indent=2))
     else:

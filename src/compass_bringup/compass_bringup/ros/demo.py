@@ -34,7 +34,7 @@ def _env() -> dict[str, str]:
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.setdefault("ROS_DOMAIN_ID", str(40 + os.getpid() % 50))
     env.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="compass_demo_log_"))
-    env.setdefault("OMP_NUM_THREADS", "2")
+    env.setdefault("OMP_NUM_THREADS", "1")  # the nodes share the cores: no busy-waiting thread pools
     env["HF_HUB_OFFLINE"] = "1"
     if not env.get("FASTRTPS_DEFAULT_PROFILES_FILE"):  # whole images over shared memory, UDP on loopback only
         env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(config_file("fastdds_localhost.xml"))

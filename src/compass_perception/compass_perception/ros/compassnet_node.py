@@ -42,7 +42,7 @@ NODE_NAME = "compassnet_node"
 DEFAULTS: dict[str, object] = {
     "checkpoint": "",
     "device": "cpu",
-    "torch_threads": 2,
+    "torch_threads": 1,
     "abstain_threshold": -1.0,
     "gravity_alignment": "scene_plane",
     "up_vector": [0.0, -1.0, 0.0],
@@ -53,7 +53,8 @@ DEFAULTS: dict[str, object] = {
 PARAMETERS: Specs = {
     "checkpoint": ("CompassNet checkpoint directory (compass-train output); empty = the shipped checkpoint", None),
     "device": ("torch device (cpu, cuda, cuda:0)", None),
-    "torch_threads": ("CPU threads of torch inference", (1, 256)),
+    "torch_threads": ("CPU threads of torch inference; 1 unless CompassNet has cores to itself (on a busy "
+                      "2-core machine 2 threads made inference 20x slower)", (1, 256)),
     "abstain_threshold": ("abstain (target -1) when the max affordance is below this; -1 = the checkpoint's",
                           (-1.0, 1.0)),
     "gravity_alignment": ("how 'up' is found before inference: the scene's support plane (falling back to "
