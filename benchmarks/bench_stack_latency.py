@@ -150,8 +150,8 @@ def run(checkpoint: str | None, soak: float) -> dict:
                 **{f"{k}_p95_ms": round(float(np.percentile(v, 95)), 1) for k, v in stages.items() if v},
             }
         if soak > 0:
-            player = subprocess.Popen([str(BIN / "compass-bag"), "play", str(bags[30]), "--rate", "6", "--loop"], env=env,
-                                      stdout=subprocess.DEVNULL)
+            player = subprocess.Popen([str(BIN / "compass-bag"), "play", str(bags[30]), "--rate", "6", "--loop"],
+                                      env=env, stdout=subprocess.DEVNULL)
             samples, t0 = [], time.monotonic()
             while time.monotonic() - t0 < soak:
                 samples.append((time.monotonic() - t0, _rss_mb(stack.pid)))
