@@ -32,7 +32,10 @@ def test_every_ablation_builds_trains_and_predicts(name, tiny_bert_dir):
     loss.backward()
     grads = [p.grad for p in model.parameters() if p.requires_grad]
     assert any(g is not None and g.abs().sum() > 0 for g in grads)
-    out = model.eval().predict(batch)
+    model.eval()
+    with torch.no_grad():  # the validation path: losses in eval mode
+        assert torch.isfinite(model(batch)[0])
+    out = model.predict(batch)
     assert out.affordance.shape == (4, 192)
     assert float(out.affordance.min()) >= 0 and float(out.affordance.max()) <= 1
     assert out.instance_ids.tolist() == [[0, 1, 2]] * 4

@@ -253,7 +253,7 @@ class CompassNet(nn.Module):
         else:
             fused = self.global_fusion(feats, tokens, tmask)
             fused_i = ib.gather(fused)
-            if self.bcr_grouping is not None and self.training:
+            if self.bcr_grouping is not None:  # cheap; kept in eval mode so validation losses match training
                 centres, members, g = self.bcr_grouping(xyz_i, fused_i, ib.mask)
                 out.update(centres=centres, members=members, g_hat=g)
         logits_i = self.head(fused_i).squeeze(-1)  # (G, P)
