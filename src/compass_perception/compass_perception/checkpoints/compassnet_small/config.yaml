@@ -61,12 +61,12 @@ model:
     hidden: 64
     instance_score: max
     topk_fraction: 0.05
-    abstain_threshold: 0.72
+    abstain_threshold: 0.88
 train:
   epochs: 15
-  max_steps: 900
-  batch_size: 16
-  queries_per_composition: 0
+  max_steps: 1600
+  batch_size: 8
+  queries_per_composition: 6
   points_per_object: 512
   eval_points_per_object: 2048
   view: full
