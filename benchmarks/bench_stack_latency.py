@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -104,8 +105,12 @@ def _rss_mb(pid: int) -> float:
     return sum(p.memory_info().rss for p in [proc, *proc.children(recursive=True)]) / 2**20
 
 
-def run(checkpoint: str | None, soak: float) -> dict:
-    """Render, start the stack, replay at both rates (and soak), return the figures."""
+def run(checkpoint: str | None, soak: float, mode: str = "stack") -> dict:
+    """Render, start the stack, replay at both rates (and soak), return the figures.
+
+    mode "stack" runs compass-stack (one process); "processes" runs compass-stack --processes (each node
+    in a process of its own, no shared interpreter lock between the stages).
+    """
     work = Path(tempfile.mkdtemp(prefix="compass_latency_"))
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(60 + os.getpid() % 30),
                ROS_LOG_DIR=str(work / "log"), HF_HUB_OFFLINE="1",
@@ -119,21 +124,24 @@ def run(checkpoint: str | None, soak: float) -> dict:
                         "--frames-per-intent", "30", "--start-stamp", str(start),
                         "--intent", "Where is the part that would let me hold some soup?"], check=True, env=env,
                        stdout=subprocess.DEVNULL)
-    cmd = [str(BIN / "compass-stack")]
+    params = config_file("stack.yaml")
     if checkpoint:
         import yaml
-        doc = yaml.safe_load(config_file("stack.yaml").read_text())
+
+        doc = yaml.safe_load(params.read_text())
         doc["compassnet_node"]["ros__parameters"]["checkpoint"] = checkpoint
-        (work / "stack.yaml").write_text(yaml.safe_dump(doc))
-        cmd += ["--params", str(work / "stack.yaml")]
+        params = work / "stack.yaml"
+        params.write_text(yaml.safe_dump(doc))
     log = open(work / "stack.log", "w")  # noqa: SIM115 - closed below
-    stack = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
+    cmd = [str(BIN / "compass-stack"), "--params", str(params)] + (["--processes"] if mode == "processes" else [])
+    ready = [f"{node} ready" for node in ("perception_node", "compassnet_node", "grasp_node")]
+    procs = [subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)]
     probe = Probe(int(env["ROS_DOMAIN_ID"]))
-    figures: dict = {"frames": 30, "rates": {}}
+    figures: dict = {"frames": 30, "mode": mode, "load_average_1min": round(os.getloadavg()[0], 2), "rates": {}}
     try:
         deadline = time.monotonic() + 180
-        while "compass stack running" not in (work / "stack.log").read_text():
-            if time.monotonic() > deadline or stack.poll() is not None:
+        while not all(r in (work / "stack.log").read_text() for r in ready):
+            if time.monotonic() > deadline or any(p.poll() is not None for p in procs):
                 raise RuntimeError(f"the stack did not start; see {work / 'stack.log'}")
             time.sleep(0.1)
         for hz, rate in ((5, 1.0), (30, 6.0)):
@@ -154,7 +162,7 @@ def run(checkpoint: str | None, soak: float) -> dict:
                                       env=env, stdout=subprocess.DEVNULL)
             samples, t0 = [], time.monotonic()
             while time.monotonic() - t0 < soak:
-                samples.append((time.monotonic() - t0, _rss_mb(stack.pid)))
+                samples.append((time.monotonic() - t0, _rss_mb(procs[0].pid)))
                 time.sleep(1.0)
             player.terminate()
             player.wait(10)
@@ -166,8 +174,9 @@ def run(checkpoint: str | None, soak: float) -> dict:
                                "slope_mb_per_min_after_warmup": round(slope, 2)}
     finally:
         probe.close()
-        stack.terminate()
-        stack.wait(20)
+        for p in procs:
+            p.send_signal(signal.SIGINT)
+            p.wait(30)
         log.close()
     return figures
 
@@ -177,12 +186,23 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--checkpoint", help="CompassNet checkpoint (default: the shipped one)")
     p.add_argument("--soak", type=float, default=0.0, help="seconds of looped 30 Hz replay for the memory check")
+    p.add_argument("--mode", choices=["stack", "processes", "both"], default="both",
+                   help="compass-stack (one process), compass-stack --processes, or both one after the other")
     p.add_argument("--json", action="store_true")
     args = p.parse_args()
-    figures = run(args.checkpoint, args.soak)
+    modes = ["stack", "processes"] if args.mode == "both" else [args.mode]
+    runs = [run(args.checkpoint, args.soak if m == modes[0] else 0.0, m) for m in modes]
     if args.json:
-        print(json.dumps(figures, indent=2))
+        print(json.dumps(runs, indent=2))
         return 0
+    for figures in runs:
+        report(figures)
+    return 0
+
+
+def report(figures: dict) -> None:
+    """Print one run's figures as a table."""
+    print(f"mode {figures['mode']} (load average {figures['load_average_1min']} at start)")
     for rate, f in figures["rates"].items():
         print(f"{rate}: {f['images_received']} frames, {f['results']} results, {f['dropped']} dropped")
         for stage in STAGES:
@@ -192,7 +212,6 @@ def main() -> int:
         s = figures["soak"]
         print(f"soak {s['seconds']:.0f} s at 30 Hz: RSS {s['rss_first_mb']} -> {s['rss_last_mb']} MB "
               f"(max {s['rss_max_mb']}), slope after warm-up {s['slope_mb_per_min_after_warmup']} MB/min")
-    return 0
 
 
 if __name__ == "__main__":

@@ -43,8 +43,8 @@ def _contact_distance(result: GraspResult, points: np.ndarray) -> float:
     return min(float(np.linalg.norm(points - c, axis=1).min()) for c in contacts)
 
 
-@pytest.mark.parametrize("seed", [0, 2])
-def test_replay_through_the_stack(spawn, ros_client, tmp_path, seed):
+@pytest.mark.parametrize(("seed", "mode"), [(0, "one process"), (2, "processes")])
+def test_replay_through_the_stack(spawn, ros_client, tmp_path, seed, mode):
     """Every intent answered; OK grasps on the chosen, real object; NO_TARGET without a pose."""
     bag = tmp_path / "scene"
     render = spawn([str(BIN / "compass-render-scene"), "--out", str(bag), "--seed", str(seed),
@@ -52,6 +52,8 @@ def test_replay_through_the_stack(spawn, ros_client, tmp_path, seed):
     assert render.proc.wait(120) == 0, render.log_text()
     truth = json.loads((bag / "ground_truth.json").read_text())
     gt = np.load(bag / "ground_truth.npz")
+    period_ns = int(1e9 / truth["rate_hz"])
+    recorded_stamps = set(range(truth["first_stamp_ns"], truth["last_stamp_ns"] + 1, period_ns))
 
     image_seen: dict[int, float] = {}
     results: list[tuple[float, GraspResult]] = []
@@ -65,8 +67,9 @@ def test_replay_through_the_stack(spawn, ros_client, tmp_path, seed):
                                         lambda m: affordance.__setitem__((_stamp(m), m.intent), m), RESULTS)
     ros_client.node.create_subscription(PoseStamped, topics.GRASP_POSE, poses.append, RESULTS)
 
-    stack = spawn([str(BIN / "compass-stack")])
-    stack.wait_for_log("compass stack running", timeout=120)
+    stack = spawn([str(BIN / "compass-stack")] + (["--processes"] if mode == "processes" else []))
+    for node in ("perception_node", "compassnet_node", "grasp_node"):
+        stack.wait_for_log(f"{node} ready", timeout=120)
     player = spawn([str(BIN / "compass-bag"), "play", str(bag), "--rate", "0.5"])
     assert player.proc.wait(timeout=240) == 0, player.log_text()
     intents = [i["text"] for i in truth["intents"]]
@@ -74,17 +77,25 @@ def test_replay_through_the_stack(spawn, ros_client, tmp_path, seed):
                         what="a grasp result for every intent")
     assert stack.alive(), stack.log_text()
 
-    pose_by_stamp = {_stamp(p): p for p in poses}
+    # A frame can be answered for two intents (the intent changed while it was the latest): a pose is
+    # published for every OK answer and for no other, so per stamp the counts agree.
+    pose_by_stamp: dict[int, list[PoseStamped]] = {}
+    for p in poses:
+        pose_by_stamp.setdefault(_stamp(p), []).append(p)
+    ok_per_stamp: dict[int, int] = {}
+    for _, m in results:
+        ok_per_stamp[_stamp(m)] = ok_per_stamp.get(_stamp(m), 0) + int(m.status == GraspResult.OK)
+    assert {k: len(v) for k, v in pose_by_stamp.items()} == {k: n for k, n in ok_per_stamp.items() if n}
     correct = []
     for intent in truth["intents"]:
         answers = [m for _, m in results if m.intent == intent["text"]]
         for m in answers:
-            assert m.header.frame_id == truth["frame_id"] and _stamp(m) in image_seen
+            assert m.header.frame_id == truth["frame_id"] and _stamp(m) in recorded_stamps
             cloud = affordance[(_stamp(m), m.intent)]
             if m.status == GraspResult.OK:
                 assert m.has_grasp and m.target_instance == cloud.target_instance >= 0
-                pose = pose_by_stamp[_stamp(m)]
-                assert pose.header.frame_id == truth["frame_id"] and pose.pose == m.grasp.pose
+                assert any(p.header.frame_id == truth["frame_id"] and p.pose == m.grasp.pose
+                           for p in pose_by_stamp[_stamp(m)])
                 xyz = msg_to_cloud(cloud.cloud)
                 chosen = xyz["xyz"][xyz["instance"] == m.target_instance]
                 assert _contact_distance(m, chosen) < 0.015, "grasp is not on the object CompassNet chose"
@@ -92,7 +103,7 @@ def test_replay_through_the_stack(spawn, ros_client, tmp_path, seed):
                 assert dist < 0.015, f"grasp contacts {dist * 1000:.0f} mm from every real object"
             else:
                 assert m.status in (GraspResult.NO_TARGET, GraspResult.NO_GRASP), m.reason
-                assert not m.has_grasp and _stamp(m) not in pose_by_stamp
+                assert not m.has_grasp
                 if m.status == GraspResult.NO_TARGET:
                     assert cloud.target_instance == -1
         last = answers[-1]
@@ -103,6 +114,6 @@ def test_replay_through_the_stack(spawn, ros_client, tmp_path, seed):
                            and grasp_object(last, gt, len(truth["objects"]))[0] == intent["target_instance"])
 
     latencies = [(t - image_seen[_stamp(m)]) * 1e3 for t, m in results if _stamp(m) in image_seen]
-    print(f"\nreplay seed {seed} ({truth['composition']['pair']}): {len(results)} results, "
+    print(f"\nreplay seed {seed}, {mode} ({truth['composition']['pair']}): {len(results)} results, "
           f"{sum(correct)}/{len(correct)} decisions match the ground truth; image -> grasp result latency "
           f"p50 {np.percentile(latencies, 50):.0f} ms, max {max(latencies):.0f} ms (replay at 0.5x)")

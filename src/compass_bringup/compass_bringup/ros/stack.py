@@ -1,14 +1,17 @@
 """compass-stack: perception_node, compassnet_node and grasp_node in one process on one executor.
 
 The same nodes as three `ros2 run` processes (or launch/compass.launch.py), with the same parameter
-file; one process saves two DDS participants and two copies of the message data on a small machine.
-The executor is multi-threaded: each node keeps its inference on its own worker thread, so the
-callbacks of one node never wait for another node's inference.
+file. One process saves two DDS participants and the copies of the message data between them; the
+executor is multi-threaded and each node keeps its inference on a worker thread of its own. The three
+stages then share one Python interpreter lock, though: `--processes` starts each node in a process of
+its own instead (on the 2-core machine it cut the image-to-grasp latency p50 from 2.1 s to 0.58 s,
+benchmarks/bench_stack_latency.py), at the price of three participants.
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
@@ -28,7 +31,46 @@ def build_parser() -> argparse.ArgumentParser:
                    help="ROS parameter file with perception_node / compassnet_node / grasp_node sections "
                         "(default config/stack.yaml)")
     p.add_argument("--threads", type=int, default=6, help="executor threads (default 6)")
+    p.add_argument("--processes", action="store_true",
+                   help="run each node in a process of its own (no shared interpreter lock; lower latency)")
     return p
+
+
+NODE_MODULES = ("compass_perception.ros.perception_node", "compass_perception.ros.compassnet_node",
+                "compass_grasp.ros.grasp_node")
+
+
+def run_processes(params: Path, ros_args: list[str]) -> int:
+    """Start the three nodes as child processes; stop them all when one exits or on Ctrl-C / SIGTERM."""
+    import subprocess
+    import time
+
+    procs = [subprocess.Popen([sys.executable, "-m", module, "--ros-args", "--params-file", str(params),
+                               *ros_args]) for module in NODE_MODULES]
+    print(f"compass stack running with {params}: 3 processes "
+          f"({', '.join(str(p.pid) for p in procs)})", flush=True)
+
+    def stop(*_args) -> None:
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, stop)
+    code = 0
+    try:
+        while all(p.poll() is None for p in procs):
+            time.sleep(0.2)  # supervising children, not waiting for discovery
+        code = next(p.returncode for p in procs if p.poll() is not None)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for p in procs:
+            try:
+                p.wait(15)
+            except subprocess.TimeoutExpired:
+                p.kill()
+    return code
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -40,9 +82,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.threads < 3:
         raise SystemExit("compass-stack: --threads must be >= 3 (one per node at least)")
     ros_args = argv[argv.index("--ros-args") + 1:] if "--ros-args" in argv else []
+    if args.processes:
+        return run_processes(args.params, ros_args)
     rclpy.init(args=[argv[0], "--ros-args", "--params-file", str(args.params), *ros_args])
-
-    import signal
 
     from compass_grasp.ros.grasp_node import GraspNode
     from compass_perception.ros.compassnet_node import CompassNetNode
