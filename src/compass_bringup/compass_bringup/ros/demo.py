@@ -1,7 +1,7 @@
 """compass-demo: the stack on a rendered table recording; three intents, three answers, one picture.
 
 1. Renders a benchmark composition into an RGB-D rosbag2 bag (compass-render-scene) unless it exists.
-2. Starts compass-stack (perception -> CompassNet -> grasp) in its own process.
+2. Starts compass-stack --processes (perception -> CompassNet -> grasp, a process each).
 3. Replays the bag's camera topics in a loop (compass-bag play --loop) and publishes each intent of the
    recording on /intent, waiting for the grasp result of that intent: two intents that select different
    objects of a confusing pair, and one that nothing on the table affords (the stack must abstain).
@@ -183,8 +183,8 @@ def run_demo(out: Path, seed: int, timeout: float, checkpoint: str | None) -> di
         params.write_text(yaml.safe_dump(doc))
     log = open(out / "stack.log", "w")  # noqa: SIM115 - closed below
     print(f"[demo] starting compass-stack ({params}); log: {out / 'stack.log'}", flush=True)
-    stack = subprocess.Popen([str(BIN / "compass-stack"), "--params", str(params)], env=env, stdout=log,
-                             stderr=subprocess.STDOUT)
+    stack = subprocess.Popen([str(BIN / "compass-stack"), "--params", str(params), "--processes"], env=env,
+                             stdout=log, stderr=subprocess.STDOUT)
     player = None
     collector = _Collector(int(env["ROS_DOMAIN_ID"]))
     answers = []
