@@ -113,7 +113,7 @@ def main() -> None:
         row = {}
         for label, pred in (("with_bcr", with_bcr), ("without_bcr", without_bcr)):
             for mode, new in (("cached_intent", False), ("new_intent", True)):
-                time_predictor(pred, cloud, intents, new, 3)  # warm-up
+                time_predictor(pred, cloud, intents, new, 10)  # warm-up (allocator, caches)
                 ts = time_predictor(pred, cloud, intents, new, args.reps)
                 row[f"{label}/{mode}"] = {"p50": float(np.percentile(ts, 50)), "p95": float(np.percentile(ts, 95))}
         res["latency_ms"][f"{n_obj}x{args.points}"] = row

@@ -37,10 +37,13 @@ ROW_LABELS = {
     "global_baseline": "global-fusion baseline (without ICI and BCR)",
 }
 MAIN_LABELS = {
-    "compassnet": "CompassNet (ours, ICI + BCR)",
-    "global_baseline": "Global-fusion baseline (PointRefer-style)",
-    "compassnet_shipped": "CompassNet, shipped checkpoint (longer budget: not the same-budget comparison)",
+    "compassnet": "CompassNet (ICI + BCR), budget A",
+    "global_baseline": "Global-fusion baseline (PointRefer-style), budget A",
+    "compassnet_long": "CompassNet (ICI + BCR), budget B",
+    "global_baseline_long": "Global-fusion baseline (PointRefer-style), budget B",
+    "compassnet_longer": "CompassNet (ICI + BCR), budget C (no baseline at this budget)",
 }
+PAIRS = (("compassnet", "global_baseline", "A"), ("compassnet_long", "global_baseline_long", "B"))
 PAPER_MAIN = [
     ("PointRefer (LASO)", 10.52, 79.3, 0.260, 0.079, 8.47, 75.8, 0.232, 0.082),
     ("GLANCE", 14.18, 87.5, 0.296, 0.077, 11.82, 85.2, 0.268, 0.075),
@@ -78,12 +81,25 @@ def num(x: float | None, nd: int = 3) -> str:
     return "n/a" if x is None else f"{x:.{nd}f}"
 
 
+CONTINUES = {"compassnet_long": "compassnet", "global_baseline_long": "global_baseline",
+             "compassnet_longer": "compassnet_long"}
+
+
 def budget(d: Path) -> str:
-    """'steps x batch at points/object' from the stored config and summary."""
+    """'steps x batch at points/object' from the stored config and summary (two phases for budget B)."""
     summ, cfg = load(d, "train_summary.json"), d / "config.yaml"
     if summ is None or not cfg.is_file():
         return "n/a"
     t = yaml.safe_load(cfg.read_text())["train"]
+    if d.name in CONTINUES:  # resumed from the budget-A run with multi-query batches
+        first = load(d.parent / CONTINUES[d.name], "train_summary.json")
+        if first is None:
+            return "n/a"
+        extra = summ["steps"] - first["steps"]
+        q = t["queries_per_composition"]
+        return (f"{CONTINUES[d.name]}'s budget ({first['steps']} steps), then {extra} steps x {t['batch_size']} "
+                f"compositions x {q} queries ({extra * t['batch_size'] * q} query samples, warm restart of the "
+                "cosine schedule)")
     samples = summ["steps"] * t["batch_size"]
     return f"{summ['steps']} steps x batch {t['batch_size']} ({samples} samples), {t['points_per_object']} pts/object"
 
@@ -111,6 +127,9 @@ def main_table(lines: list[str]) -> dict:
             lines.append(f"| {label} | not run | | | | | | | | | | |")
             continue
         out[key] = {"seen": s, "unseen": u}
+        shipped = load(SHIPPED, "metrics.json") or {}
+        if shipped.get("row") == key:
+            label += " **(shipped checkpoint)**"
         lines.append(
             f"| {label} | {pct(s['aiou'])} | {pct(s['auc'])} | {num(s['sim'])} | {num(s['mae'])} | "
             f"{pct(u['aiou'])} | {pct(u['auc'])} | {num(u['sim'])} | {num(u['mae'])} | "
@@ -133,12 +152,13 @@ def targets(lines: list[str], main: dict) -> None:
     if "compassnet" not in main:
         lines.append("No CompassNet evaluation stored yet.")
         return
-    u = main["compassnet"]["unseen"]
     rows = []
-    if "global_baseline" in main and main["global_baseline"]["unseen"]["aiou"]:
-        ratio = u["aiou"] / main["global_baseline"]["unseen"]["aiou"]
-        rows.append(("CompassNet unseen aIoU / baseline unseen aIoU >= 1.28", f"{ratio:.2f}x", ratio >= 1.28))
-    for key in ("compassnet", "compassnet_shipped"):
+    for ours, base, name in PAIRS:
+        if ours in main and base in main and main[base]["unseen"]["aiou"]:
+            ratio = main[ours]["unseen"]["aiou"] / main[base]["unseen"]["aiou"]
+            rows.append((f"budget {name}: CompassNet unseen aIoU / baseline unseen aIoU >= 1.28", f"{ratio:.2f}x",
+                         ratio >= 1.28))
+    for key in ("compassnet", "compassnet_long", "compassnet_longer"):
         if key not in main:
             continue
         u = main[key]["unseen"]
@@ -232,6 +252,18 @@ def render() -> str:
         "",
     ]
     main = main_table(lines)
+    lines += [
+        "",
+        "Budget A = one query per batch item; budget B continues budget A with multi-query batches",
+        "(`train.queries_per_composition`): several queries of one composition on one point draw, so each step",
+        "shows the same objects under competing intents. The shipped checkpoint was chosen between the",
+        "CompassNet rows by balanced abstention/target accuracy on val (never on a test split).",
+        "Target-instance accuracy counts a positive as correct only when the model does not abstain and picks",
+        "the right instance, so it falls when the val-calibrated threshold is high.",
+        "Compare the seen and unseen columns: the val split shares the training phrasings, so longer training",
+        "and the val-based choice favour the seen phrasings; held-out phrasings and verbs (test_unseen) are",
+        "where these short CPU budgets fall short.",
+    ]
     lines += ["", "## Targets (issue 7)", ""]
     targets(lines, main)
     lines += ["", "## Ablations (same reduced budget for every row)", ""]
@@ -252,7 +284,7 @@ def render() -> str:
 SHIPPED = REPO / "src" / "compass_perception" / "compass_perception" / "checkpoints" / "compassnet_small"
 
 
-def ship(run: Path) -> None:
+def ship(key: str, run: Path) -> None:
     """Copy a run's final model + config into the package and write metrics.json from its eval JSONs."""
     final = run / "final"
     if not (final / "model.safetensors").is_file():
@@ -260,7 +292,7 @@ def ship(run: Path) -> None:
     SHIPPED.mkdir(parents=True, exist_ok=True)
     for name in ("model.safetensors", "config.yaml"):
         shutil.copy2(final / name, SHIPPED / name)
-    metrics = {"run": run.name, "train_summary": load(run, "train_summary.json")}
+    metrics = {"row": key, "run": run.name, "train_summary": load(run, "train_summary.json")}
     for key, name in (("val_calibration", "eval_val_calibration.json"), ("test_seen", "eval_test_seen.json"),
                       ("test_unseen", "eval_test_unseen.json")):
         data = load(run, name)
@@ -278,11 +310,12 @@ def main() -> None:
     p.add_argument(
         "--collect-ablations", default=None, metavar="DIR", help="a compass_perception.training.ablations --out dir"
     )
-    p.add_argument("--ship", default=None, metavar="RUN_DIR", help="copy RUN_DIR/final into the package checkpoint")
+    p.add_argument("--ship", default=None, metavar="KEY=RUN_DIR", help="copy RUN_DIR/final into the package")
     p.add_argument("--out", default=str(REPO / "BENCHMARKS.md"))
     args = p.parse_args()
     if args.ship:
-        ship(Path(args.ship))
+        key, path = args.ship.split("=", 1)
+        ship(key, Path(path))
     for item in args.collect_main:
         key, path = item.split("=", 1)
         if key not in MAIN_LABELS:

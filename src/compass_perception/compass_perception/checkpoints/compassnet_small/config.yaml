@@ -61,10 +61,10 @@ model:
     hidden: 64
     instance_score: max
     topk_fraction: 0.05
-    abstain_threshold: 0.88
+    abstain_threshold: 0.84
 train:
   epochs: 15
-  max_steps: 1600
+  max_steps: 2000
   batch_size: 8
   queries_per_composition: 6
   points_per_object: 512
