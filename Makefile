@@ -25,6 +25,7 @@ demo: setup  ## run the whole stack on a rendered recording: two intents, one ab
 
 test: setup  ## run the test suite (unit, integration with real nodes, replay)
 	@mkdir -p $(ROS_LOG_DIR)
+	@[ -f data/tiny/manifest.json ] || $(PY) -m compass_perception.benchmark.cli generate --size tiny --seed 0 --out data/tiny
 	OMP_NUM_THREADS=1 $(PY) -m pytest $(PYTEST_ARGS)
 
 lint: setup  ## ruff with pydocstyle rules

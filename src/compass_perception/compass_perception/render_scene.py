@@ -90,11 +90,13 @@ def scene_extent(layout: SceneLayout) -> float:
     return float((np.linalg.norm(layout.xy - centre, axis=1) + layout.radii).max())
 
 
-def choose_plan(seed: int, index: int | None = None, search: int = 400, max_extent: float = 0.35,
-                min_objects: int = 3) -> Plan:
+def choose_plan(seed: int, index: int | None = None, search: int = 2000, max_extent: float = 0.35,
+                min_objects: int = 3, split: str | None = "test_seen") -> Plan:
     """A tabletop composition whose confusing pair is told apart by action intents.
 
-    It spans at most max_extent metres and holds at least min_objects objects.
+    It spans at most max_extent metres, holds at least min_objects objects and, by default, belongs to the
+    benchmark's test_seen split: a composition no model was trained on, with intents phrased by the seen
+    grammar (test_unseen phrasings are the benchmark's harder generalisation test). split None: any.
     """
     plans = make_plans(search, seed)
     if index is not None:
@@ -102,12 +104,15 @@ def choose_plan(seed: int, index: int | None = None, search: int = 400, max_exte
     for plan in plans:
         pair = PAIRS_BY_NAME[plan.pair]
         cats = (CATEGORIES[pair.a], CATEGORIES[pair.b])
+        if split is not None and plan.split != split:
+            continue
         if all(c.scene == "table" for c in cats) and pair.affordance not in ("grasp", "wrapgrasp"):
             layout = compose_scene(plan)
             if (layout.scene_scale == "table" and scene_extent(layout) <= max_extent
                     and len(layout.categories) >= min_objects):
                 return plan
-    raise ValueError(f"no tabletop composition within {max_extent} m among the first {search} of seed {seed}")
+    raise ValueError(f"no tabletop {split or ''} composition within {max_extent} m among the first {search} of "
+                     f"seed {seed}")
 
 
 def camera_pose(layout: SceneLayout, rng: np.random.Generator, intr: Intrinsics, zoom_out: float = 1.0) -> np.ndarray:
