@@ -71,13 +71,19 @@ def test_record_play_round_trip(spawn, ros_client, tmp_path):
     got_results = ros_client.subscribe(GraspResult, "/rt/result", RESULTS)
     got_intent = ros_client.subscribe(String, "/rt/intent", LATCHED)
     player = spawn(BAG_CMD + ["play", str(bag), "--wait-timeout", "30"])
-    ros_client.wait_for(lambda: len(got_objects) == n and len(got_results) == n and len(got_intent) == 1, 60,
-                        what="all played messages")
+    # The intent is latched: the sample of this process's own (destroyed) publisher may still arrive
+    # besides the played one, so at least one is expected, all with the recorded text.
+    try:
+        ros_client.wait_for(lambda: len(got_objects) >= n and len(got_results) >= n and len(got_intent) >= 1, 60,
+                            what="all played messages")
+    except TimeoutError as exc:
+        raise AssertionError(f"received {len(got_objects)} objects, {len(got_results)} results, "
+                             f"{len(got_intent)} intents; player:\n{player.log_text()}") from exc
     player.proc.wait(timeout=30)
     assert player.proc.returncode == 0, player.log_text()
     assert got_objects == [_canonical(m) for m in sent_objects]
     assert got_results == [_canonical(m) for m in sent_results]
-    assert got_intent[0].data == "I need thin vegetable slices"
+    assert {m.data for m in got_intent} == {"I need thin vegetable slices"}
 
 
 def test_bag_cli_errors(tmp_path):
