@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 import rclpy
 from compass_perception.ros import qos
-from compass_perception.ros.common import LatestWorker, check_values, declare_all, parse_cli, spin
+from compass_perception.ros.common import LatestWorker, check_values, declare_and_validate, parse_cli, spin
 from compass_perception.ros.conversions import msg_to_cloud
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Vector3
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
@@ -296,12 +296,8 @@ class GraspNode(Node):
             "error": 0,
         }
         self._last_status: tuple | None = None
-        values, self.error = declare_all(self, default_parameters(), PARAMETERS)
-        self.settings: NodeSettings | None = None
-        try:
-            self.settings = validate_parameters(values)
-        except ValueError as exc:
-            self.error = f"invalid parameters: {exc}"
+        self.settings: NodeSettings | None
+        self.settings, self.error = declare_and_validate(self, default_parameters(), PARAMETERS, validate_parameters)
         settings = self.settings or validate_parameters({})
         if self.settings is not None:
             try:

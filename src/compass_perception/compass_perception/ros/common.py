@@ -73,6 +73,18 @@ def declare_all(node, defaults: dict[str, object], specs: Specs) -> tuple[dict[s
     return values, error
 
 
+def declare_and_validate(node, defaults: dict[str, object], specs: Specs, validate: Callable[[dict], object]):
+    """Declare every parameter, then validate; returns (settings or None, first error or None).
+
+    Neither step raises: a node with bad parameters stays up and reports why.
+    """
+    values, error = declare_all(node, defaults, specs)
+    try:
+        return validate(values), error
+    except ValueError as exc:
+        return None, error or f"invalid parameters: {exc}"
+
+
 def parse_cli(argv: Sequence[str], prog: str, summary: str, defaults: dict[str, object], specs: Specs,
               params_file: str) -> None:
     """Handle `--help` (listing every parameter with its default) and refuse unknown non-ROS arguments."""

@@ -33,7 +33,7 @@ from compass_msgs.msg import AffordanceCloud, ObjectCloudArray
 from compass_perception import topics
 from compass_perception.affordance import AffordanceConfig, AffordanceResult, AffordanceStage, ObjectInput
 from compass_perception.ros import qos
-from compass_perception.ros.common import LatestWorker, Specs, check_values, declare_all, parse_cli, spin
+from compass_perception.ros.common import LatestWorker, Specs, check_values, declare_and_validate, parse_cli, spin
 from compass_perception.ros.conversions import ConversionError, cloud_to_msg, msg_to_cloud
 from compass_perception.visualize import heat_colors
 
@@ -101,12 +101,8 @@ class CompassNetNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
-        values, self.error = declare_all(self, DEFAULTS, PARAMETERS)
-        try:
-            self.settings = validate_parameters(values)
-        except ValueError as exc:
-            self.error = self.error or f"invalid parameters: {exc}"
-            self.settings = validate_parameters({})
+        settings, self.error = declare_and_validate(self, DEFAULTS, PARAMETERS, validate_parameters)
+        self.settings = settings or validate_parameters({})  # defaults keep the node up to report the error
         self.stage = None
         if self.error is None:
             self.stage = self._load_model()

@@ -39,7 +39,7 @@ from compass_perception import topics
 from compass_perception.overlay import draw_overlay
 from compass_perception.perception import Perceiver, PerceptionConfig, PerceptionResult
 from compass_perception.ros import qos
-from compass_perception.ros.common import LatestWorker, check_values, declare_all, parse_cli, spin
+from compass_perception.ros.common import LatestWorker, check_values, declare_and_validate, parse_cli, spin
 from compass_perception.ros.conversions import (
     array_to_image,
     camera_info_to_intrinsics,
@@ -159,12 +159,8 @@ class PerceptionNode(Node):
         self._last_status: tuple | None = None
         self._matched = self._matched_at_status = 0  # matched frames, and their count at the last status
         self._last_logged: dict[str, float] = {}
-        values, self.error = declare_all(self, default_parameters(), PARAMETERS)
-        self.settings: NodeSettings | None = None
-        try:
-            self.settings = validate_parameters(values)
-        except ValueError as exc:
-            self.error = f"invalid parameters: {exc}"
+        self.settings: NodeSettings | None
+        self.settings, self.error = declare_and_validate(self, default_parameters(), PARAMETERS, validate_parameters)
         settings = self.settings or validate_parameters({})
         if self.settings is not None:
             try:
