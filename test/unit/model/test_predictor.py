@@ -66,3 +66,9 @@ def test_shipped_checkpoint_loads_and_predicts():
     """The checkpoint inside the package loads with path=None and predicts on a 3-object scene."""
     pred = CompassPredictor.from_checkpoint().predict(*_scene(), "I want to cut paper")
     assert pred.affordance.shape == (150,)
+
+
+def test_shipped_checkpoint_by_name():
+    """A checkpoint shipped in the package can be named instead of given as a path (node parameter values)."""
+    named = CompassPredictor.from_checkpoint(default_checkpoint().name)
+    assert named.predict(*_scene(), "I want to cut paper").affordance.shape == (150,)

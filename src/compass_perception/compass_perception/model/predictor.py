@@ -82,8 +82,14 @@ class CompassPredictor:
 
     @classmethod
     def from_checkpoint(cls, path: str | Path | None = None, device: str | torch.device = "cpu") -> CompassPredictor:
-        """Load a checkpoint directory (a run's final/ or checkpoint/ dir); None = the shipped one."""
+        """Load a checkpoint directory; None = the default shipped one.
+
+        `path` is a run's final/ or checkpoint/ dir, or the name of a checkpoint shipped in the package's
+        checkpoints/ folder.
+        """
         path = Path(path) if path is not None else default_checkpoint()
+        if not path.exists() and (SHIPPED_CHECKPOINT.parent / path).is_dir():
+            path = SHIPPED_CHECKPOINT.parent / path  # the name of a checkpoint shipped in the package
         if path.is_file():
             path = path.parent
         if not path.is_dir():
