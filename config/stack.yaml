@@ -8,7 +8,9 @@ perception_node:
       plane_distance: 0.006  # flat tools (pliers, knives, brushes) stand less than 1 cm above the table
 compassnet_node:
   ros__parameters:
-    checkpoint: ""  # the shipped checkpoint
+    # Shipped, fine-tuned on partial camera views (test_seen, partial views: target 46% vs 25%, aIoU 14.5
+    # vs 10.7 for the full-surface compassnet_small; its metrics.json says how it was trained).
+    checkpoint: "compassnet_small_partial"
 grasp_node:
   ros__parameters:
     output_frame: ""  # poses in the camera frame
