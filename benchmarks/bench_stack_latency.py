@@ -20,12 +20,12 @@ import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
 import numpy as np
 from compass_bringup.paths import config_file
+from compass_perception.ros.common import BackgroundNode
 
 BIN = Path(sys.executable).parent
 STAGES = ("perception", "compassnet", "grasp", "end_to_end")
@@ -35,43 +35,26 @@ def _stamp(msg) -> int:
     return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
 
 
-class Probe:
+class Probe(BackgroundNode):
     """Receipt times (monotonic) per image stamp for the image and each stage's output."""
 
     def __init__(self, domain_id: int):
-        import rclpy
         from compass_perception.ros.qos import RESULTS, SENSOR
-        from rclpy.executors import SingleThreadedExecutor
         from sensor_msgs.msg import Image
 
         from compass_msgs.msg import AffordanceCloud, GraspResult, ObjectCloudArray
         from compass_perception import topics
 
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node("compass_latency_probe", context=self.context)
+        super().__init__("compass_latency_probe", domain_id)
         self.seen: dict[str, dict[int, float]] = {k: {} for k in ("image", "objects", "affordance", "result")}
         for key, msg_type, topic, qos in (("image", Image, topics.COLOR_IMAGE, SENSOR),
                                           ("objects", ObjectCloudArray, topics.OBJECTS, RESULTS),
                                           ("affordance", AffordanceCloud, topics.AFFORDANCE, RESULTS),
                                           ("result", GraspResult, topics.GRASP_RESULT, RESULTS)):
             self.node.create_subscription(msg_type, topic, self._recorder(key), qos)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
 
     def _recorder(self, key: str):
         return lambda msg: self.seen[key].setdefault(_stamp(msg), time.monotonic())
-
-    def _spin(self) -> None:
-        while self.context.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except Exception as exc:  # noqa: BLE001 - report, then stop (the context is shutting down)
-                if self.context.ok():
-                    print(f"probe stopped: {exc!r}", file=sys.stderr)
-                return
 
     def reset(self) -> None:
         """Forget what was received."""
@@ -89,13 +72,6 @@ class Probe:
                 out["grasp"].append((s["result"][stamp] - s["affordance"][stamp]) * 1e3)
                 out["end_to_end"].append((s["result"][stamp] - t_img) * 1e3)
         return out
-
-    def close(self) -> None:
-        """Shut down."""
-        import rclpy
-
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
 def _rss_mb(pid: int) -> float:

@@ -17,6 +17,8 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from compass_perception.ros.common import BackgroundNode
+
 REPO = Path(__file__).resolve().parents[1]
 DDS_PROFILE = REPO / "config" / "fastdds_localhost.xml"
 _domain_counter = itertools.count()
@@ -113,38 +115,12 @@ def python_cmd(*args: str) -> list[str]:
     return [sys.executable, *args]
 
 
-class RosClient:
+class RosClient(BackgroundNode):
     """An rclpy node in its own context, spun by a background thread, for talking to nodes under test."""
 
     def __init__(self, domain_id: int, name: str = "compass_test_client"):
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-
-        self._rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node(name, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__(name, domain_id)
         self._lock = threading.Lock()
-        self.spin_error: Exception | None = None
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        from rclpy.executors import ExternalShutdownException
-
-        try:
-            while self.context.ok():
-                self.executor.spin_once(timeout_sec=0.05)
-        except ExternalShutdownException:
-            pass
-        except Exception as exc:  # noqa: BLE001 - reported, then the thread ends
-            if self.context.ok():
-                import traceback
-
-                traceback.print_exc()
-                self.spin_error = exc
 
     def publisher(self, msg_type, topic: str, qos=10):
         """Create a publisher on the client node."""
@@ -176,11 +152,3 @@ class RosClient:
     def wait_for_publishers(self, topic: str, n: int = 1, timeout: float = 15.0) -> None:
         """Wait until `topic` has at least `n` publishers."""
         wait_until(lambda: self.node.count_publishers(topic) >= n, timeout, what=f"{n} publisher(s) on {topic}")
-
-    def close(self) -> None:
-        """Shut the context down and join the spin thread."""
-        try:
-            self.node.destroy_node()
-        finally:
-            self._rclpy.try_shutdown(context=self.context)
-            self._thread.join(timeout=5)

@@ -18,11 +18,11 @@ import os
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
 import numpy as np
+from compass_perception.ros.common import BackgroundNode
 
 from compass_bringup.paths import config_file
 
@@ -41,21 +41,17 @@ def _env() -> dict[str, str]:
     return env
 
 
-class _Collector:
+class _Collector(BackgroundNode):
     """Latest messages per intent from the stack's outputs (rclpy in this process, own context)."""
 
     def __init__(self, domain_id: int):
-        import rclpy
         from compass_perception.ros.qos import LATCHED, RESULTS
-        from rclpy.executors import SingleThreadedExecutor
         from std_msgs.msg import String
 
         from compass_msgs.msg import AffordanceCloud, GraspResult
         from compass_perception import topics
 
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node("compass_demo", context=self.context)
+        super().__init__("compass_demo", domain_id)
         self.results: dict[str, object] = {}
         self.affordance: dict[str, object] = {}
         self.intent_pub = self.node.create_publisher(String, topics.INTENT, LATCHED)
@@ -63,17 +59,6 @@ class _Collector:
                                       lambda m: self.results.__setitem__(m.intent, m), RESULTS)
         self.node.create_subscription(AffordanceCloud, topics.AFFORDANCE,
                                       lambda m: self.affordance.__setitem__(m.intent, m), RESULTS)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while self.context.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # noqa: BLE001 - the context is shutting down
-                return
 
     def ask(self, text: str, timeout: float) -> tuple[object, object]:
         """Publish an intent; wait for its GraspResult (and AffordanceCloud)."""
@@ -95,14 +80,6 @@ class _Collector:
             if time.monotonic() > deadline:
                 raise TimeoutError("the stack did not come up (no subscriber on /intent)")
             time.sleep(0.05)
-
-    def close(self) -> None:
-        """Shut down the client context."""
-        import rclpy
-
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
-        self._thread.join(timeout=5)
 
 
 def _stop(proc: subprocess.Popen) -> None:

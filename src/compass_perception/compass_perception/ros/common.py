@@ -157,3 +157,46 @@ class LatestWorker:
             self._stopping = True
             self._cond.notify()
         self._thread.join(timeout)
+
+
+class BackgroundNode:
+    """An rclpy node in a context of its own, spun by a daemon thread (for tools and tests that talk to nodes).
+
+    The spin thread ends with the context; an exception it did not expect is printed and kept in
+    `spin_error` instead of vanishing.
+    """
+
+    def __init__(self, name: str, domain_id: int | None = None):
+        import sys
+        import traceback
+
+        from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.spin_error: Exception | None = None
+
+        def run() -> None:
+            try:
+                while self.context.ok():
+                    self.executor.spin_once(timeout_sec=0.05)
+            except ExternalShutdownException:
+                pass
+            except Exception as exc:  # noqa: BLE001 - reported, then the thread ends
+                if self.context.ok():
+                    traceback.print_exc(file=sys.stderr)
+                    self.spin_error = exc
+
+        self._thread = threading.Thread(target=run, name=f"{name}_spin", daemon=True)
+        self._thread.start()
+
+    def close(self) -> None:
+        """Destroy the node, shut the context down and join the spin thread."""
+        try:
+            self.node.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=self.context)
+            self._thread.join(timeout=5)
