@@ -35,6 +35,7 @@ ROW_LABELS = {
     "no_tg_softmax": "without TG-Softmax",
     "no_tp_hardneg": "without TP-HardNeg",
     "global_baseline": "global-fusion baseline (without ICI and BCR)",
+    "intent_match": "with intent matching (project addition, config/compassnet.yaml)",
 }
 MAIN_LABELS = {
     "compassnet": "CompassNet (ICI + BCR), budget A",
@@ -42,8 +43,15 @@ MAIN_LABELS = {
     "compassnet_long": "CompassNet (ICI + BCR), budget B",
     "global_baseline_long": "Global-fusion baseline (PointRefer-style), budget B",
     "compassnet_longer": "CompassNet (ICI + BCR), budget C (no baseline at this budget)",
+    "match": "CompassNet + intent matching, budget A",
+    "match_long": "CompassNet + intent matching, budget B",
 }
-PAIRS = (("compassnet", "global_baseline", "A"), ("compassnet_long", "global_baseline_long", "B"))
+#: (ours, baseline, budget) compared for the aIoU-ratio target
+PAIRS = (
+    ("compassnet", "global_baseline", "A"), ("compassnet_long", "global_baseline_long", "B"),
+    ("match", "global_baseline", "A"), ("match_long", "global_baseline_long", "B"),
+)
+OURS = ("compassnet", "compassnet_long", "compassnet_longer", "match", "match_long")
 PAPER_MAIN = [
     ("PointRefer (LASO)", 10.52, 79.3, 0.260, 0.079, 8.47, 75.8, 0.232, 0.082),
     ("GLANCE", 14.18, 87.5, 0.296, 0.077, 11.82, 85.2, 0.268, 0.075),
@@ -82,7 +90,7 @@ def num(x: float | None, nd: int = 3) -> str:
 
 
 CONTINUES = {"compassnet_long": "compassnet", "global_baseline_long": "global_baseline",
-             "compassnet_longer": "compassnet_long"}
+             "compassnet_longer": "compassnet_long", "match_long": "match"}
 
 
 def budget(d: Path) -> str:
@@ -156,9 +164,9 @@ def targets(lines: list[str], main: dict) -> None:
     for ours, base, name in PAIRS:
         if ours in main and base in main and main[base]["unseen"]["aiou"]:
             ratio = main[ours]["unseen"]["aiou"] / main[base]["unseen"]["aiou"]
-            rows.append((f"budget {name}: CompassNet unseen aIoU / baseline unseen aIoU >= 1.28", f"{ratio:.2f}x",
-                         ratio >= 1.28))
-    for key in ("compassnet", "compassnet_long", "compassnet_longer"):
+            rows.append((f"budget {name}: {MAIN_LABELS[ours].rsplit(',', 1)[0]} unseen aIoU / baseline unseen aIoU "
+                         ">= 1.28", f"{ratio:.2f}x", ratio >= 1.28))
+    for key in OURS:
         if key not in main:
             continue
         u = main[key]["unseen"]
@@ -174,6 +182,11 @@ def targets(lines: list[str], main: dict) -> None:
     lines += [f"| {a} | {b} | {'yes' if c else 'NO'} |" for a, b, c in rows]
 
 
+def paper_ablation(row: str) -> str:
+    """The paper's seen aIoU for an ablation row ('-' for rows the paper does not have)."""
+    return f"{PAPER_ABLATION[row]:.2f}" if row in PAPER_ABLATION else "-"
+
+
 def ablation_table(lines: list[str]) -> None:
     """Ablation rows with one reduced budget."""
     lines += [
@@ -187,12 +200,12 @@ def ablation_table(lines: list[str]) -> None:
         s, u = load(d, "eval_test_seen.json"), load(d, "eval_test_unseen.json")
         if not s or not u:
             missing.append(label)
-            lines.append(f"| {label} | not run | | | | | | {PAPER_ABLATION[row]:.2f} |")
+            lines.append(f"| {label} | not run | | | | | | {paper_ablation(row)} |")
             continue
         budgets.add(budget(d) + f"; eval {n_eval(d)}")
         lines.append(
             f"| {label} | {pct(s['aiou'])} | {pct(u['aiou'])} | {pct(u['auc'])} | {num(u['sim'])} | "
-            f"{pct(u['target_instance_accuracy'])} | {pct(u['abstention_accuracy'])} | {PAPER_ABLATION[row]:.2f} |"
+            f"{pct(u['target_instance_accuracy'])} | {pct(u['abstention_accuracy'])} | {paper_ablation(row)} |"
         )
     lines.append("")
     for b in sorted(budgets):

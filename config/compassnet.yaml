@@ -52,11 +52,16 @@ model:
     lambda_tg: 0.1
     lambda_tp: 0.1
     lambda_inst: 0.5          # project addition: instance choice + abstention (see configuration_compassnet.py)
+    lambda_match: 1.0         # project addition: object choice from the intent-match logits alone
+    lambda_cat: 0.5           # project addition: auxiliary object-category loss (training only)
   head:
     hidden: 64
     instance_score: max
     topk_fraction: 0.05
     abstain_threshold: 0.5
+    intent_match: true        # project addition: sentence-level intent-instance matching (docs/compassnet.md)
+    match_dim: 128
+    match_dropout: 0.1
 train:
   epochs: 15
   max_steps: null

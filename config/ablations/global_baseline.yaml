@@ -2,7 +2,10 @@
 # Run: compass-train --config config/ablations/global_baseline.yaml --data DIR --out runs/global_baseline
 # (`base:` loads config/compassnet.yaml first; only the fields below differ)
 base: ../compassnet.yaml
+# the paper's ablations are measured on the paper's model: without the project's intent matching
 model:
+  head:
+    intent_match: false
   fusion: global
   encoder:
     instance_bounded: false

@@ -168,6 +168,13 @@ def test_dataset_samples_and_collate(tiny_dir):
     assert (batch["instance"][1, m:] == -1).all() and (batch["affordance"][1, m:] == 0).all()
     assert batch["negative"].tolist() == [ds[0]["negative"], False, True]
     assert batch["text"][2] == ds[negi]["text"]
+    # instance_category: the composition's category of each instance id, padded with -1
+    from compass_perception.benchmark.vocabulary import CATEGORIES
+    comp = ds.bench.compositions[ds.queries[0]["composition"]]
+    names = list(CATEGORIES)
+    by_slot = {i["slot"]: i["category"] for i in comp["instances"]}
+    assert [names[c] for c in s["instance_category"]] == [by_slot[k] for k in range(len(by_slot))]
+    assert batch["instance_category"].shape[0] == 3 and (batch["instance_category"][0, : k] >= 0).all()
 
 
 def test_dataset_bad_args(tiny_dir, tmp_path):

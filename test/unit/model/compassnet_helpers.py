@@ -138,4 +138,8 @@ def collate_scenes(samples: list[dict]) -> dict:
         "target_instance": torch.tensor([s["target_instance"] for s in samples]),
         "negative": torch.tensor([s["negative"] for s in samples]),
         "affordance_name": [s["affordance_name"] for s in samples],
+        # blob k of every synthetic scene stands for category k (the auxiliary category loss's labels)
+        "instance_category": torch.stack([torch.arange(int(s["instance"].max()) + 1) for s in samples])
+        if len({int(s["instance"].max()) for s in samples}) == 1
+        else None,
     }

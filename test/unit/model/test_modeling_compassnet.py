@@ -13,7 +13,10 @@ ABLATIONS = {
     "no_tg": {"bcr": {"tg_softmax": False}},
     "no_tp": {"bcr": {"tp_hardneg": False}},
     "global_baseline": {"fusion": "global", "bcr": {"enabled": False}, "encoder": {"instance_bounded": False}},
+    "intent_match": {"head": {"intent_match": True}, "loss": {"lambda_cat": 0.5}},
+    "global_intent_match": {"fusion": "global", "head": {"intent_match": True}},
 }
+MATCH = {"head": {"intent_match": True}, "loss": {"lambda_cat": 0.5}}
 
 
 def _batch(n: int = 4, seed: int = 0, points: int = 64) -> dict:
@@ -189,16 +192,17 @@ def test_instance_choice_loss_prefers_the_target(tiny_bert_dir):
     assert float(model._instance_choice_loss({**out, "logits_i": bad}, batch)) > 1.0
 
 
-def test_multi_query_batch_equals_one_query_per_row(tiny_bert_dir):
+@pytest.mark.parametrize("extra", [{}, MATCH], ids=["paper", "intent_match"])
+def test_multi_query_batch_equals_one_query_per_row(tiny_bert_dir, extra):
     """SCENE_INDEX batches (encoder once per scene) give the same outputs and loss as repeated scenes."""
     torch.manual_seed(0)
-    model = CompassNet(tiny_model_config(tiny_bert_dir, bcr={"tp_hardneg": False})).eval()
+    model = CompassNet(tiny_model_config(tiny_bert_dir, bcr={"tp_hardneg": False}, **extra)).eval()
     scenes = SyntheticScenes(2, seed=5)
     texts = ["I want to cut paper", "something to pour water with", "I want to play music"]
     rows = [dict(scenes[s], text=t) for s in range(2) for t in texts]
     plain = collate_scenes(rows)
     multi = dict(plain, points=plain["points"][::3], instance=plain["instance"][::3],
-                 scene_index=torch.tensor([0, 0, 0, 1, 1, 1]))
+                 instance_category=plain["instance_category"][::3], scene_index=torch.tensor([0, 0, 0, 1, 1, 1]))
     a, b = model.predict(plain), model.predict(multi)
     assert torch.allclose(a.affordance, b.affordance, atol=1e-6)
     torch.manual_seed(1)
@@ -206,3 +210,43 @@ def test_multi_query_batch_equals_one_query_per_row(tiny_bert_dir):
     torch.manual_seed(1)
     lb = model(multi)[0]
     assert float(la) == pytest.approx(float(lb), rel=1e-5)
+
+
+def test_intent_match_adds_its_losses_and_shifts_whole_instances(tiny_bert_dir):
+    """intent_match adds the match and category losses; its logit shifts every point of an instance alike."""
+    torch.manual_seed(0)
+    model = CompassNet(tiny_model_config(tiny_bert_dir, **MATCH)).eval()
+    batch = _batch(4)
+    logs = model(batch)[1]
+    assert {"match", "cat"} <= set(logs)
+    assert "cat" not in model(dict(batch, instance_category=None))[1]  # no labels (camera data): no term
+    out = model._run(batch)
+    with torch.no_grad():
+        model.match.bias += 3.0
+    shifted = model._run(batch)
+    ib = out["ib"]
+    delta = (shifted["logits_i"] - out["logits_i"])[ib.mask]
+    assert torch.allclose(delta, torch.full_like(delta, 3.0), atol=1e-4)
+
+
+def test_intent_match_choice_loss_prefers_the_target(tiny_bert_dir):
+    """The match cross-entropy is low when the target's match logit is top and 'none' wins for negatives."""
+    model = CompassNet(tiny_model_config(tiny_bert_dir, **MATCH))
+    batch = _batch(4)
+    out = model._run(batch)
+    target = batch["target_instance"]
+    good = torch.tensor([5.0 if int(target[b]) == k else -5.0
+                         for b, k in zip(out["ib"].batch.tolist(), out["ib"].instance_id.tolist(), strict=True)])
+    assert float(model._choice_loss(good, 0.0, out, batch)) < 0.05
+    assert float(model._choice_loss(-good, 0.0, out, batch)) > 1.0
+
+
+def test_intent_match_category_head_is_not_saved(tiny_bert_dir, tmp_path):
+    """The training-only category head stays out of the checkpoint, and the reload predicts the same."""
+    torch.manual_seed(0)
+    model = CompassNet(tiny_model_config(tiny_bert_dir, **MATCH)).eval()
+    model.save_pretrained(tmp_path / "ckpt")
+    assert not any(k.startswith("match.category_head.") for k in model.inference_state_dict())
+    back = CompassNet.from_pretrained(tmp_path / "ckpt")
+    batch = _batch(3)
+    assert torch.allclose(model.predict(batch).affordance, back.predict(batch).affordance, atol=1e-6)

@@ -108,3 +108,4 @@ def test_composition_queries_collate(tmp_path):
     assert batch["points"].shape[0] == 2 and batch["affordance"].shape == (q, batch["points"].shape[1])
     assert batch["scene_index"].tolist() == [0] * (q // 2) + [1] * (q - q // 2)
     assert ((batch["affordance"].sum(1) == 0) == batch["negative"]).all()
+    assert batch["instance_category"].shape[0] == 2  # one row per scene, not per query

@@ -20,6 +20,7 @@ import torch
 from torch.utils.data import Dataset
 
 from compass_perception.benchmark.generate import FORMAT_VERSION, SPLITS
+from compass_perception.benchmark.vocabulary import CATEGORY_INDEX
 
 VIEWS = ("full", "partial")
 
@@ -71,6 +72,23 @@ class BenchmarkDir:
         if len(self._cache) > self._cache_size:
             self._cache.popitem(last=False)
         return out
+
+
+def instance_categories(composition: dict) -> np.ndarray:
+    """(K,) int64 category index (vocabulary.CATEGORY_INDEX) of each instance id (= slot) of a composition."""
+    out = np.full(len(composition["instances"]), -1, np.int64)
+    for inst in composition["instances"]:
+        out[int(inst["slot"])] = CATEGORY_INDEX.get(inst["category"], -1)
+    return out
+
+
+def pad_categories(rows: list[np.ndarray]) -> torch.Tensor:
+    """Stack per-scene instance-category rows into (S, Kmax) int64, padded with -1."""
+    k = max((len(r) for r in rows), default=0)
+    out = np.full((len(rows), max(k, 1)), -1, np.int64)
+    for i, r in enumerate(rows):
+        out[i, : len(r)] = r
+    return torch.from_numpy(out)
 
 
 class CompassDataset(Dataset):
@@ -125,6 +143,7 @@ class CompassDataset(Dataset):
             "query_id": q["id"],
             "composition_id": q["composition"],
             "pair": q["pair"],
+            "instance_category": instance_categories(self.bench.compositions[q["composition"]]),
         }
 
 
@@ -133,7 +152,8 @@ def collate(samples: list[dict]) -> dict:
 
     Returns torch tensors points (B,Nmax,3) float32, instance (B,Nmax) int64 (-1 = padding),
     affordance (B,Nmax) float32 (0 on padding), lengths (B,) int64, target_instance (B,) int64,
-    negative (B,) bool, and lists text, affordance_name, query_id, composition_id, pair.
+    negative (B,) bool, instance_category (B, Kmax) int64 (-1 padded), and lists text, affordance_name,
+    query_id, composition_id, pair.
     """
     if not samples:
         raise ValueError("collate needs at least one sample")
@@ -158,4 +178,5 @@ def collate(samples: list[dict]) -> dict:
         "query_id": [s["query_id"] for s in samples],
         "composition_id": [s["composition_id"] for s in samples],
         "pair": [s["pair"] for s in samples],
+        "instance_category": pad_categories([s["instance_category"] for s in samples]),
     }

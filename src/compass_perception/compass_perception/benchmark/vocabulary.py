@@ -506,6 +506,8 @@ _CATEGORIES: list[Category] = [
 
 #: All categories by canonical name.
 CATEGORIES: dict[str, Category] = {c.name: c for c in _CATEGORIES}
+#: Category name -> index (the order of CATEGORIES; CompassNet's auxiliary category loss uses it).
+CATEGORY_INDEX: dict[str, int] = {name: i for i, name in enumerate(CATEGORIES)}
 
 
 @dataclass(frozen=True)

@@ -147,10 +147,17 @@ class LossConfig:
     # scores (max point logit per instance; "none" = logit(head.abstain_threshold)), target = the target
     # instance or "none" for negatives. It trains target choice and abstention directly. 0 = off.
     lambda_inst: float = 0.0
+    # project additions for head.intent_match (not in the paper): lambda_match weights the same
+    # instances-plus-"none" cross-entropy on the intent-match logits alone (none = logit 0), so the
+    # sentence pathway learns the object choice by itself; lambda_cat weights an auxiliary object-category
+    # cross-entropy on the instance embeddings (training only, needs the benchmark's instance_category)
+    lambda_match: float = 1.0
+    lambda_cat: float = 0.0
 
     def __post_init__(self) -> None:
         _check(0.0 <= self.focal_alpha <= 1.0, "loss.focal_alpha must be in [0, 1]")
-        for name in ("focal_gamma", "dice_weight", "lambda_grp", "lambda_tg", "lambda_tp", "lambda_inst"):
+        for name in ("focal_gamma", "dice_weight", "lambda_grp", "lambda_tg", "lambda_tp", "lambda_inst",
+                     "lambda_match", "lambda_cat"):
             _check(getattr(self, name) >= 0, f"loss.{name} must be >= 0")
 
 
@@ -162,8 +169,18 @@ class HeadConfig:
     instance_score: str = "max"  # "max" | "topk_mean" (of affordance in the instance) | "region_max"
     topk_fraction: float = 0.05
     abstain_threshold: float = 0.5  # abstain (target -1) when max affordance < this
+    # project addition (not in the paper): intent matching. The frozen text encoder's mean-pooled sentence
+    # embedding (what all-MiniLM-L6-v2 is trained to make similar for paraphrases) and a pooled geometric
+    # embedding of each instance give one match logit per instance, added to that instance's point
+    # logits. Token-level cross-attention alone learns the training phrasings' words; the sentence
+    # pathway is what carries over to held-out phrasings and verbs (docs/compassnet.md).
+    intent_match: bool = False
+    match_dim: int = 128
+    match_dropout: float = 0.1  # dropout on the sentence embedding while training
 
     def __post_init__(self) -> None:
+        _check(self.match_dim > 0, "head.match_dim must be > 0")
+        _check(0 <= self.match_dropout < 1, "head.match_dropout must be in [0, 1)")
         _check(
             self.instance_score in ("max", "topk_mean", "region_max"),
             "head.instance_score must be 'max', 'topk_mean' or 'region_max'",

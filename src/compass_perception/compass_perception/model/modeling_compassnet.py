@@ -31,6 +31,8 @@ NEGATIVE = "negative"  # (B,) bool
 # optional, multi-query batches: POINTS/INSTANCE hold S scenes, every other key Q queries, and
 # SCENE_INDEX (Q,) int64 says which scene each query is about (the point encoder runs once per scene)
 SCENE_INDEX = "scene_index"
+# optional, training only: (S, Kmax) int64 category index of each instance id of each scene (-1 = none)
+INSTANCE_CATEGORY = "instance_category"
 
 WEIGHTS_FILE = "model.safetensors"
 CONFIG_FILE = "config.yaml"
@@ -168,6 +170,52 @@ class BCR(nn.Module):
         self.point_proj = nn.Linear(d, dc)
 
 
+class IntentMatch(nn.Module):
+    """Intent matching (project addition, HeadConfig.intent_match): one logit per instance.
+
+    logit_k = <MLP_q(s), MLP_h([max; mean] of instance k's point features; size_k)> / sqrt(Dm) + b, where s
+    is the L2-normalised mean of the frozen text encoder's token features (the all-MiniLM-L6-v2 sentence
+    embedding) and size_k the log metric extent of instance k (sorted horizontal extents and height:
+    the scene and instance normalisations remove absolute size, which tells a cup from a vase).
+    The category head is training-only (LossConfig.lambda_cat) and never saved.
+    """
+
+    def __init__(self, cfg: CompassNetConfig, text_hidden: int):
+        super().__init__()
+        from compass_perception.benchmark.vocabulary import CATEGORIES
+
+        d, dm = cfg.encoder.dim, cfg.head.match_dim
+        self.scale = 1.0 / math.sqrt(dm)
+        self.dropout = nn.Dropout(cfg.head.match_dropout)
+        self.query = mlp([text_hidden, d, dm], last_act=False)
+        self.instance = mlp([2 * d + 3, d, dm], last_act=False)
+        self.bias = nn.Parameter(torch.zeros(()))
+        self.category_head = nn.Linear(dm, len(CATEGORIES))
+
+    def forward(
+        self, raw: torch.Tensor, tmask: torch.Tensor, feats_i: torch.Tensor, metric_i: torch.Tensor,
+        mask_i: torch.Tensor, batch_of: torch.Tensor,
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Match logits of the instances.
+
+        raw (B,L,H) text features, tmask (B,L), feats_i (G,P,D) point features, metric_i (G,P,3) metric
+        points (z up), mask_i (G,P), batch_of (G,) -> instance embeddings (G,Dm), logits (G,).
+        """
+        m = tmask.unsqueeze(-1).to(raw.dtype)
+        s = F.normalize((raw * m).sum(1) / m.sum(1).clamp_min(1), dim=-1)  # (B, H)
+        q = self.query(self.dropout(s))  # (B, Dm)
+        mk = mask_i.unsqueeze(-1)
+        mx = feats_i.masked_fill(~mk, float("-inf")).amax(1)
+        mean = (feats_i * mk).sum(1) / mk.sum(1).clamp_min(1)
+        hi = metric_i.masked_fill(~mk, float("-inf")).amax(1)
+        lo = metric_i.masked_fill(~mk, float("inf")).amin(1)
+        ext = (hi - lo).clamp_min(1e-3)
+        horiz = ext[:, :2].sort(dim=1, descending=True).values
+        size = torch.log(torch.cat([horiz, ext[:, 2:]], dim=1))  # (G, 3)
+        emb = self.instance(torch.cat([mx, mean, size], dim=-1))  # (G, Dm)
+        return emb, (q[batch_of] * emb).sum(-1) * self.scale + self.bias
+
+
 def focal_loss(p: torch.Tensor, y: torch.Tensor, valid: torch.Tensor, alpha: float, gamma: float) -> torch.Tensor:
     """LASO/IAGNet focal heatmap loss with soft targets, mean over valid points. p, y, valid: (B, N)."""
     p = p.clamp(1e-6, 1 - 1e-6)
@@ -203,6 +251,7 @@ class CompassNet(nn.Module):
         )
         self.head = mlp([d, cfg.head.hidden, 1], last_act=False)
         self.bcr = BCR(cfg) if cfg.bcr.enabled else None
+        self.match = IntentMatch(cfg, self.text_encoder.hidden) if cfg.head.intent_match else None
 
     # ----------------------------------------------------------------------------------------- groups
     def parameter_groups(self) -> dict[str, list[nn.Parameter]]:
@@ -219,7 +268,7 @@ class CompassNet(nn.Module):
                 groups["text"].append(p)
             elif name.startswith("point_encoder."):
                 groups["backbone"].append(p)
-            elif name.startswith(("bcr.", "bcr_grouping.")):
+            elif name.startswith(("bcr.", "bcr_grouping.", "match.category_head.")):
                 groups["bcr"].append(p)
             else:
                 groups["ici"].append(p)
@@ -234,7 +283,8 @@ class CompassNet(nn.Module):
         valid = inst >= 0
         n = inst.shape[1]
         xyz = normalise_scene(points, valid)  # (S, N, 3)
-        tokens, tmask = self.text_encoder(list(batch[TEXT]))  # (B, L, D), (B, L)
+        raw, tmask = self.text_encoder.raw_features(list(batch[TEXT]))  # (B, L, hidden), (B, L)
+        tokens = self.text_encoder.proj(raw)  # (B, L, D)
         if self.cfg.encoder.instance_bounded:
             scene = group_by_instance(inst)
         else:
@@ -257,6 +307,11 @@ class CompassNet(nn.Module):
                 centres, members, g = self.bcr_grouping(xyz_i, fused_i, ib.mask)
                 out.update(centres=centres, members=members, g_hat=g)
         logits_i = self.head(fused_i).squeeze(-1)  # (G, P)
+        if self.match is not None:
+            metric = points[batch[SCENE_INDEX].to(dev)] if batch.get(SCENE_INDEX) is not None else points
+            emb_i, match_i = self.match(raw, tmask, feats_i, ib.gather(metric), ib.mask, ib.batch)
+            out["match_emb"], out["match_logits"] = emb_i, match_i
+            logits_i = logits_i + match_i.unsqueeze(1)
         out["fused_i"] = fused_i
         out["logits_i"] = logits_i
         out["logits"] = ib.scatter(logits_i, n, fill=-30.0)  # (B, N)
@@ -334,6 +389,14 @@ class CompassNet(nn.Module):
             l_inst = self._instance_choice_loss(out, batch)
             loss = loss + cfg.loss.lambda_inst * l_inst
             logs["inst"] = float(l_inst.detach())
+        if self.match is not None and cfg.loss.lambda_match > 0:
+            l_match = self._choice_loss(out["match_logits"], 0.0, out, batch)
+            loss = loss + cfg.loss.lambda_match * l_match
+            logs["match"] = float(l_match.detach())
+        if self.match is not None and cfg.loss.lambda_cat > 0 and batch.get(INSTANCE_CATEGORY) is not None:
+            l_cat = self._category_loss(out, batch)
+            loss = loss + cfg.loss.lambda_cat * l_cat
+            logs["cat"] = float(l_cat.detach())
         if self.bcr is not None:
             t = (out["tokens"] * out["tmask"].unsqueeze(-1)).sum(1) / out["tmask"].sum(1, keepdim=True).clamp_min(1)
             a = self.bcr.adapter(t)  # (B, D)
@@ -352,15 +415,33 @@ class CompassNet(nn.Module):
     def _instance_choice_loss(self, out: dict, batch: dict) -> torch.Tensor:
         """Cross-entropy over [instances..., none] of max point logits per instance (see LossConfig)."""
         ib: InstanceBatch = out["ib"]
-        bsz = out["valid"].shape[0]
         inst_logit = out["logits_i"].masked_fill(~ib.mask, float("-inf")).amax(1)  # (G,)
-        ids, logits = self._scene_layout(ib, inst_logit, bsz)  # (B, K)
         thr = min(max(self.cfg.head.abstain_threshold, 1e-4), 1 - 1e-4)
-        none = logits.new_full((bsz, 1), math.log(thr / (1 - thr)))
+        return self._choice_loss(inst_logit, math.log(thr / (1 - thr)), out, batch)
+
+    def _choice_loss(self, inst_logit: torch.Tensor, none_logit: float, out: dict, batch: dict) -> torch.Tensor:
+        """Cross-entropy over [instances..., none] of per-instance logits (G,); none has a fixed logit."""
+        ib: InstanceBatch = out["ib"]
+        bsz = out["valid"].shape[0]
+        ids, logits = self._scene_layout(ib, inst_logit, bsz)  # (B, K)
+        none = logits.new_full((bsz, 1), none_logit)
         target = batch[TARGET_INSTANCE].to(ids.device).view(-1, 1)
         hit = (ids == target) & (target >= 0)
         label = torch.where(hit.any(1), hit.float().argmax(1), torch.full_like(target[:, 0], ids.shape[1]))
         return F.cross_entropy(torch.cat([logits, none], dim=1), label)
+
+    def _category_loss(self, out: dict, batch: dict) -> torch.Tensor:
+        """Auxiliary object-category cross-entropy on the instance embeddings (training only)."""
+        ib: InstanceBatch = out["ib"]
+        dev = out["match_emb"].device
+        cats = batch[INSTANCE_CATEGORY].to(dev)
+        if batch.get(SCENE_INDEX) is not None:
+            cats = cats[batch[SCENE_INDEX].to(dev)]
+        label = cats[ib.batch, ib.instance_id.clamp_max(cats.shape[1] - 1)]
+        label = torch.where(ib.instance_id < cats.shape[1], label, torch.full_like(label, -1))
+        if not bool((label >= 0).any()):
+            return out["match_emb"].sum() * 0.0
+        return F.cross_entropy(self.match.category_head(out["match_emb"]), label, ignore_index=-1)
 
     def _tg_softmax(self, t_tg: torch.Tensor, g_hat: torch.Tensor, y_bar: torch.Tensor) -> torch.Tensor:
         """TG-Softmax over the regions of each instance with any affordance.
@@ -421,7 +502,7 @@ class CompassNet(nn.Module):
     # --------------------------------------------------------------------------------------- save/load
     def inference_state_dict(self) -> dict[str, torch.Tensor]:
         """State dict without a frozen text backbone (reloaded from its own local path)."""
-        sd = self.state_dict()
+        sd = {k: v for k, v in self.state_dict().items() if not k.startswith("match.category_head.")}
         if self.cfg.text.freeze:
             sd = {k: v for k, v in sd.items() if not k.startswith("text_encoder.backbone.")}
         return {k: v.detach().cpu().contiguous() for k, v in sd.items()}
@@ -451,7 +532,12 @@ class CompassNet(nn.Module):
         model = cls(exp.model)
         sd = load_file(str(wfile), device=map_location)
         missing, unexpected = model.load_state_dict(sd, strict=False)
-        missing = [k for k in missing if not (exp.model.text.freeze and k.startswith("text_encoder.backbone."))]
+        missing = [
+            k
+            for k in missing
+            if not (exp.model.text.freeze and k.startswith("text_encoder.backbone."))
+            and not k.startswith("match.category_head.")  # training only, never saved
+        ]
         if missing or unexpected:
             raise ValueError(
                 f"checkpoint {wfile} does not match its config: missing {missing}, unexpected {unexpected}"

@@ -3,8 +3,9 @@ r"""Run table rows (ablations, baselines) with one budget: train, calibrate abst
     python -m compass_perception.training.ablations --data data/small --out runs/ablations \\
         --max-steps 250 --rows full global_baseline no_ici ...
 
-Every row uses config/compassnet.yaml plus its config/ablations/<row>.yaml ("full" = the base file),
-the same data, seed and step budget. Writes <out>/<row>/{final/, eval_val_calibration.json,
+Every row uses config/compassnet.yaml plus its config/ablations/<row>.yaml ("full" = the paper's model,
+config/ablations/paper.yaml; "intent_match" = config/compassnet.yaml itself, the paper's model plus the
+project's intent matching), the same data, seed and step budget. Writes <out>/<row>/{final/, eval_val_calibration.json,
 eval_test_seen.json, eval_test_unseen.json} by calling compass-train and compass-eval in processes.
 """
 
@@ -19,13 +20,15 @@ from pathlib import Path
 REPO_CONFIG = Path(__file__).resolve().parents[4] / "config"
 ROWS = (
     "full", "no_ici", "no_background", "no_group_loss", "no_gated_propagation",
-    "no_bcr", "no_tg_softmax", "no_tp_hardneg", "global_baseline",
+    "no_bcr", "no_tg_softmax", "no_tp_hardneg", "global_baseline", "intent_match",
 )
 
 
 def row_config(row: str, config_dir: Path) -> Path:
     """The YAML that defines a row."""
-    return config_dir / "compassnet.yaml" if row == "full" else config_dir / "ablations" / f"{row}.yaml"
+    if row == "intent_match":
+        return config_dir / "compassnet.yaml"
+    return config_dir / "ablations" / ("paper.yaml" if row == "full" else f"{row}.yaml")
 
 
 def run(cmd: list[str], log: Path) -> None:

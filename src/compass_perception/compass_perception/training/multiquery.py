@@ -14,10 +14,11 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from compass_perception.benchmark.dataset import BenchmarkDir
+from compass_perception.benchmark.dataset import BenchmarkDir, instance_categories, pad_categories
 from compass_perception.model.modeling_compassnet import (
     AFFORDANCE,
     INSTANCE,
+    INSTANCE_CATEGORY,
     LENGTHS,
     NEGATIVE,
     POINTS,
@@ -82,6 +83,7 @@ class CompositionQueries(Dataset):
             "target_instance": [int(q["target_instance"]) for q in queries],
             "negative": [q["kind"] == "negative" for q in queries],
             "affordance_name": [q["affordance"] for q in queries],
+            "instance_category": instance_categories(self.bench.compositions[cid]),
         }
 
 
@@ -112,4 +114,5 @@ def collate_multi(samples: list[dict]) -> dict:
         TARGET_INSTANCE: torch.tensor([t for x in samples for t in x["target_instance"]], dtype=torch.long),
         NEGATIVE: torch.tensor([v for x in samples for v in x["negative"]], dtype=torch.bool),
         "affordance_name": [a for x in samples for a in x["affordance_name"]],
+        INSTANCE_CATEGORY: pad_categories([x["instance_category"] for x in samples]),
     }
