@@ -214,6 +214,25 @@ def ablation_table(lines: list[str]) -> None:
         lines.append(f"- Not run in the time available: {', '.join(missing)}.")
 
 
+def text_ceiling(lines: list[str]) -> None:
+    """The text-only probe's figures (benchmarks/probe_text_ceiling.py)."""
+    probe = load(RESULTS, "text_ceiling.json")
+    if not probe:
+        lines.append("Not measured yet (run benchmarks/probe_text_ceiling.py).")
+        return
+    lines += [
+        "`benchmarks/probe_text_ceiling.py` gives a probe the scene's object categories (perfect recognition)",
+        "and lets it choose from the intent's frozen MiniLM sentence embedding alone. What it reaches on",
+        "test_unseen is a rough ceiling for a model that reads intents through that embedding (a probe, not a proof):",
+        "",
+        "| split | positives | kNN over training queries | linear probe | chance |",
+        "|---|---|---|---|---|",
+    ]
+    for split, r in probe["splits"].items():
+        lines.append(f"| {split} | {r['n_positive']} | {pct(r['knn_accuracy'])} | {pct(r['linear_accuracy'])} | "
+                     f"{pct(r['chance'])} |")
+
+
 def latency(lines: list[str]) -> None:
     """Latency and parameter counts."""
     lat = load(RESULTS, "latency.json")
@@ -279,6 +298,8 @@ def render() -> str:
     ]
     lines += ["", "## Targets (issue 7)", ""]
     targets(lines, main)
+    lines += ["", "## How far the text encoder carries held-out phrasings", ""]
+    text_ceiling(lines)
     lines += ["", "## Ablations (same reduced budget for every row)", ""]
     ablation_table(lines)
     lines += ["", "## Inference latency and parameters", ""]
