@@ -298,6 +298,8 @@ def render() -> str:
     ]
     lines += ["", "## Targets (issue 7)", ""]
     targets(lines, main)
+    lines += ["", "## Camera views (the stack's checkpoint)", ""]
+    camera_views(lines)
     lines += ["", "## How far the text encoder carries held-out phrasings", ""]
     text_ceiling(lines)
     lines += ["", "## Ablations (same reduced budget for every row)", ""]
@@ -318,23 +320,48 @@ def render() -> str:
 SHIPPED = REPO / "src" / "compass_perception" / "compass_perception" / "checkpoints" / "compassnet_small"
 
 
-def ship(key: str, run: Path) -> None:
+SHIPPED_PARTIAL = SHIPPED.parent / "compassnet_small_partial"
+
+
+def ship(key: str, run: Path, dest: Path = SHIPPED, view: str = "full") -> None:
     """Copy a run's final model + config into the package and write metrics.json from its eval JSONs."""
     final = run / "final"
     if not (final / "model.safetensors").is_file():
         raise SystemExit(f"{final} has no model.safetensors")
-    SHIPPED.mkdir(parents=True, exist_ok=True)
+    dest.mkdir(parents=True, exist_ok=True)
     for name in ("model.safetensors", "config.yaml"):
-        shutil.copy2(final / name, SHIPPED / name)
-    metrics = {"row": key, "run": run.name, "train_summary": load(run, "train_summary.json")}
+        shutil.copy2(final / name, dest / name)
+    metrics = {"row": key, "run": run.name, "view": view, "train_summary": load(run, "train_summary.json"),
+               "trained_by": f"scripts/train_shipped.sh NAME {view} data/small (this is runs/{run.name})"}
     for key, name in (("val_calibration", "eval_val_calibration.json"), ("test_seen", "eval_test_seen.json"),
                       ("test_unseen", "eval_test_unseen.json")):
         data = load(run, name)
         if data is not None:
             data.pop("sweep", None)
         metrics[key] = data
-    (SHIPPED / "metrics.json").write_text(json.dumps(metrics, indent=1))
-    print(f"shipped {final} -> {SHIPPED}")
+    (dest / "metrics.json").write_text(json.dumps(metrics, indent=1))
+    print(f"shipped {final} -> {dest}")
+
+
+def camera_views(lines: list[str]) -> None:
+    """The stack's checkpoint, trained and evaluated on the benchmark's partial camera views."""
+    m = load(SHIPPED_PARTIAL, "metrics.json")
+    if not m or "test_unseen" not in m or m.get("view") != "partial":
+        lines.append("No partial-view checkpoint evaluation stored.")
+        return
+    lines += [
+        f"`checkpoints/compassnet_small_partial` (config/stack.yaml's model; run `{m['run']}`, the same recipe",
+        "as the main table's row of that name but trained and evaluated on the partial views a camera sees):",
+        "",
+        "| split (partial views) | aIoU | AUC | SIM | MAE | target-instance acc. | abstention acc. "
+        "| false activation |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for split in ("test_seen", "test_unseen"):
+        r = m[split]
+        lines.append(f"| {split} | {pct(r['aiou'])} | {pct(r['auc'])} | {num(r['sim'])} | {num(r['mae'])} | "
+                     f"{pct(r['target_instance_accuracy'])} | {pct(r['abstention_accuracy'])} | "
+                     f"{num(r['false_activation'])} |")
 
 
 def main() -> None:
@@ -345,11 +372,16 @@ def main() -> None:
         "--collect-ablations", default=None, metavar="DIR", help="a compass_perception.training.ablations --out dir"
     )
     p.add_argument("--ship", default=None, metavar="KEY=RUN_DIR", help="copy RUN_DIR/final into the package")
+    p.add_argument("--ship-partial", default=None, metavar="KEY=RUN_DIR",
+                   help="copy a partial-view run's final into the package as compassnet_small_partial")
     p.add_argument("--out", default=str(REPO / "BENCHMARKS.md"))
     args = p.parse_args()
     if args.ship:
         key, path = args.ship.split("=", 1)
         ship(key, Path(path))
+    if args.ship_partial:
+        key, path = args.ship_partial.split("=", 1)
+        ship(key, Path(path), SHIPPED_PARTIAL, view="partial")
     for item in args.collect_main:
         key, path = item.split("=", 1)
         if key not in MAIN_LABELS:

@@ -127,7 +127,7 @@ def _panel(rgb: np.ndarray, intr, result, affordance_msg, text: str, verdict: st
         grasp = {"translation": np.array([p.x, p.y, p.z]), "rotation": rot}
         centres, halves = GripperConfig().boxes(np.array([result.grasp.width]), np.array([result.grasp.depth]))
         boxes = (centres[0], halves[0])
-    title = f"{text[:70]}\n{verdict}"
+    title = f"{text}\n{verdict}"  # draw_result wraps long lines
     return draw_result(rgb, intr, cloud["xyz"], cloud.get("affordance", np.zeros(len(cloud["xyz"]))), title,
                        grasp, boxes)
 
