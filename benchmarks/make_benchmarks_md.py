@@ -124,15 +124,15 @@ def main_table(lines: list[str]) -> dict:
     """Paper-style main table; returns the unseen figures for the targets section."""
     lines += [
         "| method | seen aIoU | AUC | SIM | MAE | unseen aIoU | AUC | SIM | MAE "
-        "| unseen target-instance acc. | unseen abstention acc. | unseen false activation |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| unseen target-instance acc. | unseen choice acc. | unseen abstention acc. | unseen false activation |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     out = {}
     for key, label in MAIN_LABELS.items():
         d = RESULTS / "main" / key
         s, u = load(d, "eval_test_seen.json"), load(d, "eval_test_unseen.json")
         if not s or not u:
-            lines.append(f"| {label} | not run | | | | | | | | | | |")
+            lines.append(f"| {label} | not run | | | | | | | | | | | |")
             continue
         out[key] = {"seen": s, "unseen": u}
         shipped = load(SHIPPED, "metrics.json") or {}
@@ -141,7 +141,8 @@ def main_table(lines: list[str]) -> dict:
         lines.append(
             f"| {label} | {pct(s['aiou'])} | {pct(s['auc'])} | {num(s['sim'])} | {num(s['mae'])} | "
             f"{pct(u['aiou'])} | {pct(u['auc'])} | {num(u['sim'])} | {num(u['mae'])} | "
-            f"{pct(u['target_instance_accuracy'])} | {pct(u['abstention_accuracy'])} | {num(u['false_activation'])} |"
+            f"{pct(u['target_instance_accuracy'])} | {pct(u.get('choice_accuracy'))} | "
+            f"{pct(u['abstention_accuracy'])} | {num(u['false_activation'])} |"
         )
     lines.append("")
     for key in MAIN_LABELS:
@@ -291,7 +292,9 @@ def render() -> str:
         "shows the same objects under competing intents. The shipped checkpoint was chosen between the",
         "CompassNet rows by balanced abstention/target accuracy on val (never on a test split).",
         "Target-instance accuracy counts a positive as correct only when the model does not abstain and picks",
-        "the right instance, so it falls when the val-calibrated threshold is high.",
+        "the right instance, so it falls when the val-calibrated threshold is high. Choice accuracy asks only",
+        "which object: the top-scoring instance is the target, abstention aside (n/a: evaluated before this",
+        "metric existed).",
         "Compare the seen and unseen columns: the val split shares the training phrasings, so longer training",
         "and the val-based choice favour the seen phrasings; held-out phrasings and verbs (test_unseen) are",
         "where these short CPU budgets fall short.",
@@ -353,14 +356,15 @@ def camera_views(lines: list[str]) -> None:
         f"`checkpoints/compassnet_small_partial` (config/stack.yaml's model; run `{m['run']}`, the same recipe",
         "as the main table's row of that name but trained and evaluated on the partial views a camera sees):",
         "",
-        "| split (partial views) | aIoU | AUC | SIM | MAE | target-instance acc. | abstention acc. "
+        "| split (partial views) | aIoU | AUC | SIM | MAE | target-instance acc. | choice acc. | abstention acc. "
         "| false activation |",
-        "|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for split in ("test_seen", "test_unseen"):
         r = m[split]
         lines.append(f"| {split} | {pct(r['aiou'])} | {pct(r['auc'])} | {num(r['sim'])} | {num(r['mae'])} | "
-                     f"{pct(r['target_instance_accuracy'])} | {pct(r['abstention_accuracy'])} | "
+                     f"{pct(r['target_instance_accuracy'])} | {pct(r.get('choice_accuracy'))} | "
+                     f"{pct(r['abstention_accuracy'])} | "
                      f"{num(r['false_activation'])} |")
 
 

@@ -112,8 +112,12 @@ class MetricAccumulator:
         self.records: list[dict] = []
 
     def add(self, pred: np.ndarray, gt: np.ndarray, *, negative: bool, target_instance: int = -1,
-            pred_target_instance: int | None = None, **groups) -> dict:
-        """Add one sample; `groups` are labels to break down by (e.g. affordance="cut", pair="...")."""
+            pred_target_instance: int | None = None, best_instance: int | None = None, **groups) -> dict:
+        """Add one sample; `groups` are labels to break down by (e.g. affordance="cut", pair="...").
+
+        pred_target_instance is the decision (-1 = abstain); best_instance the top-scoring instance
+        whatever the abstention threshold (for choice accuracy).
+        """
         pred, gt = _check(pred, gt)
         rec: dict = {"negative": bool(negative), **groups}
         if negative:
@@ -125,6 +129,8 @@ class MetricAccumulator:
             rec.update(sample_metrics(pred, gt))
             if pred_target_instance is not None:
                 rec["target_correct"] = pred_target_instance == target_instance
+            if best_instance is not None:
+                rec["choice_correct"] = best_instance == target_instance
         self.records.append(rec)
         return rec
 
@@ -148,7 +154,9 @@ def summarize(records: Iterable[dict]) -> dict:
     """Overall figures of per-sample records.
 
     nanmean of auc/aiou/sim/mae over positives; abstention accuracy and false activation over negatives;
-    target-instance accuracy over positives that carry a predicted target.
+    target-instance accuracy over positives that carry a predicted target (abstaining counts as wrong);
+    choice accuracy over positives that carry a best instance (the top-scoring instance is the target,
+    whether or not the model abstained: which object, apart from whether any).
     """
     records = list(records)
     pos = [r for r in records if not r["negative"]]
@@ -158,6 +166,8 @@ def summarize(records: Iterable[dict]) -> dict:
         out[k] = _nanmean([r[k] for r in pos])
     tc = [r["target_correct"] for r in pos if "target_correct" in r]
     out["target_instance_accuracy"] = float(np.mean(tc)) if tc else float("nan")
+    cc = [r["choice_correct"] for r in pos if "choice_correct" in r]
+    out["choice_accuracy"] = float(np.mean(cc)) if cc else float("nan")
     ab = [r["abstained"] for r in neg if "abstained" in r]
     out["abstention_accuracy"] = float(np.mean(ab)) if ab else float("nan")
     out["false_activation"] = _nanmean([r["false_activation"] for r in neg])

@@ -72,8 +72,12 @@ def draw_result(rgb: np.ndarray, intrinsics, points: np.ndarray, affordance: np.
 
     scale = rgb.shape[1] / 640
     lines = [w for part in title.split("\n") for w in textwrap.wrap(part, 62) or [""]]
+    font, size, thick = cv2.FONT_HERSHEY_SIMPLEX, 0.55 * scale, max(1, round(scale))
     for k, line in enumerate(lines):
         y = int((22 + 22 * k) * scale)
-        cv2.putText(out, line, (8, y), cv2.FONT_HERSHEY_SIMPLEX, 0.55 * scale, (0, 0, 0), 3, cv2.LINE_AA)
-        cv2.putText(out, line, (8, y), cv2.FONT_HERSHEY_SIMPLEX, 0.55 * scale, (255, 255, 255), 1, cv2.LINE_AA)
+        # a dark box behind each line (an outline drawn with a thicker stroke has wider glyph advances
+        # in OpenCV's Hershey fonts, so it does not line up with the text)
+        (w, h), base = cv2.getTextSize(line, font, size, thick)
+        cv2.rectangle(out, (4, y - h - 4), (12 + w, y + base + 2), (0, 0, 0), -1)
+        cv2.putText(out, line, (8, y), font, size, (255, 255, 255), thick, cv2.LINE_AA)
     return out

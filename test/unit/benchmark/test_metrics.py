@@ -99,3 +99,15 @@ def test_accumulator_summary_and_breakdown():
     br = acc.breakdown("pair")
     assert set(br) == {"p1", "p2"} and br["p1"]["target_instance_accuracy"] == 1.0
     assert acc.breakdown("affordance")["ride"]["n_negative"] == 2
+    assert s["choice_accuracy"] != s["choice_accuracy"]  # NaN: no sample gave its best instance
+
+
+def test_choice_accuracy_ignores_the_abstention_threshold():
+    """An abstained positive is wrong for target accuracy but right for choice when its top instance fits."""
+    acc = M.MetricAccumulator()
+    acc.add(np.array([0.3, 0.1]), np.array([1.0, 0.0]), negative=False, target_instance=0,
+            pred_target_instance=-1, best_instance=0)
+    acc.add(np.array([0.9, 0.1]), np.array([1.0, 0.0]), negative=False, target_instance=1,
+            pred_target_instance=0, best_instance=0)
+    s = acc.summary()
+    assert s["target_instance_accuracy"] == 0.0 and s["choice_accuracy"] == pytest.approx(0.5)

@@ -177,10 +177,14 @@ class HeadConfig:
     intent_match: bool = False
     match_dim: int = 128
     match_dropout: float = 0.1  # dropout on the sentence embedding while training
+    # training only: Gaussian noise of this expected norm added to the (unit) sentence embedding, then
+    # renormalised (1.0 -> cosine about 0.7 to the clean one), so the match is smooth around each phrasing
+    match_noise: float = 0.0
 
     def __post_init__(self) -> None:
         _check(self.match_dim > 0, "head.match_dim must be > 0")
         _check(0 <= self.match_dropout < 1, "head.match_dropout must be in [0, 1)")
+        _check(self.match_noise >= 0, "head.match_noise must be >= 0")
         _check(
             self.instance_score in ("max", "topk_mean", "region_max"),
             "head.instance_score must be 'max', 'topk_mean' or 'region_max'",

@@ -187,6 +187,7 @@ class IntentMatch(nn.Module):
         d, dm = cfg.encoder.dim, cfg.head.match_dim
         self.scale = 1.0 / math.sqrt(dm)
         self.dropout = nn.Dropout(cfg.head.match_dropout)
+        self.noise = cfg.head.match_noise
         self.query = mlp([text_hidden, d, dm], last_act=False)
         self.instance = mlp([2 * d + 3, d, dm], last_act=False)
         self.bias = nn.Parameter(torch.zeros(()))
@@ -203,6 +204,8 @@ class IntentMatch(nn.Module):
         """
         m = tmask.unsqueeze(-1).to(raw.dtype)
         s = F.normalize((raw * m).sum(1) / m.sum(1).clamp_min(1), dim=-1)  # (B, H)
+        if self.training and self.noise > 0:
+            s = F.normalize(s + torch.randn_like(s) * (self.noise / math.sqrt(s.shape[-1])), dim=-1)
         q = self.query(self.dropout(s))  # (B, Dm)
         mk = mask_i.unsqueeze(-1)
         mx = feats_i.masked_fill(~mk, float("-inf")).amax(1)

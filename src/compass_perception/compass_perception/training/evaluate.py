@@ -40,6 +40,7 @@ def accumulate(acc: metrics.MetricAccumulator, out: CompassNetOutput, batch: dic
     gt_all = batch[AFFORDANCE].cpu().numpy()
     lengths = batch[LENGTHS].tolist() if LENGTHS in batch else [aff.shape[1]] * aff.shape[0]
     names = batch.get("affordance_name") or [""] * aff.shape[0]
+    best = out.instance_ids.gather(1, out.instance_scores.argmax(1, keepdim=True)).squeeze(1).tolist()
     for b, n in enumerate(lengths):
         acc.add(
             aff[b, :n],
@@ -47,6 +48,7 @@ def accumulate(acc: metrics.MetricAccumulator, out: CompassNetOutput, batch: dic
             negative=bool(batch[NEGATIVE][b]),
             target_instance=int(batch[TARGET_INSTANCE][b]),
             pred_target_instance=int(out.target_instance[b]),
+            best_instance=int(best[b]),
             affordance=names[b],
             max_affordance=float(out.max_affordance[b]),
         )
@@ -179,8 +181,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(res))
     else:
-        for key in ("aiou", "auc", "sim", "mae", "target_instance_accuracy", "abstention_accuracy", "false_activation"):
-            val = res[key]
+        for key in ("aiou", "auc", "sim", "mae", "target_instance_accuracy", "choice_accuracy", "abstention_accuracy",
+                    "false_activation"):
+            val = res.get(key)
             print(f"{key:>22}: {'n/a' if val is None else f'{val:.4f}'}")
         print(f"{'affordance':>12} {'n':>5} {'aIoU':>7} {'AUC':>7} {'SIM':>7} {'MAE':>7} {'target':>7}")
         for name, r in res["per_affordance"].items():

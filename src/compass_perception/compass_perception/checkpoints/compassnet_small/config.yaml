@@ -57,14 +57,19 @@ model:
     lambda_tg: 0.1
     lambda_tp: 0.1
     lambda_inst: 0.5
+    lambda_match: 1.0
+    lambda_cat: 0.5
   head:
     hidden: 64
     instance_score: max
     topk_fraction: 0.05
-    abstain_threshold: 0.84
+    abstain_threshold: 0.7
+    intent_match: true
+    match_dim: 128
+    match_dropout: 0.1
 train:
   epochs: 15
-  max_steps: 2000
+  max_steps: 1600
   batch_size: 8
   queries_per_composition: 6
   points_per_object: 512
