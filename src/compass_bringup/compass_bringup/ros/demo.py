@@ -213,7 +213,9 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of compass-demo."""
     p = argparse.ArgumentParser(prog="compass-demo", description=__doc__.split("\n")[0])
     p.add_argument("--out", type=Path, default=Path("out/demo"), help="output folder (default out/demo)")
-    p.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
+    # seed 3 is a jar, a vase and a remote control; how the stack does on other scenes (it is wrong on
+    # some) is measured by benchmarks/bench_stack_agreement.py and reported in docs/stack.md
+    p.add_argument("--seed", type=int, default=3, help="scene seed (default 3; see docs/stack.md for others)")
     p.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for each answer (default 120)")
     p.add_argument("--checkpoint", help="CompassNet checkpoint directory (default: the shipped one)")
     args = p.parse_args(sys.argv[1:] if argv is None else argv)
