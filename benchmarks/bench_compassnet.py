@@ -28,14 +28,14 @@ from compass_perception.model.predictor import CompassPredictor, default_checkpo
 
 def count_parameters(model: CompassNet) -> dict[str, int]:
     """Parameters by part; 'inference' excludes BCR heads (never run by predict)."""
-    parts = {"point_encoder": 0, "text_backbone": 0, "fusion_and_heads": 0, "bcr_training_only": 0}
+    parts = {"point_encoder": 0, "text_backbone": 0, "fusion_and_heads": 0, "training_only_heads": 0}
     for name, p in model.named_parameters():
         if name.startswith("text_encoder.backbone."):
             parts["text_backbone"] += p.numel()
         elif name.startswith("point_encoder."):
             parts["point_encoder"] += p.numel()
         elif name.startswith(("bcr.", "bcr_grouping.", "match.category_head.")):  # training-only heads
-            parts["bcr_training_only"] += p.numel()
+            parts["training_only_heads"] += p.numel()
         else:
             parts["fusion_and_heads"] += p.numel()
     parts["inference_without_text_backbone"] = parts["point_encoder"] + parts["fusion_and_heads"]

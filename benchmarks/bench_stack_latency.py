@@ -27,6 +27,8 @@ import numpy as np
 from compass_bringup.paths import config_file
 from compass_perception.ros.common import BackgroundNode
 
+from compass_perception import topics
+
 BIN = Path(sys.executable).parent
 STAGES = ("perception", "compassnet", "grasp", "end_to_end")
 
@@ -43,7 +45,6 @@ class Probe(BackgroundNode):
         from sensor_msgs.msg import Image
 
         from compass_msgs.msg import AffordanceCloud, GraspResult, ObjectCloudArray
-        from compass_perception import topics
 
         super().__init__("compass_latency_probe", domain_id)
         self.seen: dict[str, dict[int, float]] = {k: {} for k in ("image", "objects", "affordance", "result")}
@@ -122,7 +123,10 @@ def run(checkpoint: str | None, soak: float, mode: str = "stack") -> dict:
             time.sleep(0.1)
         for hz, rate in ((5, 1.0), (30, 6.0)):
             probe.reset()
-            subprocess.run([str(BIN / "compass-bag"), "play", str(bags[hz]), "--rate", str(rate)], check=True,
+            # the probe listens to the colour images too: wait for it as well as the stack (else a 1 s replay
+            # can be over before this process's subscription has matched the new player)
+            subprocess.run([str(BIN / "compass-bag"), "play", str(bags[hz]), "--rate", str(rate),
+                            "--min-subscribers", f"{topics.COLOR_IMAGE}=2"], check=True,
                            env=env, stdout=subprocess.DEVNULL)
             time.sleep(3.0)  # let the last frame in flight finish (not a discovery wait)
             stages = probe.stage_ms()

@@ -45,13 +45,17 @@ MAIN_LABELS = {
     "compassnet_longer": "CompassNet (ICI + BCR), budget C (no baseline at this budget)",
     "match": "CompassNet + intent matching, budget A",
     "match_long": "CompassNet + intent matching, budget B",
+    "match_noise": "CompassNet + intent matching + sentence noise (head.match_noise 1.0), budget A",
+    "match_noise_long": "CompassNet + intent matching + sentence noise (head.match_noise 1.0), budget B",
 }
 #: (ours, baseline, budget) compared for the aIoU-ratio target
 PAIRS = (
     ("compassnet", "global_baseline", "A"), ("compassnet_long", "global_baseline_long", "B"),
     ("match", "global_baseline", "A"), ("match_long", "global_baseline_long", "B"),
+    ("match_noise", "global_baseline", "A"), ("match_noise_long", "global_baseline_long", "B"),
 )
-OURS = ("compassnet", "compassnet_long", "compassnet_longer", "match", "match_long")
+OURS = ("compassnet", "compassnet_long", "compassnet_longer", "match", "match_long", "match_noise",
+        "match_noise_long")
 PAPER_MAIN = [
     ("PointRefer (LASO)", 10.52, 79.3, 0.260, 0.079, 8.47, 75.8, 0.232, 0.082),
     ("GLANCE", 14.18, 87.5, 0.296, 0.077, 11.82, 85.2, 0.268, 0.075),
@@ -90,7 +94,7 @@ def num(x: float | None, nd: int = 3) -> str:
 
 
 CONTINUES = {"compassnet_long": "compassnet", "global_baseline_long": "global_baseline",
-             "compassnet_longer": "compassnet_long", "match_long": "match"}
+             "compassnet_longer": "compassnet_long", "match_long": "match", "match_noise_long": "match_noise"}
 
 
 def budget(d: Path) -> str:
@@ -123,16 +127,16 @@ def n_eval(d: Path) -> str:
 def main_table(lines: list[str]) -> dict:
     """Paper-style main table; returns the unseen figures for the targets section."""
     lines += [
-        "| method | seen aIoU | AUC | SIM | MAE | unseen aIoU | AUC | SIM | MAE "
+        "| method | seen aIoU | AUC | SIM | MAE | seen target acc. | unseen aIoU | AUC | SIM | MAE "
         "| unseen target-instance acc. | unseen choice acc. | unseen abstention acc. | unseen false activation |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     out = {}
     for key, label in MAIN_LABELS.items():
         d = RESULTS / "main" / key
         s, u = load(d, "eval_test_seen.json"), load(d, "eval_test_unseen.json")
         if not s or not u:
-            lines.append(f"| {label} | not run | | | | | | | | | | | |")
+            lines.append(f"| {label} | not run | | | | | | | | | | | | |")
             continue
         out[key] = {"seen": s, "unseen": u}
         shipped = load(SHIPPED, "metrics.json") or {}
@@ -140,7 +144,7 @@ def main_table(lines: list[str]) -> dict:
             label += " **(shipped checkpoint)**"
         lines.append(
             f"| {label} | {pct(s['aiou'])} | {pct(s['auc'])} | {num(s['sim'])} | {num(s['mae'])} | "
-            f"{pct(u['aiou'])} | {pct(u['auc'])} | {num(u['sim'])} | {num(u['mae'])} | "
+            f"{pct(s['target_instance_accuracy'])} | {pct(u['aiou'])} | {pct(u['auc'])} | {num(u['sim'])} | {num(u['mae'])} | "
             f"{pct(u['target_instance_accuracy'])} | {pct(u.get('choice_accuracy'))} | "
             f"{pct(u['abstention_accuracy'])} | {num(u['false_activation'])} |"
         )
@@ -260,11 +264,12 @@ def latency(lines: list[str]) -> None:
         "|---|---|---|",
     ]
     for key in ("point_encoder", "fusion_and_heads", "inference_without_text_backbone", "text_backbone",
-                "inference_total", "bcr_training_only"):
+                "inference_total", "training_only_heads"):
         lines.append(f"| {key} | {w[key]:,} | {wo[key]:,} |")
     lines.append("")
-    lines.append("BCR's heads exist only during training; `predict` never runs them, so the inference parameter "
-                 "count and code path are the same with and without BCR.")
+    lines.append("BCR's heads (and the intent-matching category head) exist only during training: `predict` never "
+                 "runs them, so the inference parameter count and code path are the same with and without BCR. "
+                 "training_only_heads counts them (without BCR: the category head alone).")
 
 
 def render() -> str:
@@ -298,6 +303,17 @@ def render() -> str:
         "Compare the seen and unseen columns: the val split shares the training phrasings, so longer training",
         "and the val-based choice favour the seen phrasings; held-out phrasings and verbs (test_unseen) are",
         "where these short CPU budgets fall short.",
+        "",
+        "Intent matching (a project addition, docs/compassnet.md: a sentence-level match between the intent's",
+        "MiniLM sentence embedding and each instance) is what moved target choice: test_seen target accuracy",
+        "at budget B from 40% (without it) to 96%. On test_unseen it picks the right object about 60% of the time",
+        "(choice accuracy) at both budgets, against a ceiling near 80% for this text encoder (the probe",
+        "below), but most of its test_unseen misses are abstentions: the longer it trains on the seen",
+        "phrasings, the more confident it is on them and the less on held-out ones, so the threshold chosen on",
+        "val abstains on more held-out positives (target accuracy 26% at budget A, 18% at B; unseen aIoU",
+        "1.55x the baseline at A, 1.01x at B). Noise on the sentence embedding while training",
+        "(head.match_noise) trades seen accuracy for unseen aIoU; it is reported, not shipped (the shipped",
+        "checkpoint is chosen on val).",
     ]
     lines += ["", "## Targets (issue 7)", ""]
     targets(lines, main)

@@ -84,6 +84,9 @@ def test_record_play_round_trip(spawn, ros_client, tmp_path):
     assert got_objects == [_canonical(m) for m in sent_objects]
     assert got_results == [_canonical(m) for m in sent_results]
     assert {m.data for m in got_intent} == {"I need thin vegetable slices"}
+    for bad, message in ((["/rt/objects"], "takes TOPIC=N"), (["/nope=2"], "names topics not played")):
+        res = subprocess.run(BAG_CMD + ["play", str(bag), "--min-subscribers", *bad], capture_output=True, text=True)
+        assert res.returncode != 0 and message in res.stderr, res.stderr
 
 
 def test_bag_cli_errors(tmp_path):

@@ -47,8 +47,14 @@ def play(
     topics: list[str] | None = None,
     wait_timeout: float = 30.0,
     quiet: bool = False,
+    min_subscribers: dict[str, int] | None = None,
 ) -> dict:
-    """Publish the bag's messages with their recorded timing; return counts per topic."""
+    """Publish the bag's messages with their recorded timing; return counts per topic.
+
+    Playback starts when every topic has a subscriber, and a topic named in `min_subscribers` at least
+    that many (so a listener that joined last, e.g. a latency probe beside the stack, misses nothing),
+    or after `wait_timeout` seconds.
+    """
     import rclpy
     from rclpy.duration import Duration
 
@@ -71,15 +77,22 @@ def play(
     for topic in chosen:
         qos = profile(topic.reliable, topic.transient_local, depth=1 if topic.transient_local else 10)
         publishers[topic.name] = node.create_publisher(_message_class(topic.msgtype), topic.name, qos)
+    unknown = sorted(set(min_subscribers or {}) - set(publishers))
+    if unknown:
+        raise SystemExit(f"compass-bag: --min-subscribers names topics not played: {', '.join(unknown)}")
+    need = {name: max(1, (min_subscribers or {}).get(name, 1)) for name in publishers}
     counts = dict.fromkeys(publishers, 0)
     signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         deadline = time.monotonic() + wait_timeout
-        while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in publishers.values()):
-            time.sleep(0.02)
-        lonely = [name for name, p in publishers.items() if p.get_subscription_count() == 0]
-        if lonely:
-            _log(quiet, f"no subscriber after {wait_timeout:.0f} s on {', '.join(lonely)}; playing anyway")
+
+        def lonely() -> list[str]:
+            return [name for name, p in publishers.items() if p.get_subscription_count() < need[name]]
+
+        while time.monotonic() < deadline and lonely():
+            time.sleep(0.02)  # polling discovery state, bounded by the timeout
+        if lonely():
+            _log(quiet, f"too few subscribers after {wait_timeout:.0f} s on {', '.join(lonely())}; playing anyway")
         _log(quiet, f"playing {path} ({summary.message_count} messages, {summary.duration_s:.2f} s) at rate {rate}")
         while True:
             t0_bag = None
@@ -217,6 +230,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--topics", nargs="+", help="play only these topics (default: all)")
     p.add_argument("--wait-timeout", type=float, default=30.0,
                    help="seconds to wait for a subscriber on every topic before starting (default 30)")
+    p.add_argument("--min-subscribers", nargs="+", default=[], metavar="TOPIC=N",
+                   help="wait for at least N subscribers on TOPIC (default 1 on every topic)")
     p.add_argument("--json", action="store_true", help="print the published counts as JSON")
 
     r = sub.add_parser("record", help="record topics into a new rosbag2 bag")
@@ -248,7 +263,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "play":
         if not (args.bag / "metadata.yaml").is_file():
             raise SystemExit(f"compass-bag: {args.bag} is not a rosbag2 bag (no metadata.yaml)")
-        result = play(args.bag, args.rate, args.loop, args.topics, args.wait_timeout, quiet=args.json)
+        need = {}
+        for item in args.min_subscribers:
+            topic, _, n = item.rpartition("=")
+            if not topic or not n.isdigit():
+                raise SystemExit(f"compass-bag: --min-subscribers takes TOPIC=N, got {item!r}")
+            need[topic] = int(n)
+        result = play(args.bag, args.rate, args.loop, args.topics, args.wait_timeout, quiet=args.json,
+                      min_subscribers=need)
     else:
         result = record(args.out, args.topics, args.duration, args.max_messages, args.storage, quiet=args.json)
     if args.json:
