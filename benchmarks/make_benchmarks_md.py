@@ -144,7 +144,8 @@ def main_table(lines: list[str]) -> dict:
             label += " **(shipped checkpoint)**"
         lines.append(
             f"| {label} | {pct(s['aiou'])} | {pct(s['auc'])} | {num(s['sim'])} | {num(s['mae'])} | "
-            f"{pct(s['target_instance_accuracy'])} | {pct(u['aiou'])} | {pct(u['auc'])} | {num(u['sim'])} | {num(u['mae'])} | "
+            f"{pct(s['target_instance_accuracy'])} | "
+            f"{pct(u['aiou'])} | {pct(u['auc'])} | {num(u['sim'])} | {num(u['mae'])} | "
             f"{pct(u['target_instance_accuracy'])} | {pct(u.get('choice_accuracy'))} | "
             f"{pct(u['abstention_accuracy'])} | {num(u['false_activation'])} |"
         )
