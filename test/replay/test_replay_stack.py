@@ -2,11 +2,14 @@
 
 Checked for every frame the stack answers, whatever the model decides: every intent of the recording
 gets grasp results; the header (frame, image stamp) is kept end to end; an OK result has its pose on
-/grasp_pose and its grasp's contacts on the object CompassNet chose, which is a real object of the
-scene (within 15 mm of its ground-truth surface); NO_TARGET means CompassNet abstained and no pose was
-published for that frame. How often the decision matches the recording's ground truth (right object,
+/grasp_pose and its contacts on the object CompassNet chose, a real object of the scene (within 25 mm
+of its ground-truth surface, hidden faces included); NO_TARGET means CompassNet abstained and no pose
+was published for that frame. How often the decision matches the recording's ground truth (right object,
 abstention for the negative intent) is measured and printed: it depends on the checkpoint's quality
-(see BENCHMARKS.md), so it is reported rather than asserted here. Latency image -> result is printed.
+(see BENCHMARKS.md and docs/stack.md, where the stack is wrong on some scenes), so on seeds 0 and 2 it is
+reported; on seed 3 (the demo's scene) the shipped checkpoint must get all three decisions right, which
+guards the whole chain (camera -> objects -> gravity alignment -> CompassNet -> grasp) against a
+regression that the contract checks alone would miss. Latency image -> result is printed.
 """
 
 import json
@@ -33,18 +36,26 @@ def _stamp(msg) -> int:
     return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
 
 
-def _contact_distance(result: GraspResult, points: np.ndarray) -> float:
-    """Distance (m) from the nearer of the grasp's two contacts to `points`."""
-    from compass_grasp.grasp_set import quaternion_to_rotation
-
-    p, q = result.grasp.pose.position, result.grasp.pose.orientation
-    rot = quaternion_to_rotation(np.array([[q.x, q.y, q.z, q.w]]))[0]
-    contacts = np.array([p.x, p.y, p.z]) + np.outer([-0.5, 0.5], rot[:, 1] * result.grasp.width)
-    return min(float(np.linalg.norm(points - c, axis=1).min()) for c in contacts)
+# The nearer contact of an OK grasp must lie this close to the true surface of its object. Grasps from
+# one view may hold faces the camera did not see (the grasp stage completes the cloud down to the table,
+# GraspConfig.complete_to_plane); those walls follow the footprint, not a curved surface, and were
+# measured up to about 2 cm off it (a vase on seed 3), so the tolerance is 25 mm: objects stand
+# decimetres apart, and a grasp in the air or on another object is far outside it.
+SURFACE_TOLERANCE = 0.025
 
 
-@pytest.mark.parametrize(("seed", "mode"), [(0, "one process"), (2, "processes")])
-def test_replay_through_the_stack(spawn, ros_client, tmp_path, seed, mode):
+def _gt_object_of(points: np.ndarray, gt, n_objects: int) -> int:
+    """The ground-truth object most of a perceived cloud's points are nearest to (its visible points)."""
+    from scipy.spatial import cKDTree
+
+    dists = np.stack([cKDTree(gt[f"object_{k}"]).query(points)[0] if len(gt[f"object_{k}"])
+                      else np.full(len(points), np.inf) for k in range(n_objects)])
+    return int(np.bincount(dists.argmin(0), minlength=n_objects).argmax())
+
+
+@pytest.mark.parametrize(("seed", "mode", "must_agree"),
+                         [(0, "one process", False), (2, "processes", False), (3, "processes", True)])
+def test_replay_through_the_stack(spawn, ros_client, tmp_path, seed, mode, must_agree):
     """Every intent answered; OK grasps on the chosen, real object; NO_TARGET without a pose."""
     bag = tmp_path / "scene"
     render = spawn([str(BIN / "compass-render-scene"), "--out", str(bag), "--seed", str(seed),
@@ -97,10 +108,10 @@ def test_replay_through_the_stack(spawn, ros_client, tmp_path, seed, mode):
                 assert any(p.header.frame_id == truth["frame_id"] and p.pose == m.grasp.pose
                            for p in pose_by_stamp[_stamp(m)])
                 xyz = msg_to_cloud(cloud.cloud)
-                chosen = xyz["xyz"][xyz["instance"] == m.target_instance]
-                assert _contact_distance(m, chosen) < 0.015, "grasp is not on the object CompassNet chose"
-                _, dist = grasp_object(m, gt, len(truth["objects"]))
-                assert dist < 0.015, f"grasp contacts {dist * 1000:.0f} mm from every real object"
+                chosen = _gt_object_of(xyz["xyz"][xyz["instance"] == m.target_instance], gt, len(truth["objects"]))
+                on, dist = grasp_object(m, gt, len(truth["objects"]))
+                assert on == chosen, f"grasp on object {on}, CompassNet chose object {chosen} ({m.reason!r})"
+                assert dist < SURFACE_TOLERANCE, f"grasp contacts {dist * 1000:.0f} mm from the object's surface"
             else:
                 assert m.status in (GraspResult.NO_TARGET, GraspResult.NO_GRASP), m.reason
                 assert not m.has_grasp
@@ -117,3 +128,5 @@ def test_replay_through_the_stack(spawn, ros_client, tmp_path, seed, mode):
     print(f"\nreplay seed {seed}, {mode} ({truth['composition']['pair']}): {len(results)} results, "
           f"{sum(correct)}/{len(correct)} decisions match the ground truth; image -> grasp result latency "
           f"p50 {np.percentile(latencies, 50):.0f} ms, max {max(latencies):.0f} ms (replay at 0.5x)")
+    if must_agree:
+        assert all(correct), f"decisions against ground truth on the demo's scene: {correct}"

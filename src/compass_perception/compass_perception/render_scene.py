@@ -5,8 +5,9 @@ the composition; open3d's RaycastingScene gives depth, per-pixel instance ids an
 is shaded from per-part colours. The bag (mcap) holds /camera/color/image_raw (rgb8),
 /camera/color/camera_info, /camera/depth/image_raw (16UC1, mm) and /intent (latched), so it replays into
 the stack like a real camera recording. Beside the bag's files, ground_truth.json (objects, poses,
-camera, the target of every intent) and ground_truth.npz (instance mask, per-object camera-frame points)
-say what the stack should find. ROS-free: messages are written with rosbags.
+camera, the target of every intent) and ground_truth.npz (instance mask; per object, its visible points
+`object_k` and its whole surface `surface_k` in the camera frame) say what the stack should find.
+ROS-free: messages are written with rosbags.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from compass_perception.benchmark.generate import SPLIT_PARTITION, Plan, SceneLa
 from compass_perception.benchmark.meshes import Mesh, box
 from compass_perception.benchmark.queries import QuerySampler
 from compass_perception.benchmark.render import look_at
+from compass_perception.benchmark.sampling import sample_surface
 from compass_perception.benchmark.vocabulary import CATEGORIES, PAIRS_BY_NAME
 from compass_perception.camera import Intrinsics
 
@@ -258,9 +260,13 @@ def write_recording(rec: SceneRecording, out: Path, frames_per_intent: int = 6, 
     table_to_cam = np.linalg.inv(rec.camera_to_table)
     view = rec.view
     objects, clouds = [], {}
+    surface_rng = np.random.default_rng([seed, 11])
     for k, cat in enumerate(rec.layout.categories):
         v, u = np.nonzero(view.instance == k)
         clouds[f"object_{k}"] = backproject_pixels(view.depth_m, rec.intrinsics, v, u)
+        # the whole surface, hidden faces included (a grasp on completed far faces is checked against it)
+        surf, _ = sample_surface(rec.layout.world[k], 4096, surface_rng)
+        clouds[f"surface_{k}"] = (surf @ table_to_cam[:3, :3].T + table_to_cam[:3, 3]).astype(np.float32)
         objects.append({
             "instance": k, "category": cat, "role": rec.layout.roles[k], "parts": list(CATEGORIES[cat].parts),
             "pose_in_camera": (table_to_cam @ rec.layout.poses[k]).round(6).tolist(),

@@ -97,7 +97,10 @@ def _stop(proc: subprocess.Popen) -> None:
 def grasp_object(result, gt, n_objects: int) -> tuple[int, float]:
     """Ground-truth object a grasp is on: the one nearest to its contacts (centre -+ width/2 along closing).
 
-    Returns (instance, distance in metres from the nearer contact to that object's visible points).
+    Distances are to each object's whole surface (`surface_k` of ground_truth.npz; hidden faces included,
+    since grasps planned from one view may hold a face the camera did not see), or to its visible points
+    (`object_k`) in recordings without surfaces. Returns (instance, distance in metres from the nearer
+    contact to that object).
     """
     from compass_grasp.grasp_set import quaternion_to_rotation
 
@@ -107,7 +110,7 @@ def grasp_object(result, gt, n_objects: int) -> tuple[int, float]:
     contacts = centre + np.outer([-0.5, 0.5], rot[:, 1] * result.grasp.width)
     dists = []
     for k in range(n_objects):
-        pts = gt[f"object_{k}"]
+        pts = gt[f"surface_{k}"] if f"surface_{k}" in gt else gt[f"object_{k}"]
         dists.append(min(float(np.linalg.norm(pts - c, axis=1).min()) for c in contacts) if len(pts) else np.inf)
     k = int(np.argmin(dists))
     return k, dists[k]
