@@ -60,3 +60,14 @@ def test_missing_file_and_bad_override(tmp_path):
     with pytest.raises(ValueError, match="section.key=value"):
         load_config(None, ["model.fusion"])
     assert isinstance(load_config(None), ExperimentConfig)
+
+
+def test_configs_written_before_intent_matching_still_load():
+    """A checkpoint config without the intent-matching fields rebuilds the paper's model (matching off)."""
+    old = config_from_dict({"model": {"head": {"hidden": 64, "instance_score": "max", "abstain_threshold": 0.84}},
+                            "train": {}})
+    assert old.model.head.intent_match is False and old.model.loss.lambda_cat == 0.0
+    current = load_config(REPO / "config" / "compassnet.yaml")
+    assert current.model.head.intent_match is True and current.model.loss.lambda_cat > 0
+    for name in ("paper", "global_baseline", "no_bcr"):
+        assert load_config(REPO / "config" / "ablations" / f"{name}.yaml").model.head.intent_match is False
