@@ -23,7 +23,7 @@ import torch
 import torch.nn.functional as F
 from compass_perception.benchmark.dataset import BenchmarkDir
 from compass_perception.model.configuration_compassnet import TextEncoderConfig
-from compass_perception.model.text_encoder import TextEncoder
+from compass_perception.model.text_encoder import TextEncoder, masked_mean
 
 
 def sentence_embeddings(texts: list[str], batch: int = 256) -> dict[str, torch.Tensor]:
@@ -32,9 +32,7 @@ def sentence_embeddings(texts: list[str], batch: int = 256) -> dict[str, torch.T
     out = {}
     for i in range(0, len(texts), batch):
         chunk = texts[i : i + batch]
-        feats, mask = enc.raw_features(chunk)
-        m = mask.unsqueeze(-1).float()
-        emb = F.normalize((feats * m).sum(1) / m.sum(1), dim=-1)
+        emb = F.normalize(masked_mean(*enc.raw_features(chunk)), dim=-1)
         out.update(zip(chunk, emb, strict=True))
         enc._cache.clear()
     return out

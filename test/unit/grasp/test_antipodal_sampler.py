@@ -145,6 +145,15 @@ def test_normals_point_out_of_the_material():
         assert agree.mean() > 0.95, (name, agree.mean())
 
 
+def _seen_from(obj, camera: np.ndarray) -> np.ndarray:
+    """The object's points whose outward SDF gradient faces the camera (what one view sees)."""
+    eps = 1e-5
+    grad = np.stack(
+        [(obj.sdf(obj.points + eps * e) - obj.sdf(obj.points - eps * e)) / (2 * eps) for e in np.eye(3)], axis=1
+    )
+    return obj.points[np.einsum("ij,ij->i", grad, camera - obj.points) > 0]
+
+
 @pytest.mark.parametrize(("name", "status"), [("box", "no_grasp"), ("knife", "no_grasp"), ("cylinder", "ok")])
 def test_single_camera_view_limit(name, status):
     """From one view a box or a knife shows no opposite faces: without completion there is no pair.
@@ -154,11 +163,7 @@ def test_single_camera_view_limit(name, status):
     """
     camera = np.array([0.45, 0.0, 0.45])
     obj = OBJECTS[name]()
-    eps = 1e-5
-    grad = np.stack(
-        [(obj.sdf(obj.points + eps * e) - obj.sdf(obj.points - eps * e)) / (2 * eps) for e in np.eye(3)], axis=1
-    )
-    seen = obj.points[np.einsum("ij,ij->i", grad, camera - obj.points) > 0]
+    seen = _seen_from(obj, camera)
     config = GraspConfig(antipodal=AntipodalConfig(normal_orientation="camera", camera_position=tuple(camera)))
     d = plan_grasps(seen, np.ones(len(seen)), np.zeros(len(seen), int), 0, make_table([obj], extent=0.4), config)
     assert d.status == status, d.reason
@@ -176,11 +181,7 @@ def test_single_camera_view_with_completion(name):
     """
     camera = np.array([0.45, 0.0, 0.45])
     obj = OBJECTS[name]()
-    eps = 1e-5
-    grad = np.stack(
-        [(obj.sdf(obj.points + eps * e) - obj.sdf(obj.points - eps * e)) / (2 * eps) for e in np.eye(3)], axis=1
-    )
-    seen = obj.points[np.einsum("ij,ij->i", grad, camera - obj.points) > 0]
+    seen = _seen_from(obj, camera)
     table = make_table([obj], extent=0.4, seed=5)
     config = GraspConfig(
         complete_to_plane=True,

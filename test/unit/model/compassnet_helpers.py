@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from compass_perception.benchmark.dataset import pad_categories
 from compass_perception.model.configuration_compassnet import CompassNetConfig, ExperimentConfig, config_from_dict
 
 
@@ -139,7 +140,5 @@ def collate_scenes(samples: list[dict]) -> dict:
         "negative": torch.tensor([s["negative"] for s in samples]),
         "affordance_name": [s["affordance_name"] for s in samples],
         # blob k of every synthetic scene stands for category k (the auxiliary category loss's labels)
-        "instance_category": torch.stack([torch.arange(int(s["instance"].max()) + 1) for s in samples])
-        if len({int(s["instance"].max()) for s in samples}) == 1
-        else None,
+        "instance_category": pad_categories([np.arange(int(s["instance"].max()) + 1) for s in samples]),
     }

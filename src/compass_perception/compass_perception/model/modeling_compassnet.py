@@ -18,7 +18,7 @@ from torch import nn
 from .configuration_compassnet import CompassNetConfig, ExperimentConfig, config_from_dict, save_config
 from .ops import InstanceBatch, group_by_instance, inverse_distance_interpolate, knn_points, sample_farthest_points
 from .point_encoder import _gather, build_point_encoder, mlp
-from .text_encoder import TextEncoder
+from .text_encoder import TextEncoder, masked_mean
 
 # batch keys (docs/DEVELOPING.md, benchmark collate)
 POINTS = "points"  # (B, N, 3) float32, metric, any frame
@@ -43,7 +43,8 @@ class CompassNetOutput:
     """Model outputs for a padded batch.
 
     affordance (B, N) in [0, 1] (0 on padding); logits (B, N); instance_ids / instance_scores (B, K)
-    padded with -1 / -inf; target_instance (B,) (-1 = abstain); max_affordance (B,).
+    padded with -1 / -inf; target_instance (B,) (-1 = abstain); max_affordance (B,); best_instance (B,)
+    the top-scoring instance whatever the abstention threshold.
     """
 
     affordance: torch.Tensor
@@ -52,6 +53,7 @@ class CompassNetOutput:
     instance_scores: torch.Tensor
     target_instance: torch.Tensor
     max_affordance: torch.Tensor
+    best_instance: torch.Tensor
 
 
 def normalise_scene(points: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
@@ -202,14 +204,13 @@ class IntentMatch(nn.Module):
         raw (B,L,H) text features, tmask (B,L), feats_i (G,P,D) point features, metric_i (G,P,3) metric
         points (z up), mask_i (G,P), batch_of (G,) -> instance embeddings (G,Dm), logits (G,).
         """
-        m = tmask.unsqueeze(-1).to(raw.dtype)
-        s = F.normalize((raw * m).sum(1) / m.sum(1).clamp_min(1), dim=-1)  # (B, H)
+        s = F.normalize(masked_mean(raw, tmask), dim=-1)  # (B, H)
         if self.training and self.noise > 0:
             s = F.normalize(s + torch.randn_like(s) * (self.noise / math.sqrt(s.shape[-1])), dim=-1)
         q = self.query(self.dropout(s))  # (B, Dm)
         mk = mask_i.unsqueeze(-1)
         mx = feats_i.masked_fill(~mk, float("-inf")).amax(1)
-        mean = (feats_i * mk).sum(1) / mk.sum(1).clamp_min(1)
+        mean = masked_mean(feats_i, mask_i)
         hi = metric_i.masked_fill(~mk, float("-inf")).amax(1)
         lo = metric_i.masked_fill(~mk, float("inf")).amin(1)
         ext = (hi - lo).clamp_min(1e-3)
@@ -295,7 +296,7 @@ class CompassNet(nn.Module):
         feats = scene.scatter(self.point_encoder(scene.gather(xyz), scene.mask), n)  # (S, N, D)
         if batch.get(SCENE_INDEX) is not None:  # one row per query from here on
             idx = batch[SCENE_INDEX].to(dev)
-            xyz, feats, inst, valid = xyz[idx], feats[idx], inst[idx], valid[idx]
+            points, xyz, feats, inst, valid = points[idx], xyz[idx], feats[idx], inst[idx], valid[idx]
         ib = group_by_instance(inst)
         xyz_i, feats_i = ib.gather(xyz), ib.gather(feats)  # (G, P, 3), (G, P, D)
         out = {"ib": ib, "valid": valid, "inst": inst, "tokens": tokens, "tmask": tmask, "n": n}
@@ -311,8 +312,7 @@ class CompassNet(nn.Module):
                 out.update(centres=centres, members=members, g_hat=g)
         logits_i = self.head(fused_i).squeeze(-1)  # (G, P)
         if self.match is not None:
-            metric = points[batch[SCENE_INDEX].to(dev)] if batch.get(SCENE_INDEX) is not None else points
-            emb_i, match_i = self.match(raw, tmask, feats_i, ib.gather(metric), ib.mask, ib.batch)
+            emb_i, match_i = self.match(raw, tmask, feats_i, ib.gather(points), ib.mask, ib.batch)
             out["match_emb"], out["match_logits"] = emb_i, match_i
             logits_i = logits_i + match_i.unsqueeze(1)
         out["fused_i"] = fused_i
@@ -355,7 +355,7 @@ class CompassNet(nn.Module):
         max_aff = prob.amax(1)
         best = ids.gather(1, sc.argmax(1, keepdim=True)).squeeze(1)
         target = torch.where(max_aff >= self.cfg.head.abstain_threshold, best, torch.full_like(best, -1))
-        return CompassNetOutput(prob, out["logits"], ids, sc, target, max_aff)
+        return CompassNetOutput(prob, out["logits"], ids, sc, target, max_aff, best)
 
     def forward(self, batch: dict) -> tuple[torch.Tensor, dict[str, float]]:
         """Training step: batch with POINTS, INSTANCE, AFFORDANCE, TEXT, TARGET_INSTANCE -> (loss, logs)."""
@@ -401,7 +401,7 @@ class CompassNet(nn.Module):
             loss = loss + cfg.loss.lambda_cat * l_cat
             logs["cat"] = float(l_cat.detach())
         if self.bcr is not None:
-            t = (out["tokens"] * out["tmask"].unsqueeze(-1)).sum(1) / out["tmask"].sum(1, keepdim=True).clamp_min(1)
+            t = masked_mean(out["tokens"], out["tmask"])
             a = self.bcr.adapter(t)  # (B, D)
             if cfg.bcr.tg_softmax and cfg.loss.lambda_tg > 0:
                 l_tg = self._tg_softmax(self.bcr.to_tg(a)[ib.batch], out["g_hat"], y_bar)

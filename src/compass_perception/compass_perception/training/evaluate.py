@@ -40,7 +40,6 @@ def accumulate(acc: metrics.MetricAccumulator, out: CompassNetOutput, batch: dic
     gt_all = batch[AFFORDANCE].cpu().numpy()
     lengths = batch[LENGTHS].tolist() if LENGTHS in batch else [aff.shape[1]] * aff.shape[0]
     names = batch.get("affordance_name") or [""] * aff.shape[0]
-    best = out.instance_ids.gather(1, out.instance_scores.argmax(1, keepdim=True)).squeeze(1).tolist()
     for b, n in enumerate(lengths):
         acc.add(
             aff[b, :n],
@@ -48,7 +47,7 @@ def accumulate(acc: metrics.MetricAccumulator, out: CompassNetOutput, batch: dic
             negative=bool(batch[NEGATIVE][b]),
             target_instance=int(batch[TARGET_INSTANCE][b]),
             pred_target_instance=int(out.target_instance[b]),
-            best_instance=int(best[b]),
+            best_instance=int(out.best_instance[b]),
             affordance=names[b],
             max_affordance=float(out.max_affordance[b]),
         )
