@@ -34,7 +34,7 @@ def count_parameters(model: CompassNet) -> dict[str, int]:
             parts["text_backbone"] += p.numel()
         elif name.startswith("point_encoder."):
             parts["point_encoder"] += p.numel()
-        elif name.startswith(("bcr.", "bcr_grouping.", "match.category_head.")):  # training-only heads
+        elif name.startswith(("bcr.", "bcr_grouping.", *model._unsaved_prefixes())):  # training-only heads
             parts["training_only_heads"] += p.numel()
         else:
             parts["fusion_and_heads"] += p.numel()

@@ -47,15 +47,21 @@ MAIN_LABELS = {
     "match_long": "CompassNet + intent matching, budget B",
     "match_noise": "CompassNet + intent matching + sentence noise (head.match_noise 1.0), budget A",
     "match_noise_long": "CompassNet + intent matching + sentence noise (head.match_noise 1.0), budget B",
+    "category": "CompassNet + category-factorised intent matching, budget A",
+    "category_long": "CompassNet + category-factorised intent matching, budget B",
+    "category_level": "CompassNet + category-factorised intent matching, object level from the match, budget A",
+    "category_level_long": "CompassNet + category-factorised intent matching, object level from the match, budget B",
 }
 #: (ours, baseline, budget) compared for the aIoU-ratio target
 PAIRS = (
     ("compassnet", "global_baseline", "A"), ("compassnet_long", "global_baseline_long", "B"),
     ("match", "global_baseline", "A"), ("match_long", "global_baseline_long", "B"),
     ("match_noise", "global_baseline", "A"), ("match_noise_long", "global_baseline_long", "B"),
+    ("category", "global_baseline", "A"), ("category_long", "global_baseline_long", "B"),
+    ("category_level", "global_baseline", "A"), ("category_level_long", "global_baseline_long", "B"),
 )
 OURS = ("compassnet", "compassnet_long", "compassnet_longer", "match", "match_long", "match_noise",
-        "match_noise_long")
+        "match_noise_long", "category", "category_long", "category_level", "category_level_long")
 PAPER_MAIN = [
     ("PointRefer (LASO)", 10.52, 79.3, 0.260, 0.079, 8.47, 75.8, 0.232, 0.082),
     ("GLANCE", 14.18, 87.5, 0.296, 0.077, 11.82, 85.2, 0.268, 0.075),
@@ -94,7 +100,8 @@ def num(x: float | None, nd: int = 3) -> str:
 
 
 CONTINUES = {"compassnet_long": "compassnet", "global_baseline_long": "global_baseline",
-             "compassnet_longer": "compassnet_long", "match_long": "match", "match_noise_long": "match_noise"}
+             "compassnet_longer": "compassnet_long", "match_long": "match", "match_noise_long": "match_noise",
+             "category_long": "category", "category_level_long": "category_level"}
 
 
 def budget(d: Path) -> str:
@@ -237,6 +244,30 @@ def text_ceiling(lines: list[str]) -> None:
     for split, r in probe["splits"].items():
         lines.append(f"| {split} | {r['n_positive']} | {pct(r['knn_accuracy'])} | {pct(r['linear_accuracy'])} | "
                      f"{pct(r['chance'])} |")
+    ab = probe.get("abstaining")
+    if not ab:
+        return
+    at, best = ab["unseen_at_val_threshold"], ab["unseen_best_with_abstention_90"]
+    lines += [
+        "",
+        f"With abstention (a linear softmax over all {ab['classes'] - 1} library categories plus \"none\", trained on",
+        "every training query, again with perfect recognition; the score is the best present category's",
+        "probability, what head.match_categories computes):",
+        "",
+        "| threshold | test_unseen target-instance acc. | test_unseen abstention acc. |",
+        "|---|---|---|",
+        f"| {ab['val_threshold']} (compass-eval's rule on val) | {pct(at['target_accuracy'])} | "
+        f"{pct(at['abstention_accuracy'])} |",
+    ]
+    if best:
+        lines.append(f"| {best['threshold']} (oracle: best on test_unseen itself with abstention >= 90%) | "
+                     f"{pct(best['target_accuracy'])} | {pct(best['abstention_accuracy'])} |")
+    lines += [
+        "",
+        f"Choice accuracy of this probe on test_unseen: {pct(ab['unseen_choice_accuracy'])}%. Even with perfect",
+        "object recognition and a threshold picked on the test split, reading held-out phrasings through this",
+        "embedding stays below the issue's 90% target-instance accuracy at 90% abstention.",
+    ]
 
 
 def latency(lines: list[str]) -> None:
@@ -268,9 +299,10 @@ def latency(lines: list[str]) -> None:
                 "inference_total", "training_only_heads"):
         lines.append(f"| {key} | {w[key]:,} | {wo[key]:,} |")
     lines.append("")
-    lines.append("BCR's heads (and the intent-matching category head) exist only during training: `predict` never "
-                 "runs them, so the inference parameter count and code path are the same with and without BCR. "
-                 "training_only_heads counts them (without BCR: the category head alone).")
+    lines.append("BCR's heads exist only during training: `predict` never runs them, so the inference parameter "
+                 "count and code path are the same with and without BCR. training_only_heads counts them (and, "
+                 "for bilinear intent matching only, its training-only category head; category-factorised "
+                 "matching uses that head at inference).")
 
 
 def render() -> str:

@@ -9,6 +9,13 @@ L2-normalised) alone, either by nearest training query (kNN, max cosine over the
 target each category) or by a linear softmax classifier trained on the training queries. Accuracy on
 test_unseen bounds what any model that reads the intent through this embedding and recognises the
 objects perfectly can reach on held-out phrasings and verbs; val/test_seen share the training phrasings.
+
+A second probe adds abstention: a linear softmax over every library category plus "none", trained on
+all training queries (positives: the target's category; negatives: the absent category whose purpose
+they name, else "none"; what head.match_categories learns). The score of a scene is its best present
+category's probability; it abstains below a threshold. Reported at the threshold compass-eval's rule
+picks on val, and as the trade-off on test_unseen itself (the best target accuracy at any threshold
+keeping abstention >= 90%: an oracle threshold, so a ceiling, never a result).
 """
 
 from __future__ import annotations
@@ -38,6 +45,63 @@ def sentence_embeddings(texts: list[str], batch: int = 256) -> dict[str, torch.T
     return out
 
 
+def intent_label(q: dict, index: dict[str, int]) -> int:
+    """Class of a query for the abstaining probe (benchmark.dataset.intent_category's rule)."""
+    name = q.get("target_category") or q.get("purpose_category")
+    return index[name] if name else index["none"]
+
+
+def abstaining_probe(bench: BenchmarkDir, emb: dict, steps: int) -> dict:
+    """Linear probe over categories + none with oracle recognition, thresholded for abstention."""
+    from compass_perception.benchmark.vocabulary import CATEGORIES
+
+    cats = [*sorted(CATEGORIES), "none"]
+    index = {c: i for i, c in enumerate(cats)}
+    train = [q for q in bench.queries if q["split"] == "train"]
+    x = torch.stack([emb[q["text"]] for q in train])
+    y = torch.tensor([intent_label(q, index) for q in train])
+    probe = torch.nn.Linear(x.shape[1], len(cats))
+    opt = torch.optim.Adam(probe.parameters(), 1e-2, weight_decay=1e-4)
+    for _ in range(steps):
+        opt.zero_grad()
+        F.cross_entropy(probe(x), y).backward()
+        opt.step()
+    scored = {}
+    with torch.no_grad():
+        for split in ("val", "test_unseen"):
+            score, right, positive = [], [], []
+            for q in (q for q in bench.queries if q["split"] == split):
+                slots = sorted(bench.compositions[q["composition"]]["instances"], key=lambda i: i["slot"])
+                p = probe(emb[q["text"]]).softmax(-1)[[index[i["category"]] for i in slots]]
+                score.append(float(p.max()))
+                positive.append(q["kind"] == "positive")
+                right.append(q["kind"] == "positive" and int(p.argmax()) == q["target_instance"])
+            scored[split] = tuple(np.asarray(v) for v in (score, right, positive))
+
+    def rates(split: str, thr: float) -> tuple[float, float]:
+        s, ok, pos = scored[split]
+        return float((ok & (s >= thr))[pos].mean()), float((s < thr)[~pos].mean())
+
+    grid = np.round(np.linspace(0.02, 0.98, 49), 4)  # compass-eval's calibration grid and rule
+    thr = max(grid, key=lambda t: np.mean(rates("val", t)))
+    curve = [(float(t), *rates("test_unseen", t)) for t in np.round(np.linspace(0.01, 0.99, 99), 4)]
+    ok90 = [c for c in curve if c[2] >= 0.9]
+    best = max(ok90, key=lambda c: c[1]) if ok90 else None
+    s, ok, pos = scored["test_unseen"]
+    return {
+        "classes": len(cats),
+        "unseen_choice_accuracy": float(np.mean([r for r, p in zip(ok, pos, strict=True) if p])),
+        "val_threshold": float(thr),
+        "val_at_threshold": dict(zip(("target_accuracy", "abstention_accuracy"), rates("val", thr), strict=True)),
+        "unseen_at_val_threshold": dict(
+            zip(("target_accuracy", "abstention_accuracy"), rates("test_unseen", thr), strict=True)
+        ),
+        "unseen_best_with_abstention_90": (
+            {"threshold": best[0], "target_accuracy": best[1], "abstention_accuracy": best[2]} if best else None
+        ),
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point."""
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -50,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     torch.manual_seed(0)
     bench = BenchmarkDir(args.data)
     queries = [q for q in bench.queries if q["kind"] == "positive"]
-    emb = sentence_embeddings(sorted({q["text"] for q in queries}))
+    emb = sentence_embeddings(sorted({q["text"] for q in bench.queries}))
     cats = sorted({i["category"] for c in bench.compositions.values() for i in c["instances"]})
     index = {c: i for i, c in enumerate(cats)}
     train = [q for q in queries if q["split"] == "train"]
@@ -81,6 +145,12 @@ def main(argv: list[str] | None = None) -> int:
                                        "linear_accuracy": lin_ok / len(rows), "chance": chance}
             print(f"{split}: {len(rows)} positives, kNN {knn_ok / len(rows):.3f}, linear {lin_ok / len(rows):.3f}, "
                   f"chance {chance:.3f}", flush=True)
+    result["abstaining"] = ab = abstaining_probe(bench, emb, args.steps)
+    best = ab["unseen_best_with_abstention_90"]
+    print(f"abstaining probe: val threshold {ab['val_threshold']}: test_unseen target "
+          f"{ab['unseen_at_val_threshold']['target_accuracy']:.3f}, abstention "
+          f"{ab['unseen_at_val_threshold']['abstention_accuracy']:.3f}; best target at abstention >= 0.9 "
+          f"(oracle threshold): {best and round(best['target_accuracy'], 3)}", flush=True)
     if args.out:
         Path(args.out).write_text(json.dumps(result, indent=1) + "\n")
     return 0

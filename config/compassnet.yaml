@@ -62,6 +62,8 @@ model:
     intent_match: true        # project addition: sentence-level intent-instance matching (docs/compassnet.md)
     match_dim: 128
     match_dropout: 0.1
+    match_categories: true    # project addition: match through the object categories (docs/compassnet.md)
+    match_instance_level: true  # project addition: the match alone sets each object's level (docs/compassnet.md)
 train:
   epochs: 15
   max_steps: null

@@ -175,6 +175,16 @@ def test_dataset_samples_and_collate(tiny_dir):
     by_slot = {i["slot"]: i["category"] for i in comp["instances"]}
     assert [names[c] for c in s["instance_category"]] == [by_slot[k] for k in range(len(by_slot))]
     assert batch["instance_category"].shape[0] == 3 and (batch["instance_category"][0, : k] >= 0).all()
+    # intent_category: the target's category (positives), the absent category a negative's purpose
+    # belongs to, else len(CATEGORIES) ("none"); intents() lists them for the whole split
+    assert names[ds[pos]["intent_category"]] == ds.queries[pos]["target_category"]
+    want = ds.queries[negi]["purpose_category"]
+    assert ds[negi]["intent_category"] == (names.index(want) if want else len(names))
+    assert batch["intent_category"].tolist() == [ds[0]["intent_category"], ds[pos]["intent_category"],
+                                                 ds[negi]["intent_category"]]
+    texts, labels = ds.intents()
+    assert len(texts) == len(ds) and texts[pos] == ds.queries[pos]["text"] and labels[pos] == ds[pos]["intent_category"]
+    assert len(names) in labels or all(q["purpose_category"] for q in ds.queries if q["kind"] == "negative")
 
 
 def test_dataset_bad_args(tiny_dir, tmp_path):

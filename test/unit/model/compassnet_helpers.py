@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from compass_perception.benchmark.dataset import pad_categories
+from compass_perception.benchmark.vocabulary import CATEGORIES
 from compass_perception.model.configuration_compassnet import CompassNetConfig, ExperimentConfig, config_from_dict
 
 
@@ -119,6 +120,11 @@ class SyntheticScenes(torch.utils.data.Dataset):
     def __getitem__(self, i: int) -> dict:
         return self.samples[i]
 
+    def intents(self) -> tuple[list[str], list[int]]:
+        """Texts and intent categories (collate_scenes' rule), for the intent-classifier warm start."""
+        return ([s["text"] for s in self.samples],
+                [len(CATEGORIES) if s["negative"] else s["target_instance"] for s in self.samples])
+
 
 def collate_scenes(samples: list[dict]) -> dict:
     """Pad to the longest N with the benchmark's collate contract (instance -1 = padding)."""
@@ -141,4 +147,6 @@ def collate_scenes(samples: list[dict]) -> dict:
         "affordance_name": [s["affordance_name"] for s in samples],
         # blob k of every synthetic scene stands for category k (the auxiliary category loss's labels)
         "instance_category": pad_categories([np.arange(int(s["instance"].max()) + 1) for s in samples]),
+        # ... so a positive asks for its target's category, a negative for "none" (the last class)
+        "intent_category": torch.tensor([len(CATEGORIES) if s["negative"] else s["target_instance"] for s in samples]),
     }

@@ -1,8 +1,11 @@
 import pytest
 import torch
+from compass_perception.benchmark.vocabulary import CATEGORIES
 from compass_perception.model.modeling_compassnet import CompassNet, dice_loss, focal_loss, normalise_scene
 from compassnet_helpers import SyntheticScenes, collate_scenes, tiny_config, tiny_model_config
 
+MATCH = {"head": {"intent_match": True}, "loss": {"lambda_cat": 0.5}}
+CATEGORY_MATCH = {"head": {"intent_match": True, "match_categories": True}, "loss": {"lambda_cat": 0.5}}
 ABLATIONS = {
     "full": {},
     "no_ici": {"fusion": "global"},
@@ -13,10 +16,10 @@ ABLATIONS = {
     "no_tg": {"bcr": {"tg_softmax": False}},
     "no_tp": {"bcr": {"tp_hardneg": False}},
     "global_baseline": {"fusion": "global", "bcr": {"enabled": False}, "encoder": {"instance_bounded": False}},
-    "intent_match": {"head": {"intent_match": True}, "loss": {"lambda_cat": 0.5}},
+    "intent_match": MATCH,
     "global_intent_match": {"fusion": "global", "head": {"intent_match": True}},
+    "category_match": CATEGORY_MATCH,
 }
-MATCH = {"head": {"intent_match": True}, "loss": {"lambda_cat": 0.5}}
 
 
 def _batch(n: int = 4, seed: int = 0, points: int = 64) -> dict:
@@ -192,7 +195,7 @@ def test_instance_choice_loss_prefers_the_target(tiny_bert_dir):
     assert float(model._instance_choice_loss({**out, "logits_i": bad}, batch)) > 1.0
 
 
-@pytest.mark.parametrize("extra", [{}, MATCH], ids=["paper", "intent_match"])
+@pytest.mark.parametrize("extra", [{}, MATCH, CATEGORY_MATCH], ids=["paper", "intent_match", "category_match"])
 def test_multi_query_batch_equals_one_query_per_row(tiny_bert_dir, extra):
     """SCENE_INDEX batches (encoder once per scene) give the same outputs and loss as repeated scenes."""
     torch.manual_seed(0)
@@ -203,6 +206,7 @@ def test_multi_query_batch_equals_one_query_per_row(tiny_bert_dir, extra):
     plain = collate_scenes(rows)
     multi = dict(plain, points=plain["points"][::3], instance=plain["instance"][::3],
                  instance_category=plain["instance_category"][::3], scene_index=torch.tensor([0, 0, 0, 1, 1, 1]))
+    assert plain["intent_category"].shape == (6,)  # per query, like the text
     a, b = model.predict(plain), model.predict(multi)
     assert torch.allclose(a.affordance, b.affordance, atol=1e-6)
     torch.manual_seed(1)
@@ -219,7 +223,7 @@ def test_intent_match_adds_its_losses_and_shifts_whole_instances(tiny_bert_dir):
     batch = _batch(4)
     logs = model(batch)[1]
     assert {"match", "cat"} <= set(logs)
-    assert "cat" not in model(dict(batch, instance_category=None))[1]  # no labels (camera data): no term
+    assert "cat" not in model(dict(batch, instance_category=None, intent_category=None))[1]  # no labels: no term
     out = model._run(batch)
     with torch.no_grad():
         model.match.bias += 3.0
@@ -250,3 +254,96 @@ def test_intent_match_category_head_is_not_saved(tiny_bert_dir, tmp_path):
     back = CompassNet.from_pretrained(tmp_path / "ckpt")
     batch = _batch(3)
     assert torch.allclose(model.predict(batch).affordance, back.predict(batch).affordance, atol=1e-6)
+
+
+def test_category_match_logit_is_the_log_probability_of_the_asked_category(tiny_bert_dir, tmp_path):
+    """match_categories: logit_k = a log sum_c p_t(c) p_g(c|k) + b; its heads are saved and reload exactly."""
+    import torch.nn.functional as F
+
+    torch.manual_seed(0)
+    model = CompassNet(tiny_model_config(tiny_bert_dir, **CATEGORY_MATCH)).eval()
+    batch = _batch(3)
+    out = model._run(batch)
+    ib, m = out["ib"], model.match
+    p_t = out["text_category_logits"].softmax(-1)[:, :-1]
+    p_g = m.category_head(out["match_emb"]).softmax(-1)
+    want = m.log_scale.exp() * (p_t[ib.batch] * p_g).sum(-1).log() + m.bias
+    assert torch.allclose(out["match_logits"], want, atol=1e-5)
+    assert float(out["match_logits"].max()) <= float(m.bias) + 1e-6  # a log-probability, shifted by b
+    # The text classifier learns from intent_category (cross-entropy, "none" the last class).
+    logs = model.train()(batch)[1]
+    assert "cat" in logs
+    ce = F.cross_entropy(model.eval()._run(batch)["text_category_logits"], batch["intent_category"])
+    assert float(ce) > 0
+    model.save_pretrained(tmp_path / "ckpt")
+    saved = model.inference_state_dict()
+    assert any(k.startswith("match.category_head.") for k in saved)  # used at inference now
+    assert any(k.startswith("match.text_category.") for k in saved)
+    back = CompassNet.from_pretrained(tmp_path / "ckpt")
+    assert torch.allclose(model.predict(batch).affordance, back.predict(batch).affordance, atol=1e-6)
+
+
+def test_category_match_follows_the_text_classifier(tiny_bert_dir):
+    """The match follows the text classifier's category, and "none" lowers every instance.
+
+    When it names the category instance k is likeliest to be (relative to the other instances), instance
+    k gets the top match logit.
+    """
+    torch.manual_seed(0)
+    model = CompassNet(tiny_model_config(tiny_bert_dir, **CATEGORY_MATCH)).eval()
+    batch = _batch(2)
+    with torch.no_grad():
+        out = model._run(batch)
+        first = out["ib"].batch == 0
+        logp = model.match.category_head(out["match_emb"][first]).log_softmax(-1)  # (K, C)
+        for target in range(len(logp)):
+            others = torch.cat([logp[:target], logp[target + 1:]]).amax(0)
+            klass = int((logp[target] - others).argmax())
+            model.match.text_category.weight.zero_()
+            model.match.text_category.bias.fill_(-30.0)
+            model.match.text_category.bias[klass] = 30.0
+            assert int(model._run(batch)["match_logits"][first].argmax()) == target
+        model.match.text_category.bias.fill_(-30.0)
+        model.match.text_category.bias[len(CATEGORIES)] = 30.0  # "none"
+        assert float(model._run(batch)["match_logits"].max()) < float(model.match.bias) - 5.0
+
+
+def test_instance_level_match_sets_each_instance_top_point(tiny_bert_dir):
+    """match_instance_level: every instance's top point logit is its match logit.
+
+    The part map keeps ICI's shape inside the instance (differences between points unchanged).
+    """
+    torch.manual_seed(0)
+    plain = CompassNet(tiny_model_config(tiny_bert_dir, **CATEGORY_MATCH)).eval()
+    level = CompassNet(tiny_model_config(
+        tiny_bert_dir, head={"intent_match": True, "match_categories": True, "match_instance_level": True})).eval()
+    level.load_state_dict(plain.state_dict())
+    batch = _batch(3)
+    a, b = plain._run(batch), level._run(batch)
+    mask = b["ib"].mask
+    top = b["logits_i"].masked_fill(~mask, float("-inf")).amax(1)
+    assert torch.allclose(top, b["match_logits"], atol=1e-5)
+    shift = (a["logits_i"] - b["logits_i"]).masked_fill(~mask, 0.0)
+    per_instance = shift.amax(1, keepdim=True)
+    assert torch.allclose(shift[mask], per_instance.expand_as(shift)[mask], atol=1e-4)
+
+
+def test_intent_classifier_warm_start_fits_the_intents(tiny_bert_dir):
+    """The warm start fits the text classifier to (text, category) pairs; it needs category matching."""
+    torch.manual_seed(0)
+    model = CompassNet(tiny_model_config(tiny_bert_dir, **CATEGORY_MATCH))
+    texts = ["I want to cut paper", "something to pour water with", "I want to play music", "slice bread"]
+    labels = [3, 7, len(CATEGORIES), -1]  # -1: unknown, skipped
+    acc = model.warm_start_intent_classifier(texts, labels, steps=100)
+    assert acc == 1.0
+    with torch.no_grad():
+        raw, mask = model.text_encoder.raw_features(texts[:3])
+        import torch.nn.functional as F
+        from compass_perception.model.text_encoder import masked_mean
+
+        pred = model.match.text_category(F.normalize(masked_mean(raw, mask), dim=-1)).argmax(-1)
+    assert pred.tolist() == labels[:3]
+    with pytest.raises(ValueError, match="match_categories"):
+        CompassNet(tiny_model_config(tiny_bert_dir, **MATCH)).warm_start_intent_classifier(texts, labels)
+    with pytest.raises(ValueError, match="no labelled"):
+        model.warm_start_intent_classifier(texts[:1], [-1])

@@ -1,10 +1,12 @@
 import json
 import os
+import re
 import socket
 import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import torch
 from compass_perception.model.modeling_compassnet import CompassNet
 from compass_perception.training.train import build_optimizer, clip_gradients, cosine_lambda, train
@@ -32,6 +34,28 @@ def test_tiny_run_writes_model_log_curve_and_resumes(tiny_text_dir, tmp_path):
     assert [r["step"] for r in rows if r["kind"] == "train"][-2:] == [7, 8]
     summary = json.loads((tmp_path / "run" / "train_summary.json").read_text())
     assert summary["steps"] == 8
+
+
+def test_category_match_run_warm_starts_the_intent_classifier(tiny_text_dir, tmp_path, capsys):
+    """With head.match_categories a fresh run fits the intent classifier first (logged).
+
+    A resume does not, and a training set without intents() is refused with a message naming the fix.
+    """
+    head = {"intent_match": True, "match_categories": True, "match_instance_level": True}
+    cfg = tiny_config(tiny_text_dir, train={"epochs": 1, "max_steps": 2, "intent_warm_start_steps": 50},
+                      head=head, loss={"lambda_cat": 0.5})
+    data = SyntheticScenes(8, seed=0)
+    train(cfg, data, None, tmp_path / "run", collate_scenes, progress=False)
+    err = capsys.readouterr().err
+    # (synthetic labels are the random target slot, so one text carries several: accuracy below 1)
+    assert re.search(r"intent classifier warm start: 8 training intents, 50 steps, training accuracy 0\.\d{3}", err)
+    cfg2 = tiny_config(tiny_text_dir, train={"epochs": 2, "max_steps": 3, "intent_warm_start_steps": 50},
+                       head=head, loss={"lambda_cat": 0.5})
+    train(cfg2, data, None, tmp_path / "run", collate_scenes, resume=True, progress=False)
+    assert "warm start" not in capsys.readouterr().err
+    plain = torch.utils.data.Subset(data, range(8))
+    with pytest.raises(ValueError, match="intent_warm_start_steps"):
+        train(cfg, plain, None, tmp_path / "run2", collate_scenes, progress=False)
 
 
 def test_same_seed_same_weights(tiny_text_dir, tmp_path):

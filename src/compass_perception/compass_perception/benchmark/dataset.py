@@ -82,6 +82,16 @@ def instance_categories(composition: dict) -> np.ndarray:
     return out
 
 
+def intent_category(query: dict) -> int:
+    """Category index the intent asks for (CompassNet's intent_category label).
+
+    The target's category (positives), the absent category whose purpose it names (negatives of that
+    kind), or len(CATEGORIES) ("none": nothing in the library affords it).
+    """
+    name = query.get("target_category") or query.get("purpose_category")
+    return CATEGORY_INDEX.get(name, -1) if name else len(CATEGORY_INDEX)
+
+
 def pad_categories(rows: list[np.ndarray]) -> torch.Tensor:
     """Stack per-scene instance-category rows into (S, Kmax) int64, padded with -1."""
     k = max((len(r) for r in rows), default=0)
@@ -115,6 +125,10 @@ class CompassDataset(Dataset):
     def __len__(self) -> int:
         return len(self.queries)
 
+    def intents(self) -> tuple[list[str], list[int]]:
+        """Every query's text and intent_category (CompassNet's intent-classifier warm start)."""
+        return [q["text"] for q in self.queries], [intent_category(q) for q in self.queries]
+
     def __getitem__(self, index: int) -> dict:
         if not 0 <= index < len(self.queries):
             raise IndexError(index)
@@ -144,6 +158,7 @@ class CompassDataset(Dataset):
             "composition_id": q["composition"],
             "pair": q["pair"],
             "instance_category": instance_categories(self.bench.compositions[q["composition"]]),
+            "intent_category": intent_category(q),
         }
 
 
@@ -152,7 +167,8 @@ def collate(samples: list[dict]) -> dict:
 
     Returns torch tensors points (B,Nmax,3) float32, instance (B,Nmax) int64 (-1 = padding),
     affordance (B,Nmax) float32 (0 on padding), lengths (B,) int64, target_instance (B,) int64,
-    negative (B,) bool, instance_category (B, Kmax) int64 (-1 padded), and lists text, affordance_name,
+    negative (B,) bool, instance_category (B, Kmax) int64 (-1 padded), intent_category (B,) int64, and
+    lists text, affordance_name,
     query_id, composition_id, pair.
     """
     if not samples:
@@ -179,4 +195,5 @@ def collate(samples: list[dict]) -> dict:
         "composition_id": [s["composition_id"] for s in samples],
         "pair": [s["pair"] for s in samples],
         "instance_category": pad_categories([s["instance_category"] for s in samples]),
+        "intent_category": torch.tensor([s["intent_category"] for s in samples], dtype=torch.int64),
     }

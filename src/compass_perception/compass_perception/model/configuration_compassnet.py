@@ -150,7 +150,8 @@ class LossConfig:
     # project additions for head.intent_match (not in the paper): lambda_match weights the same
     # instances-plus-"none" cross-entropy on the intent-match logits alone (none = logit 0), so the
     # sentence pathway learns the object choice by itself; lambda_cat weights an auxiliary object-category
-    # cross-entropy on the instance embeddings (training only, needs the benchmark's instance_category)
+    # cross-entropy on the instance embeddings (training only, needs the benchmark's instance_category);
+    # with head.match_categories it also weights the text classifier's cross-entropy on intent_category
     lambda_match: float = 1.0
     lambda_cat: float = 0.0
 
@@ -180,6 +181,19 @@ class HeadConfig:
     # training only: Gaussian noise of this expected norm added to the (unit) sentence embedding, then
     # renormalised (1.0 -> cosine about 0.7 to the clean one), so the match is smooth around each phrasing
     match_noise: float = 0.0
+    # project addition: category-factorised matching. Instead of a free bilinear form of sentence and
+    # instance embeddings, the match logit is log sum_c p_text(c | intent) p_geom(c | instance): a linear
+    # text classifier over the object categories plus "none" (the category the intent asks for) and the
+    # instance's category classifier, both kept at inference. The text side then needs only to name a
+    # category for a new phrasing, which a linear map of the sentence embedding carries to held-out
+    # phrasings far better than a bilinear form fitted to the training ones (benchmarks/probe_text_ceiling.py).
+    match_categories: bool = False
+    # project addition: with intent matching, the match alone sets each instance's level. The point head's
+    # logits are taken relative to their instance's maximum (so they only shape the map inside an object)
+    # and the instance's top point scores exactly its match logit: object choice and abstention come from
+    # the sentence-level match, the part map from ICI. Token cross-attention then cannot override, with
+    # training-phrasing words, the choice the sentence embedding carries to held-out phrasings.
+    match_instance_level: bool = False
 
     def __post_init__(self) -> None:
         _check(self.match_dim > 0, "head.match_dim must be > 0")
@@ -244,9 +258,14 @@ class TrainConfig:
     val_every_epochs: int = 1
     val_max_samples: int = 200
     checkpoint_every_steps: int = 500
+    # head.match_categories: before the first step (not on resume), fit the intent classifier (a linear
+    # map of the frozen sentence embedding) to the training split's intents with this many full-batch Adam
+    # steps, as the text probe does; SGD on single batches leaves it far from fitted at CPU budgets. 0 = off.
+    intent_warm_start_steps: int = 300
 
     def __post_init__(self) -> None:
         _check(self.epochs >= 1, "train.epochs must be >= 1")
+        _check(self.intent_warm_start_steps >= 0, "train.intent_warm_start_steps must be >= 0")
         _check(self.max_steps is None or self.max_steps >= 1, "train.max_steps must be >= 1 or null")
         _check(self.batch_size >= 1, "train.batch_size must be >= 1")
         _check(self.queries_per_composition >= 0, "train.queries_per_composition must be >= 0")

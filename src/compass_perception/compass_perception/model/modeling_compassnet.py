@@ -33,6 +33,9 @@ NEGATIVE = "negative"  # (B,) bool
 SCENE_INDEX = "scene_index"
 # optional, training only: (S, Kmax) int64 category index of each instance id of each scene (-1 = none)
 INSTANCE_CATEGORY = "instance_category"
+# optional, training only, with head.match_categories: (B,) int64 category the intent asks for
+# (vocabulary.CATEGORY_INDEX; len(CATEGORIES) = "none", no object of the library; -1 = unknown)
+INTENT_CATEGORY = "intent_category"
 
 WEIGHTS_FILE = "model.safetensors"
 CONFIG_FILE = "config.yaml"
@@ -180,6 +183,11 @@ class IntentMatch(nn.Module):
     embedding) and size_k the log metric extent of instance k (sorted horizontal extents and height:
     the scene and instance normalisations remove absolute size, which tells a cup from a vase).
     The category head is training-only (LossConfig.lambda_cat) and never saved.
+
+    With head.match_categories the logit is factorised through the object categories instead:
+    logit_k = a * log sum_c p_t(c | s) p_g(c | k) + b, with p_t a linear softmax over the categories plus
+    "none" of the sentence embedding and p_g the category head's softmax over instance k's embedding
+    (both kept at inference; no bilinear query MLP).
     """
 
     def __init__(self, cfg: CompassNetConfig, text_hidden: int):
@@ -190,24 +198,30 @@ class IntentMatch(nn.Module):
         self.scale = 1.0 / math.sqrt(dm)
         self.dropout = nn.Dropout(cfg.head.match_dropout)
         self.noise = cfg.head.match_noise
-        self.query = mlp([text_hidden, d, dm], last_act=False)
+        self.categories = cfg.head.match_categories
         self.instance = mlp([2 * d + 3, d, dm], last_act=False)
         self.bias = nn.Parameter(torch.zeros(()))
         self.category_head = nn.Linear(dm, len(CATEGORIES))
+        if self.categories:
+            self.text_category = nn.Linear(text_hidden, len(CATEGORIES) + 1)  # last class: "none"
+            self.log_scale = nn.Parameter(torch.zeros(()))  # a = exp(log_scale)
+        else:
+            self.query = mlp([text_hidden, d, dm], last_act=False)
 
     def forward(
         self, raw: torch.Tensor, tmask: torch.Tensor, feats_i: torch.Tensor, metric_i: torch.Tensor,
         mask_i: torch.Tensor, batch_of: torch.Tensor,
-    ) -> tuple[torch.Tensor, torch.Tensor]:
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
         """Match logits of the instances.
 
         raw (B,L,H) text features, tmask (B,L), feats_i (G,P,D) point features, metric_i (G,P,3) metric
-        points (z up), mask_i (G,P), batch_of (G,) -> instance embeddings (G,Dm), logits (G,).
+        points (z up), mask_i (G,P), batch_of (G,) -> instance embeddings (G,Dm), logits (G,), and with
+        head.match_categories the text classifier's logits (B, C+1) (else None).
         """
         s = F.normalize(masked_mean(raw, tmask), dim=-1)  # (B, H)
         if self.training and self.noise > 0:
             s = F.normalize(s + torch.randn_like(s) * (self.noise / math.sqrt(s.shape[-1])), dim=-1)
-        q = self.query(self.dropout(s))  # (B, Dm)
+        s = self.dropout(s)
         mk = mask_i.unsqueeze(-1)
         mx = feats_i.masked_fill(~mk, float("-inf")).amax(1)
         mean = masked_mean(feats_i, mask_i)
@@ -217,7 +231,13 @@ class IntentMatch(nn.Module):
         horiz = ext[:, :2].sort(dim=1, descending=True).values
         size = torch.log(torch.cat([horiz, ext[:, 2:]], dim=1))  # (G, 3)
         emb = self.instance(torch.cat([mx, mean, size], dim=-1))  # (G, Dm)
-        return emb, (q[batch_of] * emb).sum(-1) * self.scale + self.bias
+        if self.categories:
+            text_logits = self.text_category(s)  # (B, C+1)
+            p_t = text_logits.softmax(-1)[:, :-1]
+            p_g = self.category_head(emb).softmax(-1)  # (G, C)
+            agree = (p_t[batch_of] * p_g).sum(-1).clamp_min(1e-6)
+            return emb, self.log_scale.exp() * agree.log() + self.bias, text_logits
+        return emb, (self.query(s)[batch_of] * emb).sum(-1) * self.scale + self.bias, None
 
 
 def focal_loss(p: torch.Tensor, y: torch.Tensor, valid: torch.Tensor, alpha: float, gamma: float) -> torch.Tensor:
@@ -272,11 +292,19 @@ class CompassNet(nn.Module):
                 groups["text"].append(p)
             elif name.startswith("point_encoder."):
                 groups["backbone"].append(p)
-            elif name.startswith(("bcr.", "bcr_grouping.", "match.category_head.")):
+            elif name.startswith(("bcr.", "bcr_grouping.", *self._unsaved_prefixes())):
                 groups["bcr"].append(p)
             else:
                 groups["ici"].append(p)
         return groups
+
+    def _unsaved_prefixes(self) -> tuple[str, ...]:
+        """State-dict prefixes left out of checkpoints.
+
+        The intent match's category head when it only shapes training (category-factorised matching uses
+        it at inference).
+        """
+        return () if self.cfg.head.match_categories else ("match.category_head.",)
 
     # ---------------------------------------------------------------------------------------- forward
     def _run(self, batch: dict) -> dict:
@@ -312,8 +340,10 @@ class CompassNet(nn.Module):
                 out.update(centres=centres, members=members, g_hat=g)
         logits_i = self.head(fused_i).squeeze(-1)  # (G, P)
         if self.match is not None:
-            emb_i, match_i = self.match(raw, tmask, feats_i, ib.gather(points), ib.mask, ib.batch)
-            out["match_emb"], out["match_logits"] = emb_i, match_i
+            emb_i, match_i, text_cat = self.match(raw, tmask, feats_i, ib.gather(points), ib.mask, ib.batch)
+            out["match_emb"], out["match_logits"], out["text_category_logits"] = emb_i, match_i, text_cat
+            if self.cfg.head.match_instance_level:  # the part map relative to the instance's top point
+                logits_i = logits_i - logits_i.masked_fill(~ib.mask, float("-inf")).amax(1, keepdim=True)
             logits_i = logits_i + match_i.unsqueeze(1)
         out["fused_i"] = fused_i
         out["logits_i"] = logits_i
@@ -396,7 +426,9 @@ class CompassNet(nn.Module):
             l_match = self._choice_loss(out["match_logits"], 0.0, out, batch)
             loss = loss + cfg.loss.lambda_match * l_match
             logs["match"] = float(l_match.detach())
-        if self.match is not None and cfg.loss.lambda_cat > 0 and batch.get(INSTANCE_CATEGORY) is not None:
+        if self.match is not None and cfg.loss.lambda_cat > 0 and (
+            batch.get(INSTANCE_CATEGORY) is not None or batch.get(INTENT_CATEGORY) is not None
+        ):
             l_cat = self._category_loss(out, batch)
             loss = loss + cfg.loss.lambda_cat * l_cat
             logs["cat"] = float(l_cat.detach())
@@ -434,17 +466,29 @@ class CompassNet(nn.Module):
         return F.cross_entropy(torch.cat([logits, none], dim=1), label)
 
     def _category_loss(self, out: dict, batch: dict) -> torch.Tensor:
-        """Auxiliary object-category cross-entropy on the instance embeddings (training only)."""
+        """Object-category cross-entropy on the instance embeddings, plus the intent classifier's.
+
+        The second term (head.match_categories) is on the category each intent asks for. Labels absent
+        from the batch are skipped.
+        """
         ib: InstanceBatch = out["ib"]
         dev = out["match_emb"].device
+        loss = out["match_emb"].sum() * 0.0
+        text_logits = out.get("text_category_logits")
+        if text_logits is not None and batch.get(INTENT_CATEGORY) is not None:
+            want = batch[INTENT_CATEGORY].to(dev)
+            if bool((want >= 0).any()):
+                loss = loss + F.cross_entropy(text_logits, want, ignore_index=-1)
+        if batch.get(INSTANCE_CATEGORY) is None:
+            return loss
         cats = batch[INSTANCE_CATEGORY].to(dev)
         if batch.get(SCENE_INDEX) is not None:
             cats = cats[batch[SCENE_INDEX].to(dev)]
         label = cats[ib.batch, ib.instance_id.clamp_max(cats.shape[1] - 1)]
         label = torch.where(ib.instance_id < cats.shape[1], label, torch.full_like(label, -1))
         if not bool((label >= 0).any()):
-            return out["match_emb"].sum() * 0.0
-        return F.cross_entropy(self.match.category_head(out["match_emb"]), label, ignore_index=-1)
+            return loss
+        return loss + F.cross_entropy(self.match.category_head(out["match_emb"]), label, ignore_index=-1)
 
     def _tg_softmax(self, t_tg: torch.Tensor, g_hat: torch.Tensor, y_bar: torch.Tensor) -> torch.Tensor:
         """TG-Softmax over the regions of each instance with any affordance.
@@ -502,10 +546,41 @@ class CompassNet(nn.Module):
         m = mp & use.unsqueeze(1)
         return (per_pos * m).sum() / m.sum().clamp_min(1)
 
+    def warm_start_intent_classifier(
+        self, texts: list[str], labels: list[int], steps: int = 300, lr: float = 1e-2, weight_decay: float = 1e-4,
+        batch: int = 256,
+    ) -> float:
+        """Fit head.match_categories' intent classifier to (text, intent_category) pairs.
+
+        Full-batch Adam on the frozen sentence embeddings (the text probe's recipe); labels < 0 are
+        skipped. Returns the training accuracy.
+        """
+        if self.match is None or not self.cfg.head.match_categories:
+            raise ValueError("warm_start_intent_classifier needs head.intent_match and head.match_categories")
+        keep = [(t, y) for t, y in zip(texts, labels, strict=True) if y >= 0]
+        if not keep:
+            raise ValueError("warm_start_intent_classifier: no labelled intents")
+        unique = sorted({t for t, _ in keep})
+        dev = self.match.bias.device
+        with torch.no_grad():
+            rows = [F.normalize(masked_mean(*self.text_encoder.raw_features(unique[i : i + batch])), dim=-1)
+                    for i in range(0, len(unique), batch)]
+        emb = dict(zip(unique, torch.cat(rows).to(dev), strict=True))
+        x = torch.stack([emb[t] for t, _ in keep])
+        y = torch.tensor([y for _, y in keep], device=dev)
+        head = self.match.text_category
+        opt = torch.optim.Adam(head.parameters(), lr, weight_decay=weight_decay)
+        for _ in range(steps):
+            opt.zero_grad(set_to_none=True)
+            F.cross_entropy(head(x), y).backward()
+            opt.step()
+        with torch.no_grad():
+            return float((head(x).argmax(-1) == y).float().mean())
+
     # --------------------------------------------------------------------------------------- save/load
     def inference_state_dict(self) -> dict[str, torch.Tensor]:
         """State dict without a frozen text backbone (reloaded from its own local path)."""
-        sd = {k: v for k, v in self.state_dict().items() if not k.startswith("match.category_head.")}
+        sd = {k: v for k, v in self.state_dict().items() if not k.startswith(self._unsaved_prefixes())}
         if self.cfg.text.freeze:
             sd = {k: v for k, v in sd.items() if not k.startswith("text_encoder.backbone.")}
         return {k: v.detach().cpu().contiguous() for k, v in sd.items()}
@@ -539,7 +614,7 @@ class CompassNet(nn.Module):
             k
             for k in missing
             if not (exp.model.text.freeze and k.startswith("text_encoder.backbone."))
-            and not k.startswith("match.category_head.")  # training only, never saved
+            and not k.startswith(model._unsaved_prefixes())  # training only, never saved
         ]
         if missing or unexpected:
             raise ValueError(

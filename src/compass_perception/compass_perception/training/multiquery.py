@@ -14,11 +14,12 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from compass_perception.benchmark.dataset import BenchmarkDir, instance_categories, pad_categories
+from compass_perception.benchmark.dataset import BenchmarkDir, instance_categories, intent_category, pad_categories
 from compass_perception.model.modeling_compassnet import (
     AFFORDANCE,
     INSTANCE,
     INSTANCE_CATEGORY,
+    INTENT_CATEGORY,
     LENGTHS,
     NEGATIVE,
     POINTS,
@@ -52,6 +53,11 @@ class CompositionQueries(Dataset):
         """Fresh point draws and query subsets."""
         self.epoch = int(epoch)
 
+    def intents(self) -> tuple[list[str], list[int]]:
+        """Every query's text and intent_category (CompassNet's intent-classifier warm start)."""
+        qs = [q for comp in self.by_comp.values() for q in comp]
+        return [q["text"] for q in qs], [intent_category(q) for q in qs]
+
     def __len__(self) -> int:
         return len(self.compositions)
 
@@ -84,6 +90,7 @@ class CompositionQueries(Dataset):
             "negative": [q["kind"] == "negative" for q in queries],
             "affordance_name": [q["affordance"] for q in queries],
             "instance_category": instance_categories(self.bench.compositions[cid]),
+            "intent_category": [intent_category(q) for q in queries],
         }
 
 
@@ -115,4 +122,5 @@ def collate_multi(samples: list[dict]) -> dict:
         NEGATIVE: torch.tensor([v for x in samples for v in x["negative"]], dtype=torch.bool),
         "affordance_name": [a for x in samples for a in x["affordance_name"]],
         INSTANCE_CATEGORY: pad_categories([x["instance_category"] for x in samples]),
+        INTENT_CATEGORY: torch.tensor([c for x in samples for c in x["intent_category"]], dtype=torch.long),
     }

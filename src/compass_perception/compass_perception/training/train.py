@@ -199,6 +199,16 @@ def train(
         torch.set_rng_state(state["torch_rng"])
         if rank == 0:
             print(f"resumed from {ck} at step {step} (epoch {start_epoch})", file=sys.stderr)
+    if step == 0 and t.intent_warm_start_steps > 0 and cfg.model.head.intent_match and cfg.model.head.match_categories:
+        intents = getattr(train_set, "intents", None)
+        if intents is None:
+            raise ValueError(f"train.intent_warm_start_steps needs a training set with intents(); "
+                             f"{type(train_set).__name__} has none (set it to 0)")
+        texts, labels = intents()
+        acc = model.warm_start_intent_classifier(texts, labels, steps=t.intent_warm_start_steps)
+        if rank == 0:
+            print(f"intent classifier warm start: {len(texts)} training intents, "
+                  f"{t.intent_warm_start_steps} steps, training accuracy {acc:.3f}", file=sys.stderr)
     ddp = DistributedDataParallel(model, find_unused_parameters=True) if world > 1 else None
     run = ddp if ddp is not None else model
     log_path = out / "metrics.jsonl"
