@@ -72,3 +72,19 @@ def test_eval_accumulates_with_the_metrics_module(checkpoint):
     assert set(res["per_affordance"]) == {"cut"}
     cal = calibrate_abstention(model, loader, progress=False)
     assert 0 < cal["abstain_threshold"] < 1
+
+
+def test_threshold_rule_takes_the_middle_of_tied_thresholds():
+    """A cleanly separated split ties over a range of thresholds: the middle one is chosen, not the lowest."""
+    from compass_perception.training.evaluate import choose_threshold
+
+    neg_scores, pos_scores = np.array([0.05, 0.09]), np.array([0.51, 0.7, 0.9])
+    m = np.concatenate([neg_scores, pos_scores])
+    negative = np.array([True, True, False, False, False])
+    res = choose_threshold(m, negative, np.array([False, False, True, True, True]))
+    assert res["balanced_accuracy"] == 1.0
+    assert res["tied_thresholds"][0] == 0.1 and res["tied_thresholds"][-1] == 0.5
+    assert res["abstain_threshold"] == 0.3
+    # a wrong choice among positives still counts against them at every threshold
+    res = choose_threshold(m, negative, np.array([False, False, False, True, True]))
+    assert res["balanced_accuracy"] == pytest.approx((2 / 3 + 1) / 2)

@@ -73,31 +73,39 @@ def summarise(acc: metrics.MetricAccumulator) -> dict:
     return _finite(res)
 
 
+def choose_threshold(max_affordance: np.ndarray, negative: np.ndarray, right: np.ndarray) -> dict:
+    """The abstention threshold on max affordance for one split's samples.
+
+    It maximises the mean of target-instance accuracy (positives: not abstaining and `right`, the top
+    instance is the target) and abstention accuracy (negatives) over a 0.02-0.98 grid. When several
+    thresholds tie (a split the model separates cleanly, as val usually is: it shares the training
+    phrasings), the middle one is taken: the largest margin to both classes, where the lowest would sit
+    against the negatives and the highest against the positives.
+    """
+    m, neg, ok = np.asarray(max_affordance, float), np.asarray(negative, bool), np.asarray(right, bool)
+    table, scores = [], []
+    for thr in np.round(np.linspace(0.02, 0.98, 49), 4):
+        pos_acc = float((ok[~neg] & (m[~neg] >= thr)).mean()) if (~neg).any() else float("nan")
+        neg_acc = float((m[neg] < thr).mean()) if neg.any() else float("nan")
+        scores.append(float(np.nanmean([pos_acc, neg_acc])))
+        table.append((float(thr), pos_acc, neg_acc))
+    best_score = max(scores)
+    tied = [row[0] for row, sc in zip(table, scores, strict=True) if sc >= best_score - 1e-9]
+    return {"abstain_threshold": tied[len(tied) // 2], "balanced_accuracy": best_score, "tied_thresholds": tied,
+            "sweep": table}
+
+
 @torch.no_grad()
 def calibrate_abstention(model: CompassNet, loader: DataLoader, progress: bool = True) -> dict:
-    """Pick head.abstain_threshold on a held-out split (val).
-
-    The chosen threshold on max affordance maximises the mean of target-instance accuracy (positives)
-    and abstention accuracy (negatives).
-    """
+    """Pick head.abstain_threshold on a held-out split (val) with choose_threshold's rule."""
     model.eval()
     max_aff, negative, ranked = [], [], []
     for batch in tqdm(loader, disable=not progress, desc="calibrate", dynamic_ncols=True):
         out = model.predict(batch)
-        best = out.instance_ids.gather(1, out.instance_scores.argmax(1, keepdim=True)).squeeze(1)
         max_aff += out.max_affordance.tolist()
         negative += batch[NEGATIVE].tolist()
-        ranked += (best == batch[TARGET_INSTANCE].to(best.device)).tolist()
-    m, neg, ok = np.asarray(max_aff), np.asarray(negative, bool), np.asarray(ranked, bool)
-    best_thr, best_score, table = None, -1.0, []
-    for thr in np.round(np.linspace(0.02, 0.98, 49), 4):
-        pos_acc = float((ok[~neg] & (m[~neg] >= thr)).mean()) if (~neg).any() else float("nan")
-        neg_acc = float((m[neg] < thr).mean()) if neg.any() else float("nan")
-        score = float(np.nanmean([pos_acc, neg_acc]))
-        table.append((float(thr), pos_acc, neg_acc))
-        if score > best_score:
-            best_thr, best_score = float(thr), score
-    return {"abstain_threshold": best_thr, "balanced_accuracy": best_score, "sweep": table}
+        ranked += (out.best_instance == batch[TARGET_INSTANCE].to(out.best_instance.device)).tolist()
+    return choose_threshold(np.asarray(max_aff), np.asarray(negative, bool), np.asarray(ranked, bool))
 
 
 @torch.no_grad()
