@@ -35,7 +35,8 @@ ROW_LABELS = {
     "no_tg_softmax": "without TG-Softmax",
     "no_tp_hardneg": "without TP-HardNeg",
     "global_baseline": "global-fusion baseline (without ICI and BCR)",
-    "intent_match": "with intent matching (project addition, config/compassnet.yaml)",
+    "intent_match_bilinear": "with bilinear intent matching (project addition, earlier config/compassnet.yaml)",
+    "intent_match": "with category-factorised intent matching, object level from the match (config/compassnet.yaml)",
 }
 MAIN_LABELS = {
     "compassnet": "CompassNet (ICI + BCR), budget A",
@@ -43,12 +44,11 @@ MAIN_LABELS = {
     "compassnet_long": "CompassNet (ICI + BCR), budget B",
     "global_baseline_long": "Global-fusion baseline (PointRefer-style), budget B",
     "compassnet_longer": "CompassNet (ICI + BCR), budget C (no baseline at this budget)",
-    "match": "CompassNet + intent matching, budget A",
-    "match_long": "CompassNet + intent matching, budget B",
-    "match_noise": "CompassNet + intent matching + sentence noise (head.match_noise 1.0), budget A",
-    "match_noise_long": "CompassNet + intent matching + sentence noise (head.match_noise 1.0), budget B",
+    "match": "CompassNet + bilinear intent matching, budget A",
+    "match_long": "CompassNet + bilinear intent matching, budget B",
+    "match_noise": "CompassNet + bilinear intent matching + sentence noise (head.match_noise 1.0), budget A",
+    "match_noise_long": "CompassNet + bilinear intent matching + sentence noise (head.match_noise 1.0), budget B",
     "category": "CompassNet + category-factorised intent matching, budget A",
-    "category_long": "CompassNet + category-factorised intent matching, budget B",
     "category_level": "CompassNet + category-factorised intent matching, object level from the match, budget A",
     "category_level_long": "CompassNet + category-factorised intent matching, object level from the match, budget B",
 }
@@ -57,11 +57,11 @@ PAIRS = (
     ("compassnet", "global_baseline", "A"), ("compassnet_long", "global_baseline_long", "B"),
     ("match", "global_baseline", "A"), ("match_long", "global_baseline_long", "B"),
     ("match_noise", "global_baseline", "A"), ("match_noise_long", "global_baseline_long", "B"),
-    ("category", "global_baseline", "A"), ("category_long", "global_baseline_long", "B"),
+    ("category", "global_baseline", "A"),
     ("category_level", "global_baseline", "A"), ("category_level_long", "global_baseline_long", "B"),
 )
 OURS = ("compassnet", "compassnet_long", "compassnet_longer", "match", "match_long", "match_noise",
-        "match_noise_long", "category", "category_long", "category_level", "category_level_long")
+        "match_noise_long", "category", "category_level", "category_level_long")
 PAPER_MAIN = [
     ("PointRefer (LASO)", 10.52, 79.3, 0.260, 0.079, 8.47, 75.8, 0.232, 0.082),
     ("GLANCE", 14.18, 87.5, 0.296, 0.077, 11.82, 85.2, 0.268, 0.075),
@@ -101,7 +101,7 @@ def num(x: float | None, nd: int = 3) -> str:
 
 CONTINUES = {"compassnet_long": "compassnet", "global_baseline_long": "global_baseline",
              "compassnet_longer": "compassnet_long", "match_long": "match", "match_noise_long": "match_noise",
-             "category_long": "category", "category_level_long": "category_level"}
+             "category_level_long": "category_level"}
 
 
 def budget(d: Path) -> str:
@@ -268,6 +268,20 @@ def text_ceiling(lines: list[str]) -> None:
         "object recognition and a threshold picked on the test split, reading held-out phrasings through this",
         "embedding stays below the issue's 90% target-instance accuracy at 90% abstention.",
     ]
+    big = load(RESULTS, "text_ceiling_mpnet.json")
+    if big:
+        u, bab = big["splits"]["test_unseen"], big["abstaining"]
+        bat, bbest = bab["unseen_at_val_threshold"], bab["unseen_best_with_abstention_90"]
+        lines += [
+            "",
+            "The same probes over a larger sentence encoder, all-mpnet-base-v2 (`--text-path`, 110M parameters",
+            "against MiniLM's 23M; docs/compassnet.md says how to get it): test_unseen choice "
+            f"{pct(u['linear_accuracy'])}% (linear),",
+            f"{pct(bat['target_accuracy'])}% target at {pct(bat['abstention_accuracy'])}% abstention at the val threshold, "
+            f"{pct(bbest['target_accuracy'])}% at",
+            f"{pct(bbest['abstention_accuracy'])}% with the oracle one. A stronger text encoder moves the ceiling, "
+            "still short of 90%.",
+        ]
 
 
 def latency(lines: list[str]) -> None:
@@ -339,14 +353,21 @@ def render() -> str:
         "",
         "Intent matching (a project addition, docs/compassnet.md: a sentence-level match between the intent's",
         "MiniLM sentence embedding and each instance) is what moved target choice: test_seen target accuracy",
-        "at budget B from 40% (without it) to 96%. On test_unseen it picks the right object about 60% of the time",
-        "(choice accuracy) at both budgets, against a ceiling near 80% for this text encoder (the probe",
-        "below), but most of its test_unseen misses are abstentions: the longer it trains on the seen",
-        "phrasings, the more confident it is on them and the less on held-out ones, so the threshold chosen on",
-        "val abstains on more held-out positives (target accuracy 26% at budget A, 18% at B; unseen aIoU",
-        "1.55x the baseline at A, 1.01x at B). Noise on the sentence embedding while training",
-        "(head.match_noise) trades seen accuracy for unseen aIoU; it is reported, not shipped (the shipped",
-        "checkpoint is chosen on val).",
+        "at budget B from 40% (without it) to 96%. In its first, bilinear form it picked the right object on",
+        "about 60% of test_unseen but abstained on most held-out positives (target accuracy 18% at budget B).",
+        "",
+        "Category-factorised matching (head.match_categories; the match logit is the log-probability that the",
+        "instance is the object category the intent asks for, with the intent classifier warm-started as the",
+        "text probe below is fitted) carries the choice to held-out phrasings: test_unseen choice accuracy",
+        "75-81% against the probe's 80% with perfect recognition. Taking the object level from the match alone",
+        "(head.match_instance_level) keeps ICI's token attention from overriding that choice (budget A: target",
+        "accuracy 57% with it, 52% without) at some cost in unseen aIoU (7.3 against 10.0). The shipped",
+        "checkpoint is that model at budget B. Its threshold is the middle of the thresholds that tie on val",
+        "(0.10-0.32, chosen 0.22): test_unseen target accuracy 50.6% at 98.7% abstention. The lowest tied",
+        "threshold (0.10, the rule before) gives 73.9% at 84.4%: on held-out phrasings the scores of right",
+        "choices and of intents nothing here affords overlap, and no threshold chosen on val (which shares",
+        "the training phrasings) reaches 90% on both. The probe's oracle threshold (chosen on test_unseen",
+        "itself) reaches 67% at 92% even with perfect recognition: the rest is beyond this text encoder.",
     ]
     lines += ["", "## Targets (issue 7)", ""]
     targets(lines, main)

@@ -33,9 +33,14 @@ from compass_perception.model.configuration_compassnet import TextEncoderConfig
 from compass_perception.model.text_encoder import TextEncoder, masked_mean
 
 
-def sentence_embeddings(texts: list[str], batch: int = 256) -> dict[str, torch.Tensor]:
-    """Text -> L2-normalised mean of the frozen MiniLM token features (CompassNet's intent-match input)."""
-    enc = TextEncoder(TextEncoderConfig(), out_dim=8)
+def sentence_embeddings(texts: list[str], batch: int = 256, text_path: str | None = None) -> dict[str, torch.Tensor]:
+    """Text -> L2-normalised mean of the frozen token features (CompassNet's intent-match input).
+
+    MiniLM (the default text encoder) unless `text_path` names a local transformers directory
+    (text.kind: hf).
+    """
+    cfg = TextEncoderConfig(kind="hf", path=text_path) if text_path else TextEncoderConfig()
+    enc = TextEncoder(cfg, out_dim=8)
     out = {}
     for i in range(0, len(texts), batch):
         chunk = texts[i : i + batch]
@@ -108,13 +113,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--data", required=True, help="benchmark root (compass-dataset generate --out DIR)")
     p.add_argument("--steps", type=int, default=300, help="full-batch Adam steps of the linear probe")
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--text-path", help="a local transformers model dir to probe instead of MiniLM "
+                   "(text.kind: hf), e.g. a sentence model saved with save_pretrained")
     p.add_argument("--out", help="write the figures as JSON here")
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     bench = BenchmarkDir(args.data)
     queries = [q for q in bench.queries if q["kind"] == "positive"]
-    emb = sentence_embeddings(sorted({q["text"] for q in bench.queries}))
+    emb = sentence_embeddings(sorted({q["text"] for q in bench.queries}), text_path=args.text_path)
     cats = sorted({i["category"] for c in bench.compositions.values() for i in c["instances"]})
     index = {c: i for i, c in enumerate(cats)}
     train = [q for q in queries if q["split"] == "train"]
@@ -126,7 +133,8 @@ def main(argv: list[str] | None = None) -> int:
         opt.zero_grad()
         F.cross_entropy(probe(x), y).backward()
         opt.step()
-    result = {"data": str(args.data), "n_train_queries": len(train), "splits": {}}
+    result = {"data": str(args.data), "text_encoder": args.text_path or "minilm", "n_train_queries": len(train),
+              "splits": {}}
     with torch.no_grad():
         for split in ("val", "test_seen", "test_unseen"):
             rows = [q for q in queries if q["split"] == split]

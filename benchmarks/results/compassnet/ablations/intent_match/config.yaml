@@ -63,10 +63,13 @@ model:
     hidden: 64
     instance_score: max
     topk_fraction: 0.05
-    abstain_threshold: 0.6
+    abstain_threshold: 0.04
     intent_match: true
     match_dim: 128
     match_dropout: 0.1
+    match_noise: 0.0
+    match_categories: true
+    match_instance_level: true
 train:
   epochs: 15
   max_steps: 150
@@ -88,3 +91,4 @@ train:
   val_every_epochs: 1
   val_max_samples: 200
   checkpoint_every_steps: 500
+  intent_warm_start_steps: 300
