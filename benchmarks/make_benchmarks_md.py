@@ -277,7 +277,8 @@ def text_ceiling(lines: list[str]) -> None:
             "The same probes over a larger sentence encoder, all-mpnet-base-v2 (`--text-path`, 110M parameters",
             "against MiniLM's 23M; docs/compassnet.md says how to get it): test_unseen choice "
             f"{pct(u['linear_accuracy'])}% (linear),",
-            f"{pct(bat['target_accuracy'])}% target at {pct(bat['abstention_accuracy'])}% abstention at the val threshold, "
+            f"{pct(bat['target_accuracy'])}% target at {pct(bat['abstention_accuracy'])}% abstention at the val "
+            "threshold, "
             f"{pct(bbest['target_accuracy'])}% at",
             f"{pct(bbest['abstention_accuracy'])}% with the oracle one. A stronger text encoder moves the ceiling, "
             "still short of 90%.",

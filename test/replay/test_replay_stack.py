@@ -117,12 +117,22 @@ def test_replay_through_the_stack(spawn, ros_client, tmp_path, seed, mode, must_
                 assert not m.has_grasp
                 if m.status == GraspResult.NO_TARGET:
                     assert cloud.target_instance == -1
+        # The decision is the last answer's: abstain, or the object chosen. A positive also needs a pose on
+        # that object: the last answer's, or (when the grasp stage found no collision-free grasp on that
+        # frame, NO_GRASP) an earlier frame's on the same object.
         last = answers[-1]
         if intent["target_instance"] < 0:
             correct.append(last.status == GraspResult.NO_TARGET)
         else:
-            correct.append(last.status == GraspResult.OK
-                           and grasp_object(last, gt, len(truth["objects"]))[0] == intent["target_instance"])
+            cloud = affordance[(_stamp(last), last.intent)]
+            xyz = msg_to_cloud(cloud.cloud)
+            chosen = (_gt_object_of(xyz["xyz"][xyz["instance"] == last.target_instance], gt, len(truth["objects"]))
+                      if last.target_instance >= 0 else -1)
+            posed = [m for m in answers if m.status == GraspResult.OK]
+            correct.append(chosen == intent["target_instance"] and last.status != GraspResult.NO_TARGET
+                           and (last.status == GraspResult.OK or bool(posed))
+                           and all(grasp_object(m, gt, len(truth["objects"]))[0] == chosen
+                                   for m in ([last] if last.status == GraspResult.OK else posed[-1:])))
 
     latencies = [(t - image_seen[_stamp(m)]) * 1e3 for t, m in results if _stamp(m) in image_seen]
     print(f"\nreplay seed {seed}, {mode} ({truth['composition']['pair']}): {len(results)} results, "

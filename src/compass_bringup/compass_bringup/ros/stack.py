@@ -53,7 +53,9 @@ def run_processes(params: Path, ros_args: list[str]) -> int:
     def stop(*_args) -> None:
         raise KeyboardInterrupt
 
+    # Both explicitly: a shell that starts us in the background hands SIGINT down as ignored.
     signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
     code = 0
     try:
         while all(p.poll() is None for p in procs):
@@ -62,14 +64,15 @@ def run_processes(params: Path, ros_args: list[str]) -> int:
     except KeyboardInterrupt:
         pass
     finally:
-        for p in procs:
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for p in procs:
-            try:
-                p.wait(15)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):  # escalate, one shared deadline each
+            for p in procs:
+                if p.poll() is None:
+                    p.send_signal(sig)
+            deadline = time.monotonic() + 10.0
+            while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
+                time.sleep(0.1)
+            if all(p.poll() is not None for p in procs):
+                break
     return code
 
 
