@@ -343,7 +343,8 @@ def render() -> str:
         "Budget A = one query per batch item; budget B continues budget A with multi-query batches",
         "(`train.queries_per_composition`): several queries of one composition on one point draw, so each step",
         "shows the same objects under competing intents. The shipped checkpoint was chosen between the",
-        "CompassNet rows by balanced abstention/target accuracy on val (never on a test split).",
+        "CompassNet rows by balanced abstention/target accuracy on val (never on a test split); the",
+        "category-factorised rows at budgets A and B tie there (0.994), and B has the better val aIoU (27.7 vs 21.0).",
         "Target-instance accuracy counts a positive as correct only when the model does not abstain and picks",
         "the right instance, so it falls when the val-calibrated threshold is high. Choice accuracy asks only",
         "which object: the top-scoring instance is the target, abstention aside (n/a: evaluated before this",
@@ -366,8 +367,8 @@ def render() -> str:
         "checkpoint is that model at budget B. Its threshold is the middle of the thresholds that tie on val",
         "(0.10-0.32, chosen 0.22): test_unseen target accuracy 50.6% at 98.7% abstention. The lowest tied",
         "threshold (0.10, the rule before) gives 73.9% at 84.4%: on held-out phrasings the scores of right",
-        "choices and of intents nothing here affords overlap, and no threshold chosen on val (which shares",
-        "the training phrasings) reaches 90% on both. The probe's oracle threshold (chosen on test_unseen",
+        "choices and of intents nothing here affords overlap, and neither threshold reaches 90% on both. The",
+        "probe's oracle threshold (chosen on test_unseen",
         "itself) reaches 67% at 92% even with perfect recognition: the rest is beyond this text encoder.",
     ]
     lines += ["", "## Targets (issue 7)", ""]
