@@ -28,9 +28,11 @@ from pathlib import Path
 import numpy as np
 import torch
 import torch.nn.functional as F
-from compass_perception.benchmark.dataset import BenchmarkDir
+from compass_perception.benchmark.dataset import BenchmarkDir, intent_category
+from compass_perception.benchmark.vocabulary import CATEGORY_INDEX
 from compass_perception.model.configuration_compassnet import TextEncoderConfig
-from compass_perception.model.text_encoder import TextEncoder, masked_mean
+from compass_perception.model.text_encoder import TextEncoder, sentence_embedding
+from compass_perception.training.evaluate import choose_threshold
 
 
 def sentence_embeddings(texts: list[str], batch: int = 256, text_path: str | None = None) -> dict[str, torch.Tensor]:
@@ -44,28 +46,18 @@ def sentence_embeddings(texts: list[str], batch: int = 256, text_path: str | Non
     out = {}
     for i in range(0, len(texts), batch):
         chunk = texts[i : i + batch]
-        emb = F.normalize(masked_mean(*enc.raw_features(chunk)), dim=-1)
+        emb = sentence_embedding(*enc.raw_features(chunk))
         out.update(zip(chunk, emb, strict=True))
         enc._cache.clear()
     return out
 
 
-def intent_label(q: dict, index: dict[str, int]) -> int:
-    """Class of a query for the abstaining probe (benchmark.dataset.intent_category's rule)."""
-    name = q.get("target_category") or q.get("purpose_category")
-    return index[name] if name else index["none"]
-
-
 def abstaining_probe(bench: BenchmarkDir, emb: dict, steps: int) -> dict:
     """Linear probe over categories + none with oracle recognition, thresholded for abstention."""
-    from compass_perception.benchmark.vocabulary import CATEGORIES
-
-    cats = [*sorted(CATEGORIES), "none"]
-    index = {c: i for i, c in enumerate(cats)}
     train = [q for q in bench.queries if q["split"] == "train"]
     x = torch.stack([emb[q["text"]] for q in train])
-    y = torch.tensor([intent_label(q, index) for q in train])
-    probe = torch.nn.Linear(x.shape[1], len(cats))
+    y = torch.tensor([intent_category(q) for q in train])  # CATEGORY_INDEX, len(CATEGORY_INDEX) = "none"
+    probe = torch.nn.Linear(x.shape[1], len(CATEGORY_INDEX) + 1)
     opt = torch.optim.Adam(probe.parameters(), 1e-2, weight_decay=1e-4)
     for _ in range(steps):
         opt.zero_grad()
@@ -74,36 +66,32 @@ def abstaining_probe(bench: BenchmarkDir, emb: dict, steps: int) -> dict:
     scored = {}
     with torch.no_grad():
         for split in ("val", "test_unseen"):
-            score, right, positive = [], [], []
+            score, right, negative = [], [], []
             for q in (q for q in bench.queries if q["split"] == split):
                 slots = sorted(bench.compositions[q["composition"]]["instances"], key=lambda i: i["slot"])
-                p = probe(emb[q["text"]]).softmax(-1)[[index[i["category"]] for i in slots]]
+                p = probe(emb[q["text"]]).softmax(-1)[[CATEGORY_INDEX[i["category"]] for i in slots]]
                 score.append(float(p.max()))
-                positive.append(q["kind"] == "positive")
+                negative.append(q["kind"] != "positive")
                 right.append(q["kind"] == "positive" and int(p.argmax()) == q["target_instance"])
-            scored[split] = tuple(np.asarray(v) for v in (score, right, positive))
+            scored[split] = tuple(np.asarray(v) for v in (score, negative, right))
 
-    def rates(split: str, thr: float) -> tuple[float, float]:
-        s, ok, pos = scored[split]
-        return float((ok & (s >= thr))[pos].mean()), float((s < thr)[~pos].mean())
+    def rates(split: str, thr: float) -> dict[str, float]:
+        s, neg, ok = scored[split]
+        return {"target_accuracy": float((ok & (s >= thr))[~neg].mean()),
+                "abstention_accuracy": float((s < thr)[neg].mean())}
 
-    grid = np.round(np.linspace(0.02, 0.98, 49), 4)  # compass-eval's calibration grid and rule
-    thr = max(grid, key=lambda t: np.mean(rates("val", t)))
-    curve = [(float(t), *rates("test_unseen", t)) for t in np.round(np.linspace(0.01, 0.99, 99), 4)]
-    ok90 = [c for c in curve if c[2] >= 0.9]
-    best = max(ok90, key=lambda c: c[1]) if ok90 else None
-    s, ok, pos = scored["test_unseen"]
+    thr = choose_threshold(*scored["val"])["abstain_threshold"]  # compass-eval's rule
+    curve = [(float(t), rates("test_unseen", t)) for t in np.round(np.linspace(0.01, 0.99, 99), 4)]
+    ok90 = [c for c in curve if c[1]["abstention_accuracy"] >= 0.9]
+    best = max(ok90, key=lambda c: c[1]["target_accuracy"]) if ok90 else None
+    _, neg, ok = scored["test_unseen"]
     return {
-        "classes": len(cats),
-        "unseen_choice_accuracy": float(np.mean([r for r, p in zip(ok, pos, strict=True) if p])),
+        "classes": len(CATEGORY_INDEX) + 1,
+        "unseen_choice_accuracy": float(ok[~neg].mean()),
         "val_threshold": float(thr),
-        "val_at_threshold": dict(zip(("target_accuracy", "abstention_accuracy"), rates("val", thr), strict=True)),
-        "unseen_at_val_threshold": dict(
-            zip(("target_accuracy", "abstention_accuracy"), rates("test_unseen", thr), strict=True)
-        ),
-        "unseen_best_with_abstention_90": (
-            {"threshold": best[0], "target_accuracy": best[1], "abstention_accuracy": best[2]} if best else None
-        ),
+        "val_at_threshold": rates("val", thr),
+        "unseen_at_val_threshold": rates("test_unseen", thr),
+        "unseen_best_with_abstention_90": {"threshold": best[0], **best[1]} if best else None,
     }
 
 

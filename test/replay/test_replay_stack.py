@@ -53,6 +53,14 @@ def _gt_object_of(points: np.ndarray, gt, n_objects: int) -> int:
     return int(np.bincount(dists.argmin(0), minlength=n_objects).argmax())
 
 
+def _chosen_gt_object(cloud: AffordanceCloud, gt, n_objects: int) -> int:
+    """The ground-truth object of the instance CompassNet chose in an affordance cloud (-1: abstained)."""
+    if cloud.target_instance < 0:
+        return -1
+    xyz = msg_to_cloud(cloud.cloud)
+    return _gt_object_of(xyz["xyz"][xyz["instance"] == cloud.target_instance], gt, n_objects)
+
+
 @pytest.mark.parametrize(("seed", "mode", "must_agree"),
                          [(0, "one process", False), (2, "processes", False), (3, "processes", True)])
 def test_replay_through_the_stack(spawn, ros_client, tmp_path, seed, mode, must_agree):
@@ -107,8 +115,7 @@ def test_replay_through_the_stack(spawn, ros_client, tmp_path, seed, mode, must_
                 assert m.has_grasp and m.target_instance == cloud.target_instance >= 0
                 assert any(p.header.frame_id == truth["frame_id"] and p.pose == m.grasp.pose
                            for p in pose_by_stamp[_stamp(m)])
-                xyz = msg_to_cloud(cloud.cloud)
-                chosen = _gt_object_of(xyz["xyz"][xyz["instance"] == m.target_instance], gt, len(truth["objects"]))
+                chosen = _chosen_gt_object(cloud, gt, len(truth["objects"]))
                 on, dist = grasp_object(m, gt, len(truth["objects"]))
                 assert on == chosen, f"grasp on object {on}, CompassNet chose object {chosen} ({m.reason!r})"
                 assert dist < SURFACE_TOLERANCE, f"grasp contacts {dist * 1000:.0f} mm from the object's surface"
@@ -124,15 +131,11 @@ def test_replay_through_the_stack(spawn, ros_client, tmp_path, seed, mode, must_
         if intent["target_instance"] < 0:
             correct.append(last.status == GraspResult.NO_TARGET)
         else:
-            cloud = affordance[(_stamp(last), last.intent)]
-            xyz = msg_to_cloud(cloud.cloud)
-            chosen = (_gt_object_of(xyz["xyz"][xyz["instance"] == last.target_instance], gt, len(truth["objects"]))
-                      if last.target_instance >= 0 else -1)
+            chosen = _chosen_gt_object(affordance[(_stamp(last), last.intent)], gt, len(truth["objects"]))
             posed = [m for m in answers if m.status == GraspResult.OK]
-            correct.append(chosen == intent["target_instance"] and last.status != GraspResult.NO_TARGET
-                           and (last.status == GraspResult.OK or bool(posed))
-                           and all(grasp_object(m, gt, len(truth["objects"]))[0] == chosen
-                                   for m in ([last] if last.status == GraspResult.OK else posed[-1:])))
+            pose = last if last.status == GraspResult.OK else (posed[-1] if posed else None)
+            correct.append(chosen == intent["target_instance"] and pose is not None
+                           and grasp_object(pose, gt, len(truth["objects"]))[0] == chosen)
 
     latencies = [(t - image_seen[_stamp(m)]) * 1e3 for t, m in results if _stamp(m) in image_seen]
     print(f"\nreplay seed {seed}, {mode} ({truth['composition']['pair']}): {len(results)} results, "

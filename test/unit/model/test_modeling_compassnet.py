@@ -337,11 +337,9 @@ def test_intent_classifier_warm_start_fits_the_intents(tiny_bert_dir):
     acc = model.warm_start_intent_classifier(texts, labels, steps=100)
     assert acc == 1.0
     with torch.no_grad():
-        raw, mask = model.text_encoder.raw_features(texts[:3])
-        import torch.nn.functional as F
-        from compass_perception.model.text_encoder import masked_mean
+        from compass_perception.model.text_encoder import sentence_embedding
 
-        pred = model.match.text_category(F.normalize(masked_mean(raw, mask), dim=-1)).argmax(-1)
+        pred = model.match.text_category(sentence_embedding(*model.text_encoder.raw_features(texts[:3]))).argmax(-1)
     assert pred.tolist() == labels[:3]
     with pytest.raises(ValueError, match="match_categories"):
         CompassNet(tiny_model_config(tiny_bert_dir, **MATCH)).warm_start_intent_classifier(texts, labels)

@@ -18,7 +18,7 @@ from torch import nn
 from .configuration_compassnet import CompassNetConfig, ExperimentConfig, config_from_dict, save_config
 from .ops import InstanceBatch, group_by_instance, inverse_distance_interpolate, knn_points, sample_farthest_points
 from .point_encoder import _gather, build_point_encoder, mlp
-from .text_encoder import TextEncoder, masked_mean
+from .text_encoder import TextEncoder, masked_mean, sentence_embedding
 
 # batch keys (docs/DEVELOPING.md, benchmark collate)
 POINTS = "points"  # (B, N, 3) float32, metric, any frame
@@ -182,7 +182,7 @@ class IntentMatch(nn.Module):
     is the L2-normalised mean of the frozen text encoder's token features (the all-MiniLM-L6-v2 sentence
     embedding) and size_k the log metric extent of instance k (sorted horizontal extents and height:
     the scene and instance normalisations remove absolute size, which tells a cup from a vase).
-    The category head is training-only (LossConfig.lambda_cat) and never saved.
+    The category head then only shapes training (LossConfig.lambda_cat) and is never saved.
 
     With head.match_categories the logit is factorised through the object categories instead:
     logit_k = a * log sum_c p_t(c | s) p_g(c | k) + b, with p_t a linear softmax over the categories plus
@@ -218,7 +218,7 @@ class IntentMatch(nn.Module):
         points (z up), mask_i (G,P), batch_of (G,) -> instance embeddings (G,Dm), logits (G,), and with
         head.match_categories the text classifier's logits (B, C+1) (else None).
         """
-        s = F.normalize(masked_mean(raw, tmask), dim=-1)  # (B, H)
+        s = sentence_embedding(raw, tmask)  # (B, H)
         if self.training and self.noise > 0:
             s = F.normalize(s + torch.randn_like(s) * (self.noise / math.sqrt(s.shape[-1])), dim=-1)
         s = self.dropout(s)
@@ -563,7 +563,7 @@ class CompassNet(nn.Module):
         unique = sorted({t for t, _ in keep})
         dev = self.match.bias.device
         with torch.no_grad():
-            rows = [F.normalize(masked_mean(*self.text_encoder.raw_features(unique[i : i + batch])), dim=-1)
+            rows = [sentence_embedding(*self.text_encoder.raw_features(unique[i : i + batch]))
                     for i in range(0, len(unique), batch)]
         emb = dict(zip(unique, torch.cat(rows).to(dev), strict=True))
         x = torch.stack([emb[t] for t, _ in keep])

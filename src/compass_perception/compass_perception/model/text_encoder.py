@@ -10,6 +10,7 @@ import importlib.util
 from pathlib import Path
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from .configuration_compassnet import TextEncoderConfig
@@ -25,6 +26,14 @@ def masked_mean(feats: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """
     m = mask.unsqueeze(-1).to(feats.dtype)
     return (feats * m).sum(1) / m.sum(1).clamp_min(1)
+
+
+def sentence_embedding(feats: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """L2-normalised masked mean of token features (B, L, C) with mask (B, L) -> (B, C).
+
+    The sentence embedding all-MiniLM-L6-v2 is trained for, and what CompassNet's intent match reads.
+    """
+    return F.normalize(masked_mean(feats, mask), dim=-1)
 
 
 def minilm_path() -> Path:
