@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
@@ -38,30 +39,40 @@ ROW_LABELS = {
     "intent_match_bilinear": "with bilinear intent matching (project addition, earlier config/compassnet.yaml)",
     "intent_match": "with category-factorised intent matching, object level from the match (config/compassnet.yaml)",
 }
-MAIN_LABELS = {
-    "compassnet": "CompassNet (ICI + BCR), budget A",
-    "global_baseline": "Global-fusion baseline (PointRefer-style), budget A",
-    "compassnet_long": "CompassNet (ICI + BCR), budget B",
-    "global_baseline_long": "Global-fusion baseline (PointRefer-style), budget B",
-    "compassnet_longer": "CompassNet (ICI + BCR), budget C (no baseline at this budget)",
-    "match": "CompassNet + bilinear intent matching, budget A",
-    "match_long": "CompassNet + bilinear intent matching, budget B",
-    "match_noise": "CompassNet + bilinear intent matching + sentence noise (head.match_noise 1.0), budget A",
-    "match_noise_long": "CompassNet + bilinear intent matching + sentence noise (head.match_noise 1.0), budget B",
-    "category": "CompassNet + category-factorised intent matching, budget A",
-    "category_level": "CompassNet + category-factorised intent matching, object level from the match, budget A",
-    "category_level_long": "CompassNet + category-factorised intent matching, object level from the match, budget B",
+@dataclass(frozen=True)
+class MainRow:
+    """A main-table row: its label, the baseline its unseen aIoU is held against, the run it resumed."""
+
+    label: str
+    baseline: str | None = None  # same-budget baseline row for the aIoU-ratio target (None: baseline rows)
+    continues: str | None = None  # budget-B rows: the budget-A row whose checkpoint they resumed
+    ours: bool = True  # a CompassNet row (checked against the issue's targets)
+
+
+def _pair(key: str, label: str, budget_b: bool = True) -> dict[str, MainRow]:
+    """A budget-A row and, when run, its budget-B continuation (key + '_long')."""
+    rows = {key: MainRow(f"{label}, budget A", "global_baseline")}
+    if budget_b:
+        rows[key + "_long"] = MainRow(f"{label}, budget B", "global_baseline_long", continues=key)
+    return rows
+
+
+MAIN_ROWS: dict[str, MainRow] = {
+    "compassnet": MainRow("CompassNet (ICI + BCR), budget A", "global_baseline"),
+    "global_baseline": MainRow("Global-fusion baseline (PointRefer-style), budget A", ours=False),
+    "compassnet_long": MainRow("CompassNet (ICI + BCR), budget B", "global_baseline_long", continues="compassnet"),
+    "global_baseline_long": MainRow("Global-fusion baseline (PointRefer-style), budget B", continues="global_baseline",
+                                    ours=False),
+    "compassnet_longer": MainRow("CompassNet (ICI + BCR), budget C (no baseline at this budget)",
+                                 continues="compassnet_long"),
+    **_pair("match", "CompassNet + bilinear intent matching"),
+    **_pair("match_noise", "CompassNet + bilinear intent matching + sentence noise (head.match_noise 1.0)"),
+    **_pair("category", "CompassNet + category-factorised intent matching", budget_b=False),
+    **_pair("category_level", "CompassNet + category-factorised intent matching, object level from the match"),
+    **_pair("category_holdout", "CompassNet + category-factorised intent matching, object level from the match, "
+            "calibrated on held-out phrasings"),
 }
-#: (ours, baseline, budget) compared for the aIoU-ratio target
-PAIRS = (
-    ("compassnet", "global_baseline", "A"), ("compassnet_long", "global_baseline_long", "B"),
-    ("match", "global_baseline", "A"), ("match_long", "global_baseline_long", "B"),
-    ("match_noise", "global_baseline", "A"), ("match_noise_long", "global_baseline_long", "B"),
-    ("category", "global_baseline", "A"),
-    ("category_level", "global_baseline", "A"), ("category_level_long", "global_baseline_long", "B"),
-)
-OURS = ("compassnet", "compassnet_long", "compassnet_longer", "match", "match_long", "match_noise",
-        "match_noise_long", "category", "category_level", "category_level_long")
+
 PAPER_MAIN = [
     ("PointRefer (LASO)", 10.52, 79.3, 0.260, 0.079, 8.47, 75.8, 0.232, 0.082),
     ("GLANCE", 14.18, 87.5, 0.296, 0.077, 11.82, 85.2, 0.268, 0.075),
@@ -99,24 +110,20 @@ def num(x: float | None, nd: int = 3) -> str:
     return "n/a" if x is None else f"{x:.{nd}f}"
 
 
-CONTINUES = {"compassnet_long": "compassnet", "global_baseline_long": "global_baseline",
-             "compassnet_longer": "compassnet_long", "match_long": "match", "match_noise_long": "match_noise",
-             "category_level_long": "category_level"}
-
-
 def budget(d: Path) -> str:
     """'steps x batch at points/object' from the stored config and summary (two phases for budget B)."""
     summ, cfg = load(d, "train_summary.json"), d / "config.yaml"
     if summ is None or not cfg.is_file():
         return "n/a"
     t = yaml.safe_load(cfg.read_text())["train"]
-    if d.name in CONTINUES:  # resumed from the budget-A run with multi-query batches
-        first = load(d.parent / CONTINUES[d.name], "train_summary.json")
+    first_key = MAIN_ROWS[d.name].continues if d.name in MAIN_ROWS else None
+    if first_key:  # resumed from the budget-A run with multi-query batches
+        first = load(d.parent / first_key, "train_summary.json")
         if first is None:
             return "n/a"
         extra = summ["steps"] - first["steps"]
         q = t["queries_per_composition"]
-        return (f"{CONTINUES[d.name]}'s budget ({first['steps']} steps), then {extra} steps x {t['batch_size']} "
+        return (f"{first_key}'s budget ({first['steps']} steps), then {extra} steps x {t['batch_size']} "
                 f"compositions x {q} queries ({extra * t['batch_size'] * q} query samples, warm restart of the "
                 "cosine schedule)")
     samples = summ["steps"] * t["batch_size"]
@@ -139,7 +146,8 @@ def main_table(lines: list[str]) -> dict:
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     out = {}
-    for key, label in MAIN_LABELS.items():
+    for key, row in MAIN_ROWS.items():
+        label = row.label
         d = RESULTS / "main" / key
         s, u = load(d, "eval_test_seen.json"), load(d, "eval_test_unseen.json")
         if not s or not u:
@@ -157,13 +165,14 @@ def main_table(lines: list[str]) -> dict:
             f"{pct(u['abstention_accuracy'])} | {num(u['false_activation'])} |"
         )
     lines.append("")
-    for key in MAIN_LABELS:
+    for key, row in MAIN_ROWS.items():
         d = RESULTS / "main" / key
         if (d / "config.yaml").is_file():
             cal = load(d, "eval_val_calibration.json") or {}
+            on = "val's held-out-purpose queries" if cal.get("calibration_queries") == "held-out purposes" else "val"
             lines.append(
-                f"- {MAIN_LABELS[key]}: budget {budget(d)}; evaluated on {n_eval(d)} samples at 2048 pts/object; "
-                f"abstention threshold {cal.get('abstain_threshold', 'n/a')} chosen on val."
+                f"- {row.label}: budget {budget(d)}; evaluated on {n_eval(d)} samples at 2048 pts/object; "
+                f"abstention threshold {cal.get('abstain_threshold', 'n/a')} chosen on {on}."
             )
     return out
 
@@ -174,18 +183,20 @@ def targets(lines: list[str], main: dict) -> None:
         lines.append("No CompassNet evaluation stored yet.")
         return
     rows = []
-    for ours, base, name in PAIRS:
-        if ours in main and base in main and main[base]["unseen"]["aiou"]:
-            ratio = main[ours]["unseen"]["aiou"] / main[base]["unseen"]["aiou"]
-            rows.append((f"budget {name}: {MAIN_LABELS[ours].rsplit(',', 1)[0]} unseen aIoU / baseline unseen aIoU "
-                         ">= 1.28", f"{ratio:.2f}x", ratio >= 1.28))
-    for key in OURS:
-        if key not in main:
+    for key, row in MAIN_ROWS.items():
+        base = row.baseline
+        if key in main and base in main and main[base]["unseen"]["aiou"]:
+            ratio = main[key]["unseen"]["aiou"] / main[base]["unseen"]["aiou"]
+            name, budget_name = row.label.rsplit(", budget ", 1)
+            rows.append((f"budget {budget_name}: {name} unseen aIoU / baseline unseen aIoU >= 1.28", f"{ratio:.2f}x",
+                         ratio >= 1.28))
+    for key, row in MAIN_ROWS.items():
+        if key not in main or not row.ours:
             continue
         u = main[key]["unseen"]
-        rows.append((f"{MAIN_LABELS[key]}: target-instance accuracy (unseen positives) >= 90%",
+        rows.append((f"{row.label}: target-instance accuracy (unseen positives) >= 90%",
                      pct(u["target_instance_accuracy"]) + "%", (u["target_instance_accuracy"] or 0) >= 0.9))
-        rows.append((f"{MAIN_LABELS[key]}: abstention accuracy (unseen negatives) >= 90%",
+        rows.append((f"{row.label}: abstention accuracy (unseen negatives) >= 90%",
                      pct(u["abstention_accuracy"]) + "%", (u["abstention_accuracy"] or 0) >= 0.9))
     lat = load(RESULTS, "latency.json")
     if lat:
@@ -460,8 +471,8 @@ def main() -> None:
         ship(key, Path(path), SHIPPED_PARTIAL, view="partial")
     for item in args.collect_main:
         key, path = item.split("=", 1)
-        if key not in MAIN_LABELS:
-            raise SystemExit(f"unknown main row {key!r}; use {sorted(MAIN_LABELS)}")
+        if key not in MAIN_ROWS:
+            raise SystemExit(f"unknown main row {key!r}; use {sorted(MAIN_ROWS)}")
         collect(Path(path), RESULTS / "main" / key)
     if args.collect_ablations:
         for d in sorted(Path(args.collect_ablations).iterdir()):

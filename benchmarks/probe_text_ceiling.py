@@ -15,7 +15,9 @@ all training queries (positives: the target's category; negatives: the absent ca
 they name, else "none"; what head.match_categories learns). The score of a scene is its best present
 category's probability; it abstains below a threshold. Reported at the threshold compass-eval's rule
 picks on val, and as the trade-off on test_unseen itself (the best target accuracy at any threshold
-keeping abstention >= 90%: an oracle threshold, so a ceiling, never a result).
+keeping abstention >= 90%: an oracle threshold, so a ceiling, never a result). It runs twice: trained
+on all of train and calibrated on all of val, and as train.calibration_holdout does it (trained without
+the calibration purposes, calibrated on val's queries with them: phrasings the probe has not seen).
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import torch
 import torch.nn.functional as F
-from compass_perception.benchmark.dataset import BenchmarkDir, intent_category
+from compass_perception.benchmark.dataset import BenchmarkDir, calibration_purposes, intent_category, select_queries
 from compass_perception.benchmark.vocabulary import CATEGORY_INDEX
 from compass_perception.model.configuration_compassnet import TextEncoderConfig
 from compass_perception.model.text_encoder import TextEncoder, sentence_embedding
@@ -52,9 +54,14 @@ def sentence_embeddings(texts: list[str], batch: int = 256, text_path: str | Non
     return out
 
 
-def abstaining_probe(bench: BenchmarkDir, emb: dict, steps: int) -> dict:
-    """Linear probe over categories + none with oracle recognition, thresholded for abstention."""
-    train = [q for q in bench.queries if q["split"] == "train"]
+def abstaining_probe(bench: BenchmarkDir, emb: dict, steps: int, holdout: bool = False) -> dict:
+    """Linear probe over categories + none with oracle recognition, thresholded for abstention.
+
+    holdout: as train.calibration_holdout, train without the calibration purposes and pick the threshold
+    on val's queries with those purposes only.
+    """
+    held = calibration_purposes(0) if holdout else frozenset()
+    train = select_queries([q for q in bench.queries if q["split"] == "train"], exclude_purposes=held)
     x = torch.stack([emb[q["text"]] for q in train])
     y = torch.tensor([intent_category(q) for q in train])  # CATEGORY_INDEX, len(CATEGORY_INDEX) = "none"
     probe = torch.nn.Linear(x.shape[1], len(CATEGORY_INDEX) + 1)
@@ -67,7 +74,8 @@ def abstaining_probe(bench: BenchmarkDir, emb: dict, steps: int) -> dict:
     with torch.no_grad():
         for split in ("val", "test_unseen"):
             score, right, negative = [], [], []
-            for q in (q for q in bench.queries if q["split"] == split):
+            rows = [q for q in bench.queries if q["split"] == split]
+            for q in select_queries(rows, only_purposes=held) if holdout and split == "val" else rows:
                 slots = sorted(bench.compositions[q["composition"]]["instances"], key=lambda i: i["slot"])
                 p = probe(emb[q["text"]]).softmax(-1)[[CATEGORY_INDEX[i["category"]] for i in slots]]
                 score.append(float(p.max()))
@@ -87,6 +95,8 @@ def abstaining_probe(bench: BenchmarkDir, emb: dict, steps: int) -> dict:
     _, neg, ok = scored["test_unseen"]
     return {
         "classes": len(CATEGORY_INDEX) + 1,
+        "calibration_holdout": holdout,
+        "n_train_queries": len(train),
         "unseen_choice_accuracy": float(ok[~neg].mean()),
         "val_threshold": float(thr),
         "val_at_threshold": rates("val", thr),
@@ -141,12 +151,13 @@ def main(argv: list[str] | None = None) -> int:
                                        "linear_accuracy": lin_ok / len(rows), "chance": chance}
             print(f"{split}: {len(rows)} positives, kNN {knn_ok / len(rows):.3f}, linear {lin_ok / len(rows):.3f}, "
                   f"chance {chance:.3f}", flush=True)
-    result["abstaining"] = ab = abstaining_probe(bench, emb, args.steps)
-    best = ab["unseen_best_with_abstention_90"]
-    print(f"abstaining probe: val threshold {ab['val_threshold']}: test_unseen target "
-          f"{ab['unseen_at_val_threshold']['target_accuracy']:.3f}, abstention "
-          f"{ab['unseen_at_val_threshold']['abstention_accuracy']:.3f}; best target at abstention >= 0.9 "
-          f"(oracle threshold): {best and round(best['target_accuracy'], 3)}", flush=True)
+    for key, holdout in (("abstaining", False), ("abstaining_holdout", True)):
+        result[key] = ab = abstaining_probe(bench, emb, args.steps, holdout)
+        best = ab["unseen_best_with_abstention_90"]
+        print(f"abstaining probe{' (calibration hold-out)' if holdout else ''}: val threshold "
+              f"{ab['val_threshold']}: test_unseen target {ab['unseen_at_val_threshold']['target_accuracy']:.3f}, "
+              f"abstention {ab['unseen_at_val_threshold']['abstention_accuracy']:.3f}; best target at abstention "
+              f">= 0.9 (oracle threshold): {best and round(best['target_accuracy'], 3)}", flush=True)
     if args.out:
         Path(args.out).write_text(json.dumps(result, indent=1) + "\n")
     return 0

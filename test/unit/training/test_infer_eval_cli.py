@@ -88,3 +88,41 @@ def test_threshold_rule_takes_the_middle_of_tied_thresholds():
     # a wrong choice among positives still counts against them at every threshold
     res = choose_threshold(m, negative, np.array([False, False, False, True, True]))
     assert res["balanced_accuracy"] == pytest.approx((2 / 3 + 1) / 2)
+
+
+def test_calibration_holdout_trains_without_and_calibrates_on_the_held_out_purposes(tiny_text_dir, tmp_path, capsys):
+    """train.calibration_holdout: compass-train drops the held-out purposes; compass-eval --calibrate uses only them.
+
+    Without it, calibration uses all of val.
+    """
+    from compass_perception.benchmark.dataset import CompassDataset, calibration_purposes
+    from compass_perception.benchmark.generate import generate
+    from compass_perception.model.configuration_compassnet import save_config
+    from compass_perception.training import evaluate
+    from compass_perception.training import train as train_cli
+
+    data = tmp_path / "tiny"
+    generate("tiny", 0, data, workers=1, progress=False)
+    held = calibration_purposes(0)
+    cfg = tiny_config(tiny_text_dir, train={"calibration_holdout": True, "intent_warm_start_steps": 0})
+    save_config(cfg, tmp_path / "cfg.yaml")
+    rc = train_cli.main(["--config", str(tmp_path / "cfg.yaml"), "--data", str(data), "--out", str(tmp_path / "run"),
+                         "--max-steps", "1", "--no-progress"])
+    assert rc == 0
+    left = len(CompassDataset(data, "train", exclude_purposes=held))
+    assert f"{len(held)} seen purposes held out of training for calibration; {left} training queries left" in (
+        capsys.readouterr().err)
+    ck = tmp_path / "run" / "final"
+    common = ["--checkpoint", str(ck), "--data", str(data), "--split", "val", "--calibrate", "--points", "32",
+              "--no-progress", "--json"]
+    assert evaluate.main(common + ["--out", str(tmp_path / "cal.json")]) == 0
+    res = json.loads((tmp_path / "cal.json").read_text())
+    assert res["calibration_queries"] == "held-out purposes"
+    assert res["n_samples"] == len(CompassDataset(data, "val", only_purposes=held)) < len(CompassDataset(data, "val"))
+    assert CompassNet.from_pretrained(ck).cfg.head.abstain_threshold == res["abstain_threshold"]
+    cfg.train.calibration_holdout = False
+    CompassNet(cfg.model).save_pretrained(tmp_path / "plain", cfg)
+    common[1] = str(tmp_path / "plain")
+    assert evaluate.main(common + ["--out", str(tmp_path / "cal2.json")]) == 0
+    res = json.loads((tmp_path / "cal2.json").read_text())
+    assert res["calibration_queries"] == "all" and res["n_samples"] == len(CompassDataset(data, "val"))

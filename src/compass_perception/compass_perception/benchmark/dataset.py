@@ -20,7 +20,7 @@ import torch
 from torch.utils.data import Dataset
 
 from compass_perception.benchmark.generate import FORMAT_VERSION, SPLITS
-from compass_perception.benchmark.vocabulary import CATEGORY_INDEX
+from compass_perception.benchmark.vocabulary import CATEGORIES, CATEGORY_INDEX, NEGATIVE_PURPOSES
 
 VIEWS = ("full", "partial")
 
@@ -92,6 +92,29 @@ def intent_category(query: dict) -> int:
     return CATEGORY_INDEX.get(name, -1) if name else len(CATEGORY_INDEX)
 
 
+def calibration_purposes(seed: int = 0) -> frozenset[str]:
+    """Seen purposes held out of training so that abstention can be calibrated on unseen phrasings.
+
+    One seen purpose of every (category, affordance) and every fourth seen negative purpose, picked by
+    `seed`: about a quarter of the seen partition. val's queries with these purposes are then phrasings
+    the model has never read, as test_unseen's are (train.calibration_holdout).
+    """
+    out = []
+    for j, cat in enumerate(sorted(CATEGORIES.values(), key=lambda c: c.name)):
+        for k, aff in enumerate(sorted(cat.purposes)):
+            seen = cat.purposes[aff].seen
+            out.append(seen[(seed + j + k) % len(seen)])
+    out += NEGATIVE_PURPOSES.seen[seed % 4 :: 4]
+    return frozenset(out)
+
+
+def select_queries(queries: list[dict], exclude_purposes: frozenset[str] = frozenset(),
+                   only_purposes: frozenset[str] | None = None) -> list[dict]:
+    """Queries whose purpose is not in `exclude_purposes` and, when given, is in `only_purposes`."""
+    return [q for q in queries if q.get("purpose") not in exclude_purposes
+            and (only_purposes is None or q.get("purpose") in only_purposes)]
+
+
 def pad_categories(rows: list[np.ndarray]) -> torch.Tensor:
     """Stack per-scene instance-category rows into (S, Kmax) int64, padded with -1."""
     k = max((len(r) for r in rows), default=0)
@@ -105,7 +128,8 @@ class CompassDataset(Dataset):
     """Queries of one split as training/evaluation samples (see the module docstring for the keys)."""
 
     def __init__(self, root: str | Path, split: str = "train", points_per_object: int | None = 512,
-                 view: str = "full", seed: int = 0):
+                 view: str = "full", seed: int = 0, exclude_purposes: frozenset[str] = frozenset(),
+                 only_purposes: frozenset[str] | None = None):
         if split not in SPLITS:
             raise ValueError(f"unknown split {split!r}; choose one of {SPLITS}")
         if view not in VIEWS:
@@ -115,7 +139,11 @@ class CompassDataset(Dataset):
         self.bench = BenchmarkDir(root)
         self.split, self.view, self.seed = split, view, seed
         self.points_per_object = points_per_object
-        self.queries = [q for q in self.bench.queries if q["split"] == split]
+        self.queries = select_queries([q for q in self.bench.queries if q["split"] == split],
+                                      exclude_purposes, only_purposes)
+        if not self.queries:
+            raise ValueError(f"split {split!r} of {root} has no queries" + (" with the selected purposes"
+                             if exclude_purposes or only_purposes is not None else ""))
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:

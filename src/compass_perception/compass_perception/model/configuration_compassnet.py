@@ -262,6 +262,11 @@ class TrainConfig:
     # map of the frozen sentence embedding) to the training split's intents with this many full-batch Adam
     # steps, as the text probe does; SGD on single batches leaves it far from fitted at CPU budgets. 0 = off.
     intent_warm_start_steps: int = 300
+    # Hold the seen purposes of benchmark.dataset.calibration_purposes(seed) (about a quarter) out of the
+    # training split; compass-eval --calibrate then picks the abstention threshold on val's queries with
+    # those purposes only: phrasings the model has never read, as test_unseen's are. Off: calibrate on all
+    # of val, whose phrasings all occur in training and separate more cleanly than new ones do.
+    calibration_holdout: bool = False
 
     def __post_init__(self) -> None:
         _check(self.epochs >= 1, "train.epochs must be >= 1")

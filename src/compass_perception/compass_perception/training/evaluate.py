@@ -149,14 +149,17 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.threads:
         torch.set_num_threads(args.threads)
-    from compass_perception.benchmark.dataset import CompassDataset, collate
+    from compass_perception.benchmark.dataset import CompassDataset, calibration_purposes, collate
 
     try:
         model = CompassNet.from_pretrained(args.checkpoint)
         t = model.experiment.train
         points = args.points or t.eval_points_per_object
         view = args.view or t.view
-        ds = CompassDataset(Path(args.data), args.split, points_per_object=points, view=view, seed=t.seed)
+        # train.calibration_holdout: calibrate on the purposes training never saw (phrasings new to the model)
+        only = calibration_purposes(t.seed) if args.calibrate and t.calibration_holdout else None
+        ds = CompassDataset(Path(args.data), args.split, points_per_object=points, view=view, seed=t.seed,
+                            only_purposes=only)
     except (ValueError, FileNotFoundError) as exc:
         print(f"compass-eval: {exc}", file=sys.stderr)
         return 2
@@ -172,7 +175,8 @@ def main(argv: list[str] | None = None) -> int:
         old = exp.model.head.abstain_threshold
         exp.model.head.abstain_threshold = res["abstain_threshold"]
         save_config(exp, Path(args.checkpoint) / CONFIG_FILE)
-        res.update(previous_threshold=old, checkpoint=str(args.checkpoint), split=args.split)
+        res.update(previous_threshold=old, checkpoint=str(args.checkpoint), split=args.split,
+                   calibration_queries="held-out purposes" if only is not None else "all", n_samples=len(ds))
         if args.out:
             Path(args.out).write_text(json.dumps(res, indent=1))
         print(json.dumps(res) if args.json else f"abstain_threshold {old} -> {res['abstain_threshold']} "

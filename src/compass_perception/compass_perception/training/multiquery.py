@@ -14,7 +14,13 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from compass_perception.benchmark.dataset import BenchmarkDir, instance_categories, intent_category, pad_categories
+from compass_perception.benchmark.dataset import (
+    BenchmarkDir,
+    instance_categories,
+    intent_category,
+    pad_categories,
+    select_queries,
+)
 from compass_perception.model.modeling_compassnet import (
     AFFORDANCE,
     INSTANCE,
@@ -33,16 +39,15 @@ class CompositionQueries(Dataset):
     """One item = one composition of `split` with up to `queries` of its queries (a fresh subset per epoch)."""
 
     def __init__(self, root: str | Path, split: str, points_per_object: int = 512, queries: int = 8,
-                 view: str = "full", seed: int = 0):
+                 view: str = "full", seed: int = 0, exclude_purposes: frozenset[str] = frozenset()):
         if queries < 1:
             raise ValueError("queries per composition must be >= 1")
         self.bench = BenchmarkDir(root)
         self.split, self.points_per_object, self.queries = split, points_per_object, queries
         self.view, self.seed = view, seed
         by_comp: dict[str, list[dict]] = {}
-        for q in self.bench.queries:
-            if q["split"] == split:
-                by_comp.setdefault(q["composition"], []).append(q)
+        for q in select_queries([q for q in self.bench.queries if q["split"] == split], exclude_purposes):
+            by_comp.setdefault(q["composition"], []).append(q)
         if not by_comp:
             raise ValueError(f"split {split!r} of {root} has no queries")
         self.compositions = sorted(by_comp)
