@@ -9,7 +9,7 @@ inputs (wrong shapes, affordance outside [0, 1]) raise ValueError; non-finite ro
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import open3d as o3d
@@ -284,6 +284,13 @@ def plan_grasps(
     else:
         grasps, stats_obj = backend.sample(target_pts, scene_model, target_aff, target)
         sampler_stats = dict(vars(stats_obj))
+        if len(grasps) == 0 and backend.config.affordance_bias > 0:
+            # A sharp heat map puts most anchors where the fingers may not fit (a jar's rim, a kettle's
+            # spout): one more round with anchors spread over the whole object. Ranking still weighs
+            # affordance, and min_grasp_affordance still applies.
+            uniform = AntipodalSampler(replace(backend.config, affordance_bias=0.0), backend.gripper)
+            grasps, retry = uniform.sample(target_pts, scene_model, target_aff, target)
+            sampler_stats = {**vars(retry), "biased_round": sampler_stats}
     stats = {
         "dropped": dropped,
         "target_points": int(target_pts.shape[0]),
@@ -329,10 +336,13 @@ def plan_grasps(
     stats["returned"] = len(ranked)
     stats["seconds"] = time.perf_counter() - started
     top = ranked[0]
+    spread = " (anchors spread over the whole object: the affordance-biased round had no free grasp)" * (
+        "biased_round" in stats
+    )
     reason = (
         f"ok: best of {len(ranked)} grasps on instance {target}: score {top.scores[0]:.3f} = confidence "
         f"{top.grasp_scores[0]:.3f} x affordance {top.affordances[0]:.3f}, width {top.widths[0] * 100:.1f} cm"
-        f"{note}"
+        f"{spread}{note}"
     )
     return GraspDecision("ok", reason, ranked, 0, target, plane, stats)
 

@@ -134,6 +134,24 @@ def test_caged_object_is_no_grasp_with_counts():
     assert "collision-free" in d.reason and "collides with the scene" in d.reason
 
 
+def test_blocked_afforded_part_falls_back_to_anchors_over_the_whole_object():
+    """The afforded top of a box sits in a sleeve of obstacle points: every affordance-biased candidate collides.
+
+    One more round with anchors spread over the object finds the free lower half; the reason says so.
+    """
+    box = make_box(1024, size=(0.05, 0.05, 0.08), seed=2)
+    pts = box.points
+    rng = np.random.default_rng(0)
+    sleeve = rng.uniform([-0.06, -0.06, 0.05], [0.06, 0.06, 0.11], (30000, 3))
+    sleeve = sleeve[np.max(np.abs(sleeve[:, :2]) / 0.035, axis=1) > 1.0]
+    aff = np.where(pts[:, 2] > 0.045, 1.0, 0.2)
+    config = GraspConfig(estimate_support_plane=False, antipodal=AntipodalConfig(num_candidates=200))
+    d = plan_grasps(pts, aff, np.zeros(len(pts), dtype=int), 0, sleeve, config)
+    assert d.stats["biased_round"]["candidates"] > 0 and d.stats["biased_round"]["collision_free"] == 0
+    assert d.status == "ok" and "anchors spread over the whole object" in d.reason
+    assert d.grasps.translations[0][2] < 0.045 and d.grasps.affordances[0] == pytest.approx(0.2)
+
+
 def test_too_few_target_points_is_no_grasp():
     """Fewer points than min_target_points: no_grasp."""
     pts, inst = small_scene()
