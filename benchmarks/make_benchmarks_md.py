@@ -273,6 +273,15 @@ def text_ceiling(lines: list[str]) -> None:
     if best:
         lines.append(f"| {best['threshold']} (oracle: best on test_unseen itself with abstention >= 90%) | "
                      f"{pct(best['target_accuracy'])} | {pct(best['abstention_accuracy'])} |")
+    hold = probe.get("abstaining_holdout")
+    if hold:
+        hat, hbest = hold["unseen_at_val_threshold"], hold["unseen_best_with_abstention_90"]
+        lines.append(f"| {hold['val_threshold']} (train.calibration_holdout: trained on {hold['n_train_queries']} "
+                     "queries without the calibration purposes, threshold by the same rule on val's queries with "
+                     f"them) | {pct(hat['target_accuracy'])} | {pct(hat['abstention_accuracy'])} |")
+        if hbest:
+            lines.append(f"| {hbest['threshold']} (oracle for that probe) | {pct(hbest['target_accuracy'])} | "
+                         f"{pct(hbest['abstention_accuracy'])} |")
     lines += [
         "",
         f"Choice accuracy of this probe on test_unseen: {pct(ab['unseen_choice_accuracy'])}%. Even with perfect",
