@@ -70,7 +70,7 @@ MAIN_ROWS: dict[str, MainRow] = {
     **_pair("category", "CompassNet + category-factorised intent matching", budget_b=False),
     **_pair("category_level", "CompassNet + category-factorised intent matching, object level from the match"),
     **_pair("category_holdout", "CompassNet + category-factorised intent matching, object level from the match, "
-            "calibrated on held-out phrasings"),
+            "calibration hold-out (train.calibration_holdout)"),
 }
 
 PAPER_MAIN = [
@@ -305,6 +305,48 @@ def text_ceiling(lines: list[str]) -> None:
         ]
 
 
+#: (label, stored `compass-eval --sweep --split test_unseen` JSON) for the operating-point table
+SWEEPS = (
+    ("shipped, full views", RESULTS / "main" / "category_level_long" / "sweep_test_unseen.json"),
+    ("shipped, partial views (the stack's)", RESULTS / "camera_views" / "sweep_test_unseen_partial.json"),
+    ("calibration hold-out, full views", RESULTS / "main" / "category_holdout_long" / "sweep_test_unseen.json"),
+)
+
+
+def operating_points(lines: list[str]) -> None:
+    """Target-instance vs abstention accuracy on test_unseen over thresholds (compass-eval --sweep)."""
+    found = [(label, load(path.parent, path.name)) for label, path in SWEEPS]
+    found = [(label, sw) for label, sw in found if sw]
+    if not found:
+        lines.append("Not measured yet (compass-eval --sweep).")
+        return
+    shown = [0.06, 0.08, 0.1, 0.12, 0.14, 0.16, 0.18, 0.2, 0.22, 0.24, 0.26, 0.3]
+    lines += [
+        "`compass-eval --sweep --split test_unseen --max-samples 1000` scores one evaluation at every threshold",
+        "of the calibration grid. It describes the trade-off on held-out phrasings. It does not choose the",
+        "shipped thresholds, which come from val. Each cell is target-instance accuracy / abstention accuracy,",
+        "and the marked cell is the checkpoint's own threshold.",
+        "",
+        "| threshold | " + " | ".join(label for label, _ in found) + " |",
+        "|---|" + "---|" * len(found),
+    ]
+    for t in shown:
+        cells = []
+        for _, sw in found:
+            row = next((r for r in sw["sweep"] if abs(r["threshold"] - t) < 1e-9), None)
+            cell = "n/a" if row is None else f"{pct(row['target_accuracy'])} / {pct(row['abstention_accuracy'])}"
+            cells.append(f"**{cell}**" if abs(sw["checkpoint_threshold"] - t) < 1e-9 else cell)
+        lines.append(f"| {t:.2f} | " + " | ".join(cells) + " |")
+    lines.append("")
+    for label, sw in found:
+        ok = [r for r in sw["sweep"] if r["abstention_accuracy"] >= 0.9]
+        if ok:
+            best = max(ok, key=lambda r: r["target_accuracy"])
+            lines.append(f"- {label}: with abstention >= 90%, the best target accuracy is "
+                         f"{pct(best['target_accuracy'])}% (threshold {best['threshold']:.2f}, abstention "
+                         f"{pct(best['abstention_accuracy'])}%); {sw['n_samples']} samples.")
+
+
 def latency(lines: list[str]) -> None:
     """Latency and parameter counts."""
     lat = load(RESULTS, "latency.json")
@@ -397,6 +439,8 @@ def render() -> str:
     camera_views(lines)
     lines += ["", "## How far the text encoder carries held-out phrasings", ""]
     text_ceiling(lines)
+    lines += ["", "## Operating points on held-out phrasings (the abstention threshold)", ""]
+    operating_points(lines)
     lines += ["", "## Ablations (same reduced budget for every row)", ""]
     ablation_table(lines)
     lines += ["", "## Inference latency and parameters", ""]

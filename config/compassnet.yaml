@@ -84,4 +84,4 @@ train:
   val_every_epochs: 1
   val_max_samples: 200
   checkpoint_every_steps: 500
-  calibration_holdout: true   # project addition: calibrate abstention on phrasings held out of training (docs/compassnet.md)
+  calibration_holdout: false  # project addition: true holds phrasings out of training to calibrate on (docs/compassnet.md)

@@ -90,19 +90,28 @@ def test_threshold_rule_takes_the_middle_of_tied_thresholds():
     assert res["balanced_accuracy"] == pytest.approx((2 / 3 + 1) / 2)
 
 
-def test_calibration_holdout_trains_without_and_calibrates_on_the_held_out_purposes(tiny_text_dir, tmp_path, capsys):
+@pytest.fixture(scope="module")
+def tiny_bench(tmp_path_factory):
+    from compass_perception.benchmark.generate import generate
+
+    data = tmp_path_factory.mktemp("bench") / "tiny"
+    generate("tiny", 0, data, workers=1, progress=False)
+    return data
+
+
+def test_calibration_holdout_trains_without_and_calibrates_on_the_held_out_purposes(
+    tiny_text_dir, tiny_bench, tmp_path, capsys
+):
     """train.calibration_holdout: compass-train drops the held-out purposes; compass-eval --calibrate uses only them.
 
     Without it, calibration uses all of val.
     """
     from compass_perception.benchmark.dataset import CompassDataset, calibration_purposes
-    from compass_perception.benchmark.generate import generate
     from compass_perception.model.configuration_compassnet import save_config
     from compass_perception.training import evaluate
     from compass_perception.training import train as train_cli
 
-    data = tmp_path / "tiny"
-    generate("tiny", 0, data, workers=1, progress=False)
+    data = tiny_bench
     held = calibration_purposes(0)
     cfg = tiny_config(tiny_text_dir, train={"calibration_holdout": True, "intent_warm_start_steps": 0})
     save_config(cfg, tmp_path / "cfg.yaml")
@@ -126,3 +135,25 @@ def test_calibration_holdout_trains_without_and_calibrates_on_the_held_out_purpo
     assert evaluate.main(common + ["--out", str(tmp_path / "cal2.json")]) == 0
     res = json.loads((tmp_path / "cal2.json").read_text())
     assert res["calibration_queries"] == "all" and res["n_samples"] == len(CompassDataset(data, "val"))
+
+
+def test_sweep_reports_every_threshold_and_changes_nothing(checkpoint, tiny_bench, tmp_path, capsys):
+    """compass-eval --sweep works on a test split, lists the calibration grid and leaves the config alone."""
+    from compass_perception.training import evaluate
+
+    before = (checkpoint / "config.yaml").read_text()
+    args = ["--checkpoint", str(checkpoint), "--data", str(tiny_bench), "--split", "test_unseen", "--points", "32",
+            "--max-samples", "12", "--no-progress", "--sweep"]
+    assert evaluate.main(args + ["--out", str(tmp_path / "sweep.json")]) == 0
+    res = json.loads((tmp_path / "sweep.json").read_text())
+    assert [r["threshold"] for r in res["sweep"]] == pytest.approx(np.linspace(0.02, 0.98, 49))
+    assert res["n_samples"] == 12
+    assert res["checkpoint_threshold"] == CompassNet.from_pretrained(checkpoint).cfg.head.abstain_threshold
+    assert all(0 <= r["target_accuracy"] <= 1 and 0 <= r["abstention_accuracy"] <= 1 for r in res["sweep"])
+    # abstaining more never answers more positives
+    acc = [r["target_accuracy"] for r in res["sweep"]]
+    assert all(a >= b for a, b in zip(acc[:-1], acc[1:], strict=True))
+    assert "threshold  target abstain" in capsys.readouterr().out
+    assert (checkpoint / "config.yaml").read_text() == before
+    assert evaluate.main(args + ["--calibrate"]) == 2
+    assert "exclusive" in capsys.readouterr().err

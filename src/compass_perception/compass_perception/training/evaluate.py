@@ -137,6 +137,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--calibrate", action="store_true",
         help="choose head.abstain_threshold on this split (use val) and write it into the checkpoint's config",
     )
+    p.add_argument(
+        "--sweep", action="store_true",
+        help="print target-instance and abstention accuracy at every threshold of the calibration grid, to "
+        "choose an operating point (compassnet node parameter abstain_threshold); changes nothing",
+    )
     p.add_argument("--threads", type=int, help="torch CPU threads")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--out", help="also write the JSON result to this file")
@@ -166,6 +171,23 @@ def main(argv: list[str] | None = None) -> int:
     if args.max_samples and args.max_samples < len(ds):
         ds = Subset(ds, np.linspace(0, len(ds) - 1, args.max_samples).round().astype(int).tolist())
     loader = DataLoader(ds, batch_size=args.batch_size, collate_fn=collate)
+    if args.calibrate and args.sweep:
+        print("compass-eval: --calibrate and --sweep are exclusive", file=sys.stderr)
+        return 2
+    if args.sweep:
+        table = calibrate_abstention(model, loader, progress=not args.no_progress)["sweep"]
+        res = {"checkpoint": str(args.checkpoint), "split": args.split, "n_samples": len(ds), "view": view,
+               "checkpoint_threshold": model.cfg.head.abstain_threshold,
+               "sweep": [{"threshold": t, "target_accuracy": pa, "abstention_accuracy": na} for t, pa, na in table]}
+        if args.out:
+            Path(args.out).write_text(json.dumps(res, indent=1))
+        if args.json:
+            print(json.dumps(res))
+        else:
+            print(f"{'threshold':>9} {'target':>7} {'abstain':>7}   (checkpoint: {res['checkpoint_threshold']})")
+            for t, pa, na in table:
+                print(f"{t:9.2f} {pa:7.3f} {na:7.3f}")
+        return 0
     if args.calibrate:
         if args.split.startswith("test"):
             print("compass-eval: calibrate on val (or train), never on a test split", file=sys.stderr)
