@@ -303,6 +303,11 @@ def text_ceiling(lines: list[str]) -> None:
             f"{pct(bbest['abstention_accuracy'])}% with the oracle one. A stronger text encoder moves the ceiling, "
             "still short of 90%.",
         ]
+        bh = big.get("abstaining_holdout")
+        if bh:
+            at_h = bh["unseen_at_val_threshold"]
+            lines.append(f"With the calibration hold-out it gets {pct(at_h['target_accuracy'])}% at "
+                         f"{pct(at_h['abstention_accuracy'])}% (threshold {bh['val_threshold']}).")
 
 
 #: (label, stored `compass-eval --sweep --split test_unseen` JSON) for the operating-point table
@@ -432,6 +437,19 @@ def render() -> str:
         "choices and of intents nothing here affords overlap, and neither threshold reaches 90% on both. The",
         "probe's oracle threshold (chosen on test_unseen",
         "itself) reaches 67% at 92% even with perfect recognition: the rest is beyond this text encoder.",
+        "",
+        "Calibrating on held-out phrasings (train.calibration_holdout, the rows marked calibration hold-out):",
+        "training leaves out a quarter of the seen purposes (4,625 of 17,610 queries) and the threshold is",
+        "chosen on val's queries with those purposes. Its threshold (0.12) is near the one that balances the",
+        "two accuracies on test_unseen: target accuracy 64.8% at 86.2% abstention at budget B. Val's held-out",
+        "queries promised 81.1% at 93.9%: test_unseen's new templates and negative purposes are harder still.",
+        "The hold-out costs phrasings to learn from, too: choice accuracy 77.6% against 80.5%. For every",
+        "operating point of the hold-out model, some threshold of the model trained on every purpose is at",
+        "least as good on both accuracies (operating-point table below), so the shipped checkpoints train on",
+        "all of them and keep val's threshold; the node's `abstain_threshold` parameter moves the operating",
+        "point.",
+        "At its best threshold with at least 90% abstention the shipped model gets 62.5% target accuracy, close",
+        "to the 67% that the probe with perfect recognition reaches at its oracle threshold.",
     ]
     lines += ["", "## Targets (issue 7)", ""]
     targets(lines, main)
