@@ -69,6 +69,8 @@ MAIN_ROWS: dict[str, MainRow] = {
     **_pair("match_noise", "CompassNet + bilinear intent matching + sentence noise (head.match_noise 1.0)"),
     **_pair("category", "CompassNet + category-factorised intent matching", budget_b=False),
     **_pair("category_level", "CompassNet + category-factorised intent matching, object level from the match"),
+    **_pair("category_level_mpnet", "CompassNet + category-factorised intent matching, object level from the match, "
+            "all-mpnet-base-v2 text encoder"),
     **_pair("category_holdout", "CompassNet + category-factorised intent matching, object level from the match, "
             "calibration hold-out (train.calibration_holdout)"),
 }
@@ -315,6 +317,8 @@ SWEEPS = (
     ("shipped, full views", RESULTS / "main" / "category_level_long" / "sweep_test_unseen.json"),
     ("shipped, partial views (the stack's)", RESULTS / "camera_views" / "sweep_test_unseen_partial.json"),
     ("calibration hold-out, full views", RESULTS / "main" / "category_holdout_long" / "sweep_test_unseen.json"),
+    ("all-mpnet-base-v2 text encoder, full views",
+     RESULTS / "main" / "category_level_mpnet_long" / "sweep_test_unseen.json"),
 )
 
 
@@ -450,6 +454,12 @@ def render() -> str:
         "point.",
         "At its best threshold with at least 90% abstention the shipped model gets 62.5% target accuracy, close",
         "to the 67% that the probe with perfect recognition reaches at its oracle threshold.",
+        "",
+        "The text encoder is the lever. The same recipe with all-mpnet-base-v2 (`model.text.kind: hf`,",
+        "110M parameters, not installable from the declared dependencies, so not shipped; rows marked",
+        "all-mpnet-base-v2) picks the right object on 88.8% of test_unseen at budget B against 80.5%. At its",
+        "val threshold it reaches 63.4% target accuracy at 98.2% abstention, and its unseen aIoU is 12.2",
+        "against 6.5. Its best operating point with at least 90% abstention is 80.6% at 92.0% (table below).",
     ]
     lines += ["", "## Targets (issue 7)", ""]
     targets(lines, main)
