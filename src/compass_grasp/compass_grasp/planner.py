@@ -336,9 +336,8 @@ def plan_grasps(
     stats["returned"] = len(ranked)
     stats["seconds"] = time.perf_counter() - started
     top = ranked[0]
-    spread = " (anchors spread over the whole object: the affordance-biased round had no free grasp)" * (
-        "biased_round" in stats
-    )
+    spread = (" (anchors spread over the whole object: the affordance-biased round had no free grasp)"
+              if "biased_round" in stats else "")
     reason = (
         f"ok: best of {len(ranked)} grasps on instance {target}: score {top.scores[0]:.3f} = confidence "
         f"{top.grasp_scores[0]:.3f} x affordance {top.affordances[0]:.3f}, width {top.widths[0] * 100:.1f} cm"

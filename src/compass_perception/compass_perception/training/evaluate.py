@@ -152,6 +152,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of compass-eval."""
     args = build_parser().parse_args(argv)
+    if args.calibrate and args.sweep:
+        print("compass-eval: --calibrate and --sweep are exclusive", file=sys.stderr)
+        return 2
     if args.threads:
         torch.set_num_threads(args.threads)
     from compass_perception.benchmark.dataset import CompassDataset, calibration_purposes, collate
@@ -171,9 +174,6 @@ def main(argv: list[str] | None = None) -> int:
     if args.max_samples and args.max_samples < len(ds):
         ds = Subset(ds, np.linspace(0, len(ds) - 1, args.max_samples).round().astype(int).tolist())
     loader = DataLoader(ds, batch_size=args.batch_size, collate_fn=collate)
-    if args.calibrate and args.sweep:
-        print("compass-eval: --calibrate and --sweep are exclusive", file=sys.stderr)
-        return 2
     if args.sweep:
         table = calibrate_abstention(model, loader, progress=not args.no_progress)["sweep"]
         res = {"checkpoint": str(args.checkpoint), "split": args.split, "n_samples": len(ds), "view": view,
