@@ -240,6 +240,12 @@ def ablation_table(lines: list[str]) -> None:
         lines.append(f"- Not run in the time available: {', '.join(missing)}.")
 
 
+def _reaches(best: dict | None) -> str:
+    """'reaches' or 'stays below', for an operating point against the issue's 90% / 90%."""
+    ok = best and best["target_accuracy"] >= 0.9 and best["abstention_accuracy"] >= 0.9
+    return "reaches" if ok else "stays below"
+
+
 def text_ceiling(lines: list[str]) -> None:
     """The text-only probe's figures (benchmarks/probe_text_ceiling.py)."""
     probe = load(RESULTS, "text_ceiling.json")
@@ -286,9 +292,9 @@ def text_ceiling(lines: list[str]) -> None:
                          f"{pct(hbest['abstention_accuracy'])} |")
     lines += [
         "",
-        f"Choice accuracy of this probe on test_unseen: {pct(ab['unseen_choice_accuracy'])}%. Even with perfect",
+        f"Choice accuracy of this probe on test_unseen: {pct(ab['unseen_choice_accuracy'])}%. With perfect",
         "object recognition and a threshold picked on the test split, reading held-out phrasings through this",
-        "embedding stays below the issue's 90% target-instance accuracy at 90% abstention.",
+        f"embedding {_reaches(best)} the issue's 90% target-instance accuracy at 90% abstention.",
     ]
     big = load(RESULTS, "text_ceiling_mpnet.json")
     if big:
@@ -302,8 +308,8 @@ def text_ceiling(lines: list[str]) -> None:
             f"{pct(bat['target_accuracy'])}% target at {pct(bat['abstention_accuracy'])}% abstention at the val "
             "threshold, "
             f"{pct(bbest['target_accuracy'])}% at",
-            f"{pct(bbest['abstention_accuracy'])}% with the oracle one. A stronger text encoder moves the ceiling, "
-            "still short of 90%.",
+            f"{pct(bbest['abstention_accuracy'])}% with the oracle one: a stronger text encoder moves the ceiling "
+            f"and {_reaches(bbest)} 90% on both.",
         ]
         bh = big.get("abstaining_holdout")
         if bh:
@@ -391,6 +397,133 @@ def latency(lines: list[str]) -> None:
                  "matching uses that head at inference).")
 
 
+def _at(sweep: dict | None, threshold: float) -> dict | None:
+    """The `compass-eval --sweep` row at one threshold, or None."""
+    rows = (sweep or {}).get("sweep", [])
+    return next((r for r in rows if abs(r["threshold"] - threshold) < 1e-9), None)
+
+
+def _best90(sweep: dict | None) -> dict | None:
+    """The sweep row with the best target accuracy among those with abstention >= 90%."""
+    ok = [r for r in (sweep or {}).get("sweep", []) if r["abstention_accuracy"] >= 0.9]
+    return max(ok, key=lambda r: r["target_accuracy"]) if ok else None
+
+
+def _p0(x: float) -> str:
+    """Fraction as a whole percentage."""
+    return f"{100 * x:.0f}%"
+
+
+def _p1(x: float) -> str:
+    """Fraction as a percentage with one decimal."""
+    return f"{100 * x:.1f}%"
+
+
+def findings(lines: list[str], main: dict) -> None:
+    """What the main table says, every figure read from the stored JSONs (none typed in here)."""
+    lines += [
+        "Budget A = one query per batch item; budget B continues budget A with multi-query batches",
+        "(`train.queries_per_composition`): several queries of one composition on one point draw, so each step",
+        "shows the same objects under competing intents. The shipped checkpoint was chosen between the",
+        "CompassNet rows by balanced abstention/target accuracy on val, never on a test split.",
+        "Target-instance accuracy counts a positive as correct",
+        "only when the model does not abstain and picks the right instance, so it falls when the val-calibrated",
+        "threshold is high. Choice accuracy asks only which object: the top-scoring instance is the target,",
+        "abstention aside (n/a: evaluated before this metric existed). The val split shares the training",
+        "phrasings, so longer training and val-based choices favour seen phrasings; held-out phrasings and",
+        "verbs (test_unseen) are where these short CPU budgets fall short.",
+    ]
+    need = ("compassnet_long", "match_long", "category", "category_level", "category_level_long")
+    if not all(k in main for k in need):
+        return
+    seen = {k: main[k]["seen"] for k in main}
+    unseen = {k: main[k]["unseen"] for k in main}
+    ship = "category_level_long"
+    cal = load(RESULTS / "main" / ship, "eval_val_calibration.json") or {}
+    sweep = load(RESULTS / "main" / ship, "sweep_test_unseen.json")
+    probe = load(RESULTS, "text_ceiling.json") or {}
+    cat_rows = [k for k in ("category", "category_level", "category_level_long") if k in unseen]
+    choices = [unseen[k]["choice_accuracy"] for k in cat_rows]
+    lines += [
+        "",
+        "Intent matching (a project addition, docs/compassnet.md: a sentence-level match between the intent's",
+        "MiniLM sentence embedding and each instance) is what moved target choice: test_seen target accuracy",
+        f"at budget B from {_p0(seen['compassnet_long']['target_instance_accuracy'])} without it to "
+        f"{_p0(seen['match_long']['target_instance_accuracy'])}. In its first, bilinear form it picked the right",
+        f"object on {_p0(unseen['match_long']['choice_accuracy'])} of test_unseen but abstained on most held-out "
+        f"positives (target accuracy {_p0(unseen['match_long']['target_instance_accuracy'])} at budget B).",
+        "",
+        "Category-factorised matching (head.match_categories; the match logit is the log-probability that the",
+        "instance is the object category the intent asks for, with the intent classifier warm-started as the",
+        "text probe below is fitted) carries the choice to held-out phrasings: test_unseen choice accuracy",
+        f"{_p0(min(choices))}-{_p0(max(choices))} across its rows"
+        + (f", against the probe's {_p0(probe['splits']['test_unseen']['linear_accuracy'])} with perfect "
+           "recognition." if probe else "."),
+        "Taking the object level from the match alone (head.match_instance_level) keeps ICI's token attention",
+        "from overriding that choice (budget A: unseen target accuracy "
+        f"{_p0(unseen['category_level']['target_instance_accuracy'])} with it, "
+        f"{_p0(unseen['category']['target_instance_accuracy'])} without) at some cost in unseen aIoU "
+        f"({100 * unseen['category_level']['aiou']:.1f} against {100 * unseen['category']['aiou']:.1f}).",
+    ]
+    if cal.get("tied_thresholds"):
+        tied = cal["tied_thresholds"]
+        low = _at(sweep, tied[0])
+        lines += [
+            f"The shipped checkpoint is that model at budget B. Its val balanced accuracy is "
+            f"{cal['balanced_accuracy']:.3f}, tied from threshold {tied[0]:.2f} to {tied[-1]:.2f}; the middle,",
+            f"{cal['abstain_threshold']:.2f}, gives test_unseen target accuracy "
+            f"{_p1(unseen[ship]['target_instance_accuracy'])} at {_p1(unseen[ship]['abstention_accuracy'])} "
+            "abstention"
+            + (f", the lowest tied threshold (the rule before) {_p1(low['target_accuracy'])} at "
+               f"{_p1(low['abstention_accuracy'])}" if low else "")
+            + ": on held-out phrasings the scores of right choices and of intents nothing here affords overlap.",
+        ]
+    best = _best90(sweep)
+    ab = (probe.get("abstaining") or {}).get("unseen_best_with_abstention_90")
+    if best:
+        lines.append(f"At its best threshold with at least 90% abstention it gets {_p1(best['target_accuracy'])} "
+                     f"target accuracy at {_p1(best['abstention_accuracy'])}"
+                     + (f"; the probe with perfect recognition and a threshold chosen on test_unseen itself reaches "
+                        f"{_p1(ab['target_accuracy'])} at {_p1(ab['abstention_accuracy'])}: the rest is beyond this "
+                        "text encoder." if ab else "."))
+    hold = "category_holdout_long"
+    hcal = load(RESULTS / "main" / hold, "eval_val_calibration.json") or {}
+    if hold in unseen and hcal.get("sweep"):
+        row = next(r for r in hcal["sweep"] if abs(r[0] - hcal["abstain_threshold"]) < 1e-9)
+        hp = probe.get("abstaining_holdout") or {}
+        n_held = (probe["abstaining"]["n_train_queries"] - hp["n_train_queries"]) if hp else None
+        lines += [
+            "",
+            "Calibrating on held-out phrasings (train.calibration_holdout, the rows marked calibration hold-out):",
+            "training leaves out a quarter of the seen purposes"
+            + (f" ({n_held:,} of {probe['abstaining']['n_train_queries']:,} training queries)" if n_held else "")
+            + " and the threshold is chosen on val's queries with those purposes.",
+            f"Its threshold ({hcal['abstain_threshold']:.2f}) gives test_unseen target accuracy "
+            f"{_p1(unseen[hold]['target_instance_accuracy'])} at {_p1(unseen[hold]['abstention_accuracy'])} "
+            f"abstention at budget B, where val's held-out queries promised {_p1(row[1])} at {_p1(row[2])}:",
+            "test_unseen's new templates and negative purposes are harder still. The hold-out costs phrasings to",
+            f"learn from, too: choice accuracy {_p1(unseen[hold]['choice_accuracy'])} against "
+            f"{_p1(unseen[ship]['choice_accuracy'])}. The operating-point table below compares the two models",
+            "threshold by threshold; the shipped checkpoints train on every purpose and keep val's threshold, and",
+            "the node's `abstain_threshold` parameter moves the operating point.",
+        ]
+    big = "category_level_mpnet_long"
+    if big in unseen:
+        bbest = _best90(load(RESULTS / "main" / big, "sweep_test_unseen.json"))
+        lines += [
+            "",
+            "The text encoder is the lever. The same recipe with all-mpnet-base-v2 (`model.text.kind: hf`,",
+            "110M parameters, not installable from the declared dependencies, so not shipped; rows marked",
+            f"all-mpnet-base-v2) picks the right object on {_p1(unseen[big]['choice_accuracy'])} of test_unseen at "
+            f"budget B against {_p1(unseen[ship]['choice_accuracy'])}. At its val threshold it reaches",
+            f"{_p1(unseen[big]['target_instance_accuracy'])} target accuracy at "
+            f"{_p1(unseen[big]['abstention_accuracy'])} abstention, and its unseen aIoU is "
+            f"{100 * unseen[big]['aiou']:.1f} against {100 * unseen[ship]['aiou']:.1f}."
+            + (f" Its best operating point with at least 90% abstention is {_p1(bbest['target_accuracy'])} at "
+               f"{_p1(bbest['abstention_accuracy'])}." if bbest else ""),
+        ]
+
+
 def render() -> str:
     """The whole BENCHMARKS.md text."""
     lines = [
@@ -409,58 +542,8 @@ def render() -> str:
         "",
     ]
     main = main_table(lines)
-    lines += [
-        "",
-        "Budget A = one query per batch item; budget B continues budget A with multi-query batches",
-        "(`train.queries_per_composition`): several queries of one composition on one point draw, so each step",
-        "shows the same objects under competing intents. The shipped checkpoint was chosen between the",
-        "CompassNet rows by balanced abstention/target accuracy on val (never on a test split); the",
-        "category-factorised rows at budgets A and B tie there (0.994), and B has the better val aIoU (27.7 vs 21.0).",
-        "Target-instance accuracy counts a positive as correct only when the model does not abstain and picks",
-        "the right instance, so it falls when the val-calibrated threshold is high. Choice accuracy asks only",
-        "which object: the top-scoring instance is the target, abstention aside (n/a: evaluated before this",
-        "metric existed).",
-        "Compare the seen and unseen columns: the val split shares the training phrasings, so longer training",
-        "and the val-based choice favour the seen phrasings; held-out phrasings and verbs (test_unseen) are",
-        "where these short CPU budgets fall short.",
-        "",
-        "Intent matching (a project addition, docs/compassnet.md: a sentence-level match between the intent's",
-        "MiniLM sentence embedding and each instance) is what moved target choice: test_seen target accuracy",
-        "at budget B from 40% (without it) to 96%. In its first, bilinear form it picked the right object on",
-        "about 60% of test_unseen but abstained on most held-out positives (target accuracy 18% at budget B).",
-        "",
-        "Category-factorised matching (head.match_categories; the match logit is the log-probability that the",
-        "instance is the object category the intent asks for, with the intent classifier warm-started as the",
-        "text probe below is fitted) carries the choice to held-out phrasings: test_unseen choice accuracy",
-        "75-81% against the probe's 80% with perfect recognition. Taking the object level from the match alone",
-        "(head.match_instance_level) keeps ICI's token attention from overriding that choice (budget A: target",
-        "accuracy 57% with it, 52% without) at some cost in unseen aIoU (7.3 against 10.0). The shipped",
-        "checkpoint is that model at budget B. Its threshold is the middle of the thresholds that tie on val",
-        "(0.10-0.32, chosen 0.22): test_unseen target accuracy 50.6% at 98.7% abstention. The lowest tied",
-        "threshold (0.10, the rule before) gives 73.9% at 84.4%: on held-out phrasings the scores of right",
-        "choices and of intents nothing here affords overlap, and neither threshold reaches 90% on both. The",
-        "probe's oracle threshold (chosen on test_unseen",
-        "itself) reaches 67% at 92% even with perfect recognition: the rest is beyond this text encoder.",
-        "",
-        "Calibrating on held-out phrasings (train.calibration_holdout, the rows marked calibration hold-out):",
-        "training leaves out a quarter of the seen purposes (4,625 of 17,610 queries) and the threshold is",
-        "chosen on val's queries with those purposes. Its threshold (0.12) is near the one that balances the",
-        "two accuracies on test_unseen: target accuracy 64.8% at 86.2% abstention at budget B. Val's held-out",
-        "queries promised 81.1% at 93.9%: test_unseen's new templates and negative purposes are harder still.",
-        "The hold-out costs phrasings to learn from, too: choice accuracy 77.6% against 80.5%. For every",
-        "operating point of the hold-out model, some threshold of the model trained on every purpose is at",
-        "least as good on both accuracies (operating-point table below), so the shipped checkpoints train on",
-        "all of them and keep val's threshold; the node's `abstain_threshold` parameter moves the operating",
-        "point.",
-        "At its best threshold with at least 90% abstention the shipped model gets 62.5% target accuracy, close",
-        "to the 67% that the probe with perfect recognition reaches at its oracle threshold.",
-        "",
-        "The text encoder is the lever. The same recipe with all-mpnet-base-v2 (`model.text.kind: hf`,",
-        "110M parameters, not installable from the declared dependencies, so not shipped; rows marked",
-        "all-mpnet-base-v2) picks the right object on 88.8% of test_unseen at budget B against 80.5%. At its",
-        "val threshold it reaches 63.4% target accuracy at 98.2% abstention, and its unseen aIoU is 12.2",
-        "against 6.5. Its best operating point with at least 90% abstention is 80.6% at 92.0% (table below).",
-    ]
+    lines.append("")
+    findings(lines, main)
     lines += ["", "## Targets (issue 7)", ""]
     targets(lines, main)
     lines += ["", "## Camera views (the stack's checkpoint)", ""]
