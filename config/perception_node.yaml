@@ -40,6 +40,8 @@ perception_node:
       min_cluster_pixels: 200  # clusters covering fewer pixels are dropped
       max_clusters: 32  # at most this many objects per frame (largest first)
       seed: 0  # RANSAC seed
+      overhang_height: 0.02  # a cluster this high (m) above the plane, free space seen beneath, joins its nearest cluster; 0 = off
+      attach_distance: 0.05  # farthest gap (m) from an overhanging part to the object it joins
     grounded_sam:
       grounding_dino_path: ""  # local GroundingDINO directory (save_pretrained layout)
       sam_path: ""  # local SAM directory (save_pretrained layout)

@@ -127,3 +127,39 @@ def test_config_flat_round_trip_and_validation():
         PerceptionConfig.from_flat({"workspace.z_min": 3.0})
     with pytest.raises(ValueError, match="max_object_candidates"):
         PerceptionConfig(points_per_object=5000)
+
+
+def _owners(masks, truth):
+    """For each mask, the ground-truth slots holding at least 10% of its pixels."""
+    out = []
+    for m in masks:
+        slots, counts = np.unique(truth[m.mask], return_counts=True)
+        keep = slots >= 0
+        out.append({int(s) for s, c in zip(slots[keep], counts[keep], strict=True) if c > 0.1 * counts[keep].sum()})
+    return out
+
+
+def test_an_overhanging_handle_joins_its_object():
+    """A kettle's handle seen apart from its body joins it; with overhang_height 0 it stays apart.
+
+    The benchmark scene of seed 5: the handle is seen with a gap wider than DBSCAN's radius, floating
+    9 cm above the table with the table seen beneath it. No mask ever covers two objects.
+    """
+    from compass_perception.render_scene import build_recording
+
+    rec = build_recording(5)
+    kettle = rec.layout.categories.index("kettle")
+    cfg = GeometricConfig(plane_distance=0.006)  # config/stack.yaml's
+    joined = _owners(GeometricSegmenter(cfg).segment(rec.view.rgb, rec.view.depth_m, rec.intrinsics), rec.view.instance)
+    apart = _owners(GeometricSegmenter(GeometricConfig(plane_distance=0.006, overhang_height=0.0)).segment(
+        rec.view.rgb, rec.view.depth_m, rec.intrinsics), rec.view.instance)
+    assert sum(kettle in o for o in joined) == 1 and sum(kettle in o for o in apart) == 2
+    assert all(len(o) == 1 for o in joined + apart)
+    assert len(joined) == len(rec.layout.categories)
+
+
+def test_overhang_settings_are_validated():
+    with pytest.raises(ValueError, match="overhang_height"):
+        GeometricConfig(overhang_height=-0.01)
+    with pytest.raises(ValueError, match="attach_distance"):
+        GeometricConfig(attach_distance=float("nan"))

@@ -98,6 +98,9 @@ PARAMETERS: dict[str, tuple[str, object]] = {
     "geometric.min_cluster_pixels": ("clusters covering fewer pixels are dropped", (1, 10000000)),
     "geometric.max_clusters": ("at most this many objects per frame (largest first)", (1, 1000)),
     "geometric.seed": ("RANSAC seed", (0, 2**31 - 1)),
+    "geometric.overhang_height": ("a cluster this high above the plane with free space seen beneath it is a part "
+                                  "(a handle) and joins its nearest cluster (m; 0 = off)", (0.0, 10.0)),
+    "geometric.attach_distance": ("farthest gap (m) from an overhanging part to the object it joins", (0.0, 10.0)),
     "grounded_sam.grounding_dino_path": ("local GroundingDINO directory (save_pretrained layout)", None),
     "grounded_sam.sam_path": ("local SAM directory (save_pretrained layout)", None),
     "grounded_sam.phrases": ("object phrases to detect, e.g. [knife, scissors, cup]", None),

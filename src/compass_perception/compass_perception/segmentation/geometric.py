@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 import open3d as o3d
+from scipy.spatial import cKDTree
 
 from compass_perception.backproject import backproject_image
 from compass_perception.camera import Intrinsics
@@ -68,6 +69,11 @@ class GeometricConfig:
     min_cluster_pixels: int = 200
     max_clusters: int = 32
     seed: int = 0
+    # A cluster whose lowest point is higher than this above the plane, with the space under it seen
+    # empty, is an overhanging part whose link to its object is hidden (a kettle's handle, a pan's
+    # grip): it joins the nearest cluster within attach_distance. 0 turns this off.
+    overhang_height: float = 0.02
+    attach_distance: float = 0.05
 
     def __post_init__(self) -> None:
         if self.pixel_stride < 0 or self.pixel_stride > 16:
@@ -75,6 +81,9 @@ class GeometricConfig:
         for name in ("plane_distance", "cluster_eps"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        for name in ("overhang_height", "attach_distance"):
+            if not (np.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ValueError(f"{name} must be >= 0 (0 = off), got {getattr(self, name)}")
         for name in ("plane_iterations", "cluster_min_neighbors", "min_cluster_pixels", "max_clusters"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -93,6 +102,61 @@ def fit_support_plane(points: np.ndarray, config: GeometricConfig) -> np.ndarray
     plane = np.asarray(plane, dtype=np.float64)
     plane /= np.linalg.norm(plane[:3])
     return -plane if plane[3] < 0 else plane
+
+
+def attach_overhangs(labels: np.ndarray, points: np.ndarray, plane: np.ndarray, seen_depth: np.ndarray,
+                     intrinsics: Intrinsics, stride: int, config: GeometricConfig) -> np.ndarray:
+    """Merge clusters that hang in the air, with free space seen beneath them, into their nearest neighbour.
+
+    Objects rest on the support plane. A cluster whose lowest point is more than `overhang_height` above
+    it, and under which the camera sees empty space (at the points half-way down from the cluster to the
+    plane, the depth image shows a surface farther away than those points, so the camera looks past
+    them), is a part whose connection to its object is out of sight or thinner than the clustering
+    radius. A cluster that floats because something nearer the camera hides its lower part fails that
+    test (the depth there is nearer) and stays an object of its own.
+
+    Args:
+        labels: (P,) DBSCAN labels of `points` (-1 noise).
+        points: (P, 3) foreground points, camera frame.
+        plane: (4,) support plane, unit normal towards the camera.
+        seen_depth: (h, w) the strided depth grid the points came from (z, metres; NaN invalid).
+        intrinsics: full-resolution intrinsics of the depth image.
+        stride: the grid's pixel stride (grid pixel = full-resolution pixel / stride).
+        config: overhang_height, attach_distance and cluster_eps (the depth margin is half of it).
+
+    Returns:
+        labels with every overhang's label replaced by its host's (chains resolved).
+    """
+    if config.overhang_height <= 0 or labels.max(initial=-1) < 1:
+        return labels
+    normal, offset = plane[:3].astype(np.float64), float(plane[3])
+    height = points.astype(np.float64) @ normal + offset
+    ids = np.unique(labels[labels >= 0])
+    trees = {k: cKDTree(points[labels == k]) for k in ids}
+    out = labels.copy()
+    h, w = seen_depth.shape
+    for k in ids:
+        member = labels == k
+        if height[member].min() <= config.overhang_height:
+            continue  # it reaches down to the table: an object of its own
+        # Half-way down from each point to the plane: seen through (farther surface) or hidden?
+        mid = points[member].astype(np.float64) - 0.5 * height[member, None] * normal
+        u = np.round((mid[:, 0] / mid[:, 2] * intrinsics.fx + intrinsics.cx) / stride).astype(np.int64)
+        v = np.round((mid[:, 1] / mid[:, 2] * intrinsics.fy + intrinsics.cy) / stride).astype(np.int64)
+        ok = (mid[:, 2] > 0) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
+        if not ok.any():
+            continue
+        seen = seen_depth[v[ok], u[ok]]
+        with np.errstate(invalid="ignore"):
+            past = seen > mid[ok, 2] + config.cluster_eps / 2
+            hidden = seen < mid[ok, 2] - config.cluster_eps / 2
+        if past.sum() <= hidden.sum():
+            continue  # the space below is hidden by something nearer: maybe an occluded object
+        gaps = {j: float(trees[j].query(points[member], k=1)[0].min()) for j in ids if j != k}
+        host = min(gaps, key=gaps.get, default=None)
+        if host is not None and gaps[host] <= config.attach_distance:
+            out[out == k] = host
+    return out
 
 
 class GeometricSegmenter:
@@ -136,6 +200,7 @@ class GeometricSegmenter:
             return []
         cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(fg_points.astype(np.float64)))
         labels = np.asarray(cloud.cluster_dbscan(cfg.cluster_eps, cfg.cluster_min_neighbors), dtype=np.int64)
+        labels = attach_overhangs(labels, fg_points, plane, grid[..., 2], intrinsics, s, cfg)
         ids, counts = np.unique(labels[labels >= 0], return_counts=True)
         keep = counts >= min_points
         ids, counts = ids[keep], counts[keep]
