@@ -83,6 +83,8 @@ def main() -> None:
     """Print (and optionally write) the figures."""
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--checkpoint", default=None, help="default: the shipped checkpoint")
+    p.add_argument("--text-path", default=None, help="text encoder dir of a text.kind=hf checkpoint "
+                   "(compassnet_small_mpnet: all-mpnet-base-v2 from compass-fetch-text-encoder)")
     p.add_argument("--data", default=None, help="benchmark root for real scenes (optional)")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--points", type=int, default=2048)
@@ -92,7 +94,7 @@ def main() -> None:
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     ck = Path(args.checkpoint) if args.checkpoint else default_checkpoint()
-    with_bcr = CompassPredictor.from_checkpoint(ck)
+    with_bcr = CompassPredictor.from_checkpoint(ck, text_path=args.text_path)
     exp = with_bcr.model.experiment
     cfg_no_bcr = dataclasses.replace(exp.model, bcr=dataclasses.replace(exp.model.bcr, enabled=False))
     model_no_bcr = CompassNet(cfg_no_bcr)
@@ -101,7 +103,8 @@ def main() -> None:
     intents = ["I want to cut paper", "something to pour water with", "I need to tighten a screw",
                "I want to play music", "help me open the bottle", "I want to sit down"]
     res: dict = {
-        "checkpoint": str(ck), "threads": args.threads, "points_per_object": args.points, "reps": args.reps,
+        "checkpoint": str(ck), "text_encoder": Path(exp.model.text.path or "all-MiniLM-L6-v2").name,
+        "threads": args.threads, "points_per_object": args.points, "reps": args.reps,
         "cpu": platform.processor() or platform.machine(), "cpus_visible": os.cpu_count(),
         "load_average_1min": os.getloadavg()[0],
         "parameters_with_bcr": count_parameters(with_bcr.model),

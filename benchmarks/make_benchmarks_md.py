@@ -579,10 +579,17 @@ def ship(key: str, run: Path, dest: Path = SHIPPED, view: str = "full") -> None:
     if not (final / "model.safetensors").is_file():
         raise SystemExit(f"{final} has no model.safetensors")
     dest.mkdir(parents=True, exist_ok=True)
-    for name in ("model.safetensors", "config.yaml"):
-        shutil.copy2(final / name, dest / name)
+    shutil.copy2(final / "model.safetensors", dest / "model.safetensors")
+    cfg = yaml.safe_load((final / "config.yaml").read_text())
+    text = cfg["model"]["text"]
+    if text.get("kind") == "hf" and text.get("path"):
+        # the training machine's path means nothing elsewhere: keep the model's name, the user gives the
+        # directory (text_path, --text-path, the node's text_encoder_path)
+        text["path"] = Path(text["path"]).name
+    (dest / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    hf = f" --set model.text.kind=hf --set model.text.path=DIR/{text['path']}" if text.get("kind") == "hf" else ""
     metrics = {"row": key, "run": run.name, "view": view, "train_summary": load(run, "train_summary.json"),
-               "trained_by": f"scripts/train_shipped.sh NAME {view} data/small (this is runs/{run.name})"}
+               "trained_by": f"scripts/train_shipped.sh NAME {view} data/small{hf} (this is runs/{run.name})"}
     for key, name in (("val_calibration", "eval_val_calibration.json"), ("test_seen", "eval_test_seen.json"),
                       ("test_unseen", "eval_test_unseen.json")):
         data = load(run, name)
@@ -625,8 +632,14 @@ def main() -> None:
     p.add_argument("--ship", default=None, metavar="KEY=RUN_DIR", help="copy RUN_DIR/final into the package")
     p.add_argument("--ship-partial", default=None, metavar="KEY=RUN_DIR",
                    help="copy a partial-view run's final into the package as compassnet_small_partial")
+    p.add_argument("--ship-named", nargs=3, action="append", default=[], metavar=("NAME", "KEY=RUN_DIR", "VIEW"),
+                   help="copy a run's final into the package as checkpoints/NAME (view full or partial), e.g. "
+                   "compassnet_small_mpnet category_level_mpnet_long=runs/catwimp_b full")
     p.add_argument("--out", default=str(REPO / "BENCHMARKS.md"))
     args = p.parse_args()
+    for name, item, view in args.ship_named:
+        key, path = item.split("=", 1)
+        ship(key, Path(path), SHIPPED.parent / name, view=view)
     if args.ship:
         key, path = args.ship.split("=", 1)
         ship(key, Path(path))

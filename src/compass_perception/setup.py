@@ -30,6 +30,7 @@ setup(
             "compass-train = compass_perception.training.train:main",
             "compass-eval = compass_perception.training.evaluate:main",
             "compass-infer = compass_perception.training.infer:main",
+            "compass-fetch-text-encoder = compass_perception.model.fetch_text_encoder:main",
             "compass-perceive = compass_perception.perceive_cli:main",
             "compass-render-scene = compass_perception.render_scene:main",
         ],

@@ -22,6 +22,7 @@ class AffordanceConfig:
     """Settings of the stage. abstain_threshold < 0 means the checkpoint's own threshold."""
 
     checkpoint: str = ""
+    text_encoder_path: str = ""  # text encoder dir of a text.kind=hf checkpoint; "" = its recorded path
     device: str = "cpu"
     abstain_threshold: float = -1.0
     gravity_alignment: str = "scene_plane"
@@ -83,7 +84,8 @@ class AffordanceStage:
         from compass_perception.model.predictor import CompassPredictor
 
         self.config = config
-        self.predictor = predictor or CompassPredictor.from_checkpoint(config.checkpoint or None, config.device)
+        self.predictor = predictor or CompassPredictor.from_checkpoint(config.checkpoint or None, config.device,
+                                                                           config.text_encoder_path or None)
         model_threshold = float(self.predictor.config.head.abstain_threshold)
         self.threshold = config.abstain_threshold if config.abstain_threshold >= 0 else model_threshold
 

@@ -72,3 +72,43 @@ def test_shipped_checkpoint_by_name():
     """A checkpoint shipped in the package can be named instead of given as a path (node parameter values)."""
     named = CompassPredictor.from_checkpoint(default_checkpoint().name)
     assert named.predict(*_scene(), "I want to cut paper").affordance.shape == (150,)
+
+
+def test_text_encoder_path_given_at_load_time(tiny_bert_dir, tmp_path):
+    """A text.kind=hf checkpoint whose recorded text encoder dir is gone loads with text_path.
+
+    Without it the error names the missing directory and how to give it.
+    """
+    import shutil
+
+    here = shutil.copytree(tiny_bert_dir, tmp_path / "elsewhere" / "tiny_bert")
+    recorded = shutil.copytree(tiny_bert_dir, tmp_path / "training_machine" / "tiny_bert")
+    torch.manual_seed(0)
+    cfg = tiny_config(recorded, ici={"component_radius": 0.05})
+    CompassNet(cfg.model).save_pretrained(tmp_path / "ck", cfg)
+    reference = CompassPredictor.from_checkpoint(tmp_path / "ck").predict(*_scene(), "I want to cut paper")
+    shutil.rmtree(recorded)
+    with pytest.raises(ValueError, match=r"not found at .*training_machine.*--text-path.*compass-fetch-text-encoder"):
+        CompassPredictor.from_checkpoint(tmp_path / "ck")
+    moved = CompassPredictor.from_checkpoint(tmp_path / "ck", text_path=here).predict(*_scene(), "I want to cut paper")
+    np.testing.assert_allclose(moved.affordance, reference.affordance, atol=1e-6)
+    assert moved.target_instance == reference.target_instance
+
+
+def test_text_path_does_not_apply_to_the_packaged_minilm():
+    with pytest.raises(ValueError, match="does not apply"):
+        CompassPredictor.from_checkpoint(text_path="/somewhere")
+
+
+def test_shipped_mpnet_checkpoint_names_its_text_encoder():
+    """compassnet_small_mpnet records its text encoder's name, not a path.
+
+    Without the directory the error says which encoder is missing and how to get it (never a download).
+    """
+    import yaml
+
+    ck = default_checkpoint().parent / "compassnet_small_mpnet"
+    text = yaml.safe_load((ck / "config.yaml").read_text())["model"]["text"]
+    assert text["kind"] == "hf" and text["path"] == "all-mpnet-base-v2"
+    with pytest.raises(ValueError, match="all-mpnet-base-v2.*compass-fetch-text-encoder"):
+        CompassPredictor.from_checkpoint("compassnet_small_mpnet")

@@ -157,3 +157,20 @@ def test_sweep_reports_every_threshold_and_changes_nothing(checkpoint, tiny_benc
     assert (checkpoint / "config.yaml").read_text() == before
     assert evaluate.main(args + ["--calibrate"]) == 2
     assert "exclusive" in capsys.readouterr().err
+
+
+def test_infer_text_path_finds_a_moved_text_encoder(tiny_text_dir, tmp_path, capsys):
+    """--text-path: the checkpoint's recorded text encoder dir is gone, the given one is used."""
+    import shutil
+
+    recorded = shutil.copytree(tiny_text_dir, tmp_path / "gone")
+    torch.manual_seed(0)
+    cfg = tiny_config(recorded, ici={"component_radius": 0.05})
+    CompassNet(cfg.model).save_pretrained(tmp_path / "ck", cfg)
+    shutil.rmtree(recorded)
+    cloud = _cloud(tmp_path / "c.npz")
+    base = ["--cloud", str(cloud), "--intent", "cut paper", "--checkpoint", str(tmp_path / "ck"), "--json"]
+    assert infer.main(base) == 2
+    assert "--text-path" in capsys.readouterr().err
+    assert infer.main([*base, "--text-path", str(tiny_text_dir)]) == 0
+    assert "target_instance" in json.loads(capsys.readouterr().out.strip().splitlines()[-1])

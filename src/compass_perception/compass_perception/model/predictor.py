@@ -81,11 +81,13 @@ class CompassPredictor:
         self.config = model.cfg
 
     @classmethod
-    def from_checkpoint(cls, path: str | Path | None = None, device: str | torch.device = "cpu") -> CompassPredictor:
+    def from_checkpoint(cls, path: str | Path | None = None, device: str | torch.device = "cpu",
+                        text_path: str | Path | None = None) -> CompassPredictor:
         """Load a checkpoint directory; None = the default shipped one.
 
         `path` is a run's final/ or checkpoint/ dir, or the name of a checkpoint shipped in the package's
-        checkpoints/ folder.
+        checkpoints/ folder. `text_path`: the local directory of the text encoder of a checkpoint trained
+        with `text.kind: hf` (e.g. all-mpnet-base-v2 for compassnet_small_mpnet); None = its recorded path.
         """
         path = Path(path) if path is not None else default_checkpoint()
         if not path.exists() and (SHIPPED_CHECKPOINT.parent / path).is_dir():
@@ -97,7 +99,7 @@ class CompassPredictor:
                 f"checkpoint {path} not found: pass a directory written by compass-train "
                 "(runs/NAME/final) or reinstall compass_perception for the shipped one"
             )
-        return cls(CompassNet.from_pretrained(path), device)
+        return cls(CompassNet.from_pretrained(path, text_path=text_path), device)
 
     def instances_from_components(self, points: np.ndarray) -> np.ndarray:
         """Instance labels (N,) from radius-graph connected components (ICI step 1)."""

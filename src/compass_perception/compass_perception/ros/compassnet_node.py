@@ -41,6 +41,7 @@ NODE_NAME = "compassnet_node"
 
 DEFAULTS: dict[str, object] = {
     "checkpoint": "",
+    "text_encoder_path": "",
     "device": "cpu",
     "torch_threads": 1,
     "abstain_threshold": -1.0,
@@ -52,6 +53,9 @@ DEFAULTS: dict[str, object] = {
 
 PARAMETERS: Specs = {
     "checkpoint": ("CompassNet checkpoint directory (compass-train output); empty = the shipped checkpoint", None),
+    "text_encoder_path": ("local directory of the checkpoint's text encoder when it was trained with one "
+                          "outside the packages (compassnet_small_mpnet: all-mpnet-base-v2, from "
+                          "compass-fetch-text-encoder); empty = the path in its config", None),
     "device": ("torch device (cpu, cuda, cuda:0)", None),
     "torch_threads": ("CPU threads of torch inference; 1 unless CompassNet has cores to itself (on a busy "
                       "2-core machine 2 threads made inference 20x slower)", (1, 256)),

@@ -125,6 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
     """CLI of compass-eval."""
     p = argparse.ArgumentParser(prog="compass-eval", description=__doc__.split("\n")[0])
     p.add_argument("--checkpoint", required=True, help="checkpoint dir (runs/NAME/final)")
+    p.add_argument("--text-path", help="local text encoder dir of a checkpoint trained with text.kind hf")
     p.add_argument("--data", required=True, help="benchmark root")
     p.add_argument("--split", default="test_unseen", choices=SPLITS)
     p.add_argument("--points", type=int, help="points per object (default: the config's eval_points_per_object)")
@@ -160,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
     from compass_perception.benchmark.dataset import CompassDataset, calibration_purposes, collate
 
     try:
-        model = CompassNet.from_pretrained(args.checkpoint)
+        model = CompassNet.from_pretrained(args.checkpoint, text_path=args.text_path)
         t = model.experiment.train
         points = args.points or t.eval_points_per_object
         view = args.view or t.view

@@ -16,6 +16,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cloud", required=True, help="npz with points (N,3) float32 [and instance (N,) int]")
     p.add_argument("--intent", required=True, help='intent text, e.g. "I want to cut paper"')
     p.add_argument("--checkpoint", help="checkpoint dir (default: the shipped checkpoint)")
+    p.add_argument("--text-path", help="local text encoder dir of a checkpoint trained with text.kind hf "
+                   "(compassnet_small_mpnet: all-mpnet-base-v2, see compass-fetch-text-encoder)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--out", help="write an npz with points, instance and per-point affordance")
     p.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")
@@ -41,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
         if "points" not in data:
             raise ValueError(f"{path} has no 'points' array (keys: {sorted(data.keys())})")
         instance = data["instance"] if "instance" in data else None
-        predictor = CompassPredictor.from_checkpoint(args.checkpoint)
+        predictor = CompassPredictor.from_checkpoint(args.checkpoint, text_path=args.text_path)
         points = data["points"]
         if instance is None:
             from compass_perception.model.predictor import validate_inputs
