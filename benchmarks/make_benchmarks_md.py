@@ -325,6 +325,8 @@ SWEEPS = (
     ("calibration hold-out, full views", RESULTS / "main" / "category_holdout_long" / "sweep_test_unseen.json"),
     ("all-mpnet-base-v2 text encoder, full views",
      RESULTS / "main" / "category_level_mpnet_long" / "sweep_test_unseen.json"),
+    ("all-mpnet-base-v2 text encoder, partial views",
+     RESULTS / "camera_views" / "sweep_test_unseen_partial_mpnet.json"),
 )
 
 
@@ -381,6 +383,16 @@ def latency(lines: list[str]) -> None:
         a, b, c = row["with_bcr/cached_intent"], row["with_bcr/new_intent"], row["without_bcr/cached_intent"]
         cells = [a["p50"], a["p95"], b["p50"], b["p95"], c["p50"]]
         lines.append(f"| {scene} | " + " | ".join(f"{v:.1f}" for v in cells) + " |")
+    big = load(RESULTS, "latency_mpnet.json")
+    if big:
+        for scene, row in big["latency_ms"].items():
+            a, b, c = row["with_bcr/cached_intent"], row["with_bcr/new_intent"], row["without_bcr/cached_intent"]
+            cells = [a["p50"], a["p95"], b["p50"], b["p95"], c["p50"]]
+            lines.append(f"| {scene}, {big['checkpoint']} (all-mpnet-base-v2 runs for a new intent) | "
+                         + " | ".join(f"{v:.1f}" for v in cells) + " |")
+        lines += ["", f"The all-mpnet-base-v2 rows: `benchmarks/bench_compassnet.py --threads {big['threads']} "
+                  f"--checkpoint {big['checkpoint']} --text-path DIR/all-mpnet-base-v2`, a separate run "
+                  f"(1-min load average {big['load_average_1min']:.1f} -> {big['load_average_1min_after']:.1f})."]
     w, wo = lat["parameters_with_bcr"], lat["parameters_without_bcr"]
     lines += [
         "",
@@ -571,6 +583,7 @@ SHIPPED = REPO / "src" / "compass_perception" / "compass_perception" / "checkpoi
 
 
 SHIPPED_PARTIAL = SHIPPED.parent / "compassnet_small_partial"
+SHIPPED_PARTIAL_MPNET = SHIPPED.parent / "compassnet_small_partial_mpnet"
 
 
 def ship(key: str, run: Path, dest: Path = SHIPPED, view: str = "full") -> None:
@@ -608,18 +621,24 @@ def camera_views(lines: list[str]) -> None:
         return
     lines += [
         f"`checkpoints/compassnet_small_partial` (config/stack.yaml's model; run `{m['run']}`, the same recipe",
-        "as the main table's row of that name but trained and evaluated on the partial views a camera sees):",
+        "as the main table's row of that name but trained and evaluated on the partial views a camera sees)",
+        "and, where stored, the optional `compassnet_small_partial_mpnet` (the same with all-mpnet-base-v2 as",
+        "text encoder, docs/compassnet.md):",
         "",
-        "| split (partial views) | aIoU | AUC | SIM | MAE | target-instance acc. | choice acc. | abstention acc. "
-        "| false activation |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| checkpoint | split (partial views) | aIoU | AUC | SIM | MAE | target-instance acc. | choice acc. "
+        "| abstention acc. | false activation |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for split in ("test_seen", "test_unseen"):
-        r = m[split]
-        lines.append(f"| {split} | {pct(r['aiou'])} | {pct(r['auc'])} | {num(r['sim'])} | {num(r['mae'])} | "
-                     f"{pct(r['target_instance_accuracy'])} | {pct(r.get('choice_accuracy'))} | "
-                     f"{pct(r['abstention_accuracy'])} | "
-                     f"{num(r['false_activation'])} |")
+    for name, metrics in (("compassnet_small_partial", m),
+                          ("compassnet_small_partial_mpnet", load(SHIPPED_PARTIAL_MPNET, "metrics.json"))):
+        for split in ("test_seen", "test_unseen"):
+            r = (metrics or {}).get(split)
+            if not r:
+                continue
+            lines.append(f"| {name} (run {metrics['run']}) | {split} | {pct(r['aiou'])} | {pct(r['auc'])} | "
+                         f"{num(r['sim'])} | {num(r['mae'])} | {pct(r['target_instance_accuracy'])} | "
+                         f"{pct(r.get('choice_accuracy'))} | {pct(r['abstention_accuracy'])} | "
+                         f"{num(r['false_activation'])} |")
 
 
 def main() -> None:

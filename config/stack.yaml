@@ -5,7 +5,10 @@ perception_node:
     segmenter: "geometric"
     depth_source: "sensor"
     geometric:
-      plane_distance: 0.006  # flat tools (pliers, knives, brushes) stand less than 1 cm above the table
+      # Flat tools stand a few mm above the table: at 6 mm, 31 of 200 rendered scenes lost a lying fork,
+      # at 4 mm 3 do (benchmarks/bench_segmentation.py). 4 mm is 4x the recordings' 1 mm depth noise:
+      # with a noisier depth camera, raise it to about 4x its noise at the working distance.
+      plane_distance: 0.004
 compassnet_node:
   ros__parameters:
     # Shipped, fine-tuned on partial camera views (test_seen, partial views: target 46% vs 25%, aIoU 14.5

@@ -149,9 +149,9 @@ def test_an_overhanging_handle_joins_its_object():
 
     rec = build_recording(5)
     kettle = rec.layout.categories.index("kettle")
-    cfg = GeometricConfig(plane_distance=0.006)  # config/stack.yaml's
+    cfg = GeometricConfig(plane_distance=0.004)  # config/stack.yaml's
     joined = _owners(GeometricSegmenter(cfg).segment(rec.view.rgb, rec.view.depth_m, rec.intrinsics), rec.view.instance)
-    apart = _owners(GeometricSegmenter(GeometricConfig(plane_distance=0.006, overhang_height=0.0)).segment(
+    apart = _owners(GeometricSegmenter(GeometricConfig(plane_distance=0.004, overhang_height=0.0)).segment(
         rec.view.rgb, rec.view.depth_m, rec.intrinsics), rec.view.instance)
     assert sum(kettle in o for o in joined) == 1 and sum(kettle in o for o in apart) == 2
     assert all(len(o) == 1 for o in joined + apart)
