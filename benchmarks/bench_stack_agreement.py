@@ -28,6 +28,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--work", type=Path, default=None, help="folder for the recordings and pictures (default: temp)")
     p.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for each answer")
     p.add_argument("--checkpoint", default=None, help="CompassNet checkpoint (default: config/stack.yaml's)")
+    p.add_argument("--text-path", default=None, help="its text encoder directory, for a checkpoint trained with "
+                   "one outside the packages (compassnet_small_partial_mpnet: all-mpnet-base-v2)")
     p.add_argument("--out", type=Path, default=None, help="write the figures as JSON here")
     args = p.parse_args(argv)
     work = args.work or Path(tempfile.mkdtemp(prefix="compass_agreement_"))
@@ -35,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     scenes = []
     for k, seed in enumerate(args.seeds):
         os.environ["ROS_DOMAIN_ID"] = str(base_domain + k % 10)  # a fresh domain per scene
-        s = run_demo(work / f"seed{seed}", seed, args.timeout, args.checkpoint)
+        s = run_demo(work / f"seed{seed}", seed, args.timeout, args.checkpoint, args.text_path)
         scenes.append({"seed": seed, "pair": s["pair"], "objects": s["objects"], "picture": s["picture"],
                        "answers": [{k2: a[k2] for k2 in ("intent", "expected", "chosen", "correct")}
                                    for a in s["answers"]]})
@@ -43,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     neg = [a for s in scenes for a in s["answers"] if a["expected"] == "abstain"]
     both = sum(all(a["correct"] for a in s["answers"] if a["expected"] != "abstain") for s in scenes)
     summary = {
-        "seeds": args.seeds,
+        "seeds": args.seeds, "checkpoint": args.checkpoint or "config/stack.yaml's",
         "decisions_correct": sum(a["correct"] for a in pos + neg), "decisions": len(pos) + len(neg),
         "positive_correct": sum(a["correct"] for a in pos), "positives": len(pos),
         "abstention_correct": sum(a["correct"] for a in neg), "negatives": len(neg),

@@ -204,6 +204,11 @@ def targets(lines: list[str], main: dict) -> None:
     if lat:
         p50 = lat["latency_ms"]["4x2048"]["with_bcr/cached_intent"]["p50"]
         rows.append(("inference p50, 4 x 2048 points, 2 threads <= 100 ms", f"{p50:.1f} ms", p50 <= 100))
+    big = load(RESULTS, "latency_mpnet.json")
+    if big:
+        p50 = big["latency_ms"]["4x2048"]["with_bcr/new_intent"]["p50"]
+        rows.append((f"inference p50, 4 x 2048 points, 2 threads <= 100 ms, {big['checkpoint']}, a new intent "
+                     "(all-mpnet-base-v2 runs)", f"{p50:.1f} ms", p50 <= 100))
     lines += ["| target | measured | met |", "|---|---|---|"]
     lines += [f"| {a} | {b} | {'yes' if c else 'NO'} |" for a, b, c in rows]
 
@@ -337,7 +342,7 @@ def operating_points(lines: list[str]) -> None:
     if not found:
         lines.append("Not measured yet (compass-eval --sweep).")
         return
-    shown = [0.06, 0.08, 0.1, 0.12, 0.14, 0.16, 0.18, 0.2, 0.22, 0.24, 0.26, 0.3]
+    shown = [0.06, 0.08, 0.1, 0.12, 0.14, 0.16, 0.18, 0.2, 0.22, 0.24, 0.26, 0.28, 0.3]
     lines += [
         "`compass-eval --sweep --split test_unseen --max-samples 1000` scores one evaluation at every threshold",
         "of the calibration grid. It describes the trade-off on held-out phrasings. It does not choose the",
@@ -373,7 +378,7 @@ def latency(lines: list[str]) -> None:
     lines += [
         f"Measured by `benchmarks/bench_compassnet.py --threads {lat['threads']}` through CompassPredictor.predict, "
         f"{lat['reps']} calls per cell, on a machine with {lat['cpus_visible']} visible CPUs and 1-min load average "
-        f"{lat['load_average_1min']:.1f} -> {lat['load_average_1min_after']:.1f} (other jobs were running).",
+        f"{lat['load_average_1min']:.1f} -> {lat['load_average_1min_after']:.1f}.",
         "",
         "| scene | p50 ms (cached intent) | p95 ms | p50 ms (new intent, MiniLM runs) | p95 ms "
         "| p50 ms without BCR (cached) |",

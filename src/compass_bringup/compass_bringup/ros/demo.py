@@ -135,8 +135,12 @@ def _panel(rgb: np.ndarray, intr, result, affordance_msg, text: str, verdict: st
                        grasp, boxes)
 
 
-def run_demo(out: Path, seed: int, timeout: float, checkpoint: str | None) -> dict:
-    """Render (if needed), run the stack, ask every intent, write demo.png and summary.json."""
+def run_demo(out: Path, seed: int, timeout: float, checkpoint: str | None, text_path: str | None = None) -> dict:
+    """Render (if needed), run the stack, ask every intent, write demo.png and summary.json.
+
+    checkpoint / text_path override config/stack.yaml's compassnet_node `checkpoint` and
+    `text_encoder_path` (the text encoder directory of a checkpoint trained with one outside the packages).
+    """
     import cv2
     from compass_perception.camera import Intrinsics
 
@@ -154,11 +158,15 @@ def run_demo(out: Path, seed: int, timeout: float, checkpoint: str | None) -> di
     gt = np.load(bag / "ground_truth.npz")
     intr = Intrinsics(**truth["intrinsics"])
     params = config_file("stack.yaml")
-    if checkpoint:
+    if checkpoint or text_path:
         import yaml
 
         doc = yaml.safe_load(params.read_text())
-        doc.setdefault("compassnet_node", {"ros__parameters": {}})["ros__parameters"]["checkpoint"] = checkpoint
+        node = doc.setdefault("compassnet_node", {"ros__parameters": {}})["ros__parameters"]
+        if checkpoint:
+            node["checkpoint"] = checkpoint
+        if text_path:
+            node["text_encoder_path"] = str(text_path)
         params = out / "stack_params.yaml"
         params.write_text(yaml.safe_dump(doc))
     log = open(out / "stack.log", "w")  # noqa: SIM115 - closed below
@@ -221,8 +229,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=3, help="scene seed (default 3; see docs/stack.md for others)")
     p.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for each answer (default 120)")
     p.add_argument("--checkpoint", help="CompassNet checkpoint directory (default: the shipped one)")
+    p.add_argument("--text-path", help="text encoder directory of a checkpoint trained with one outside the "
+                   "packages (compassnet_small_partial_mpnet: all-mpnet-base-v2 from compass-fetch-text-encoder)")
     args = p.parse_args(sys.argv[1:] if argv is None else argv)
-    summary = run_demo(args.out, args.seed, args.timeout, args.checkpoint)
+    summary = run_demo(args.out, args.seed, args.timeout, args.checkpoint, args.text_path)
     return 0 if summary["answers"] else 1
 
 

@@ -139,7 +139,8 @@ class CompassNetNode(Node):
             stage = AffordanceStage(self.settings.stage)
         except (OSError, ValueError, RuntimeError, KeyError) as exc:
             self.error = (f"CompassNet checkpoint {path} could not be loaded ({exc}); "
-                          "set parameter 'checkpoint' to a directory written by compass-train")
+                          "set parameter 'checkpoint' to a directory written by compass-train (and "
+                          "'text_encoder_path' for one trained with a text encoder outside the packages)")
             self.get_logger().error(self.error)
             return None
         self.get_logger().info(f"CompassNet loaded from {path} on {self.settings.stage.device} "
