@@ -53,6 +53,7 @@ def test_compassnet_node_topics_and_bad_input(spawn, ros_client, tiny_checkpoint
     results = ros_client.subscribe(AffordanceCloud, topics.AFFORDANCE, RESULTS)
     node = spawn([NODE, "--ros-args", "-p", f"checkpoint:={tiny_checkpoint}", "-p", "torch_threads:=1"])
     node.wait_for_log("compassnet_node ready", timeout=60)
+    node.wait_for_log("(text encoder ", timeout=5)  # the start-up line names the encoder in use
     objects_pub = ros_client.publisher(ObjectCloudArray, topics.OBJECTS, RESULTS)
     ros_client.wait_for_subscribers(objects_pub, timeout=30)
     objects_pub.publish(_frame(7))

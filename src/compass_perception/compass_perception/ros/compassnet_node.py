@@ -143,8 +143,10 @@ class CompassNetNode(Node):
                           "'text_encoder_path' for one trained with a text encoder outside the packages)")
             self.get_logger().error(self.error)
             return None
+        text = stage.predictor.config.text
+        encoder = "all-MiniLM-L6-v2 (packaged)" if text.kind == "minilm" and not text.path else text.path
         self.get_logger().info(f"CompassNet loaded from {path} on {self.settings.stage.device} "
-                               f"(abstain below {stage.threshold:.2f})")
+                               f"(text encoder {encoder}; abstain below {stage.threshold:.2f})")
         return stage
 
     def _on_objects(self, msg: ObjectCloudArray) -> None:
