@@ -163,3 +163,29 @@ def test_overhang_settings_are_validated():
         GeometricConfig(overhang_height=-0.01)
     with pytest.raises(ValueError, match="attach_distance"):
         GeometricConfig(attach_distance=float("nan"))
+
+
+def test_overhang_joins_resolve_chains_and_mutual_joins():
+    """Two floating pieces that join each other, and a piece joining a piece, end as one object each."""
+    from compass_perception.segmentation.geometric import attach_overhangs
+
+    intr = Intrinsics(100.0, 100.0, 50.0, 50.0, 100, 100)
+    plane = np.array([0.0, -1.0, 0.0, 0.5])  # table at y = 0.5 m below the camera; up = -y
+    depth = np.full((100, 100), 5.0, np.float32)  # the camera sees far past everything: free space below
+    cfg = GeometricConfig(overhang_height=0.02, attach_distance=0.05)
+    base = np.array([0.0, 0.3, 1.0])  # 0.2 m above the table
+    pieces = [base + [dx, 0, 0] + np.random.default_rng(i).normal(0, 0.002, (20, 3)) for i, dx in
+              enumerate((0.0, 0.03, 0.06))]
+    points = np.concatenate(pieces)
+    labels = np.repeat([0, 1, 2], 20)
+    out = attach_overhangs(labels, points, plane, depth, intr, 1, cfg)
+    assert len(np.unique(out)) == 1  # 0-1 mutual, 2 -> 1: one object
+    # a column standing on the table keeps its label and takes the floating piece beside it, and the piece
+    # beyond that one (each joins its nearest cluster)
+    column = np.stack([np.zeros(40), np.linspace(0.3, 0.49, 40), np.ones(40)], axis=1)
+    out = attach_overhangs(np.repeat([0, 1, 2], [40, 20, 20]),
+                           np.concatenate([column, pieces[1], pieces[2] + [0.01, 0, 0]]), plane, depth, intr, 1, cfg)
+    assert (out == 0).all()
+    # with the space below hidden by something nearer, a floating piece stays an object of its own
+    near = np.full((100, 100), 0.5, np.float32)
+    assert len(np.unique(attach_overhangs(labels, points, plane, near, intr, 1, cfg))) == 3

@@ -125,7 +125,7 @@ def attach_overhangs(labels: np.ndarray, points: np.ndarray, plane: np.ndarray, 
         config: overhang_height, attach_distance and cluster_eps (the depth margin is half of it).
 
     Returns:
-        labels with every overhang's label replaced by its host's (chains resolved).
+        labels in which each part and the cluster it joins share one label (chains and mutual joins too).
     """
     if config.overhang_height <= 0 or labels.max(initial=-1) < 1:
         return labels
@@ -133,7 +133,7 @@ def attach_overhangs(labels: np.ndarray, points: np.ndarray, plane: np.ndarray, 
     height = points.astype(np.float64) @ normal + offset
     ids = np.unique(labels[labels >= 0])
     trees = {k: cKDTree(points[labels == k]) for k in ids}
-    out = labels.copy()
+    host_of: dict[int, int] = {}
     h, w = seen_depth.shape
     for k in ids:
         member = labels == k
@@ -155,7 +155,24 @@ def attach_overhangs(labels: np.ndarray, points: np.ndarray, plane: np.ndarray, 
         gaps = {j: float(trees[j].query(points[member], k=1)[0].min()) for j in ids if j != k}
         host = min(gaps, key=gaps.get, default=None)
         if host is not None and gaps[host] <= config.attach_distance:
-            out[out == k] = host
+            host_of[int(k)] = int(host)
+    # Each part and its host are one object: union-find over the joins (chains and mutual joins included).
+    root = {int(k): int(k) for k in ids}
+
+    def find(k: int) -> int:
+        while root[k] != k:
+            root[k] = root[root[k]]
+            k = root[k]
+        return k
+
+    for k, host in host_of.items():
+        a, b = find(k), find(host)
+        root[max(a, b)] = min(a, b)
+    out = labels.copy()
+    for k in host_of:
+        out[labels == k] = find(k)
+    for k in ids:  # a host that joined a part's chain takes the chain's label too
+        out[labels == k] = find(int(k))
     return out
 
 
