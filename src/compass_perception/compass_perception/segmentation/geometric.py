@@ -18,6 +18,7 @@ from scipy.spatial import cKDTree
 from compass_perception.backproject import backproject_image
 from compass_perception.camera import Intrinsics
 from compass_perception.segmentation.base import SegmentMask
+from compass_perception.visualize import project
 
 
 @dataclass(frozen=True)
@@ -132,7 +133,7 @@ def attach_overhangs(labels: np.ndarray, points: np.ndarray, plane: np.ndarray, 
     normal, offset = plane[:3].astype(np.float64), float(plane[3])
     height = points.astype(np.float64) @ normal + offset
     ids = np.unique(labels[labels >= 0])
-    trees = {k: cKDTree(points[labels == k]) for k in ids}
+    trees: dict[int, cKDTree] = {}  # built only when a floating cluster needs its gaps (rare)
     host_of: dict[int, int] = {}
     h, w = seen_depth.shape
     for k in ids:
@@ -141,21 +142,26 @@ def attach_overhangs(labels: np.ndarray, points: np.ndarray, plane: np.ndarray, 
             continue  # it reaches down to the table: an object of its own
         # Half-way down from each point to the plane: seen through (farther surface) or hidden?
         mid = points[member].astype(np.float64) - 0.5 * height[member, None] * normal
-        u = np.round((mid[:, 0] / mid[:, 2] * intrinsics.fx + intrinsics.cx) / stride).astype(np.int64)
-        v = np.round((mid[:, 1] / mid[:, 2] * intrinsics.fy + intrinsics.cy) / stride).astype(np.int64)
-        ok = (mid[:, 2] > 0) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
+        uv = np.round(project(mid, intrinsics) / stride)  # NaN behind the camera
+        with np.errstate(invalid="ignore"):
+            ok = (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)
         if not ok.any():
             continue
-        seen = seen_depth[v[ok], u[ok]]
+        seen = seen_depth[uv[ok, 1].astype(np.int64), uv[ok, 0].astype(np.int64)]
         with np.errstate(invalid="ignore"):
             past = seen > mid[ok, 2] + config.cluster_eps / 2
             hidden = seen < mid[ok, 2] - config.cluster_eps / 2
         if past.sum() <= hidden.sum():
             continue  # the space below is hidden by something nearer: maybe an occluded object
+        for j in ids:
+            if j not in trees:
+                trees[j] = cKDTree(points[labels == j])
         gaps = {j: float(trees[j].query(points[member], k=1)[0].min()) for j in ids if j != k}
         host = min(gaps, key=gaps.get, default=None)
         if host is not None and gaps[host] <= config.attach_distance:
             host_of[int(k)] = int(host)
+    if not host_of:
+        return labels
     # Each part and its host are one object: union-find over the joins (chains and mutual joins included).
     root = {int(k): int(k) for k in ids}
 
@@ -169,9 +175,7 @@ def attach_overhangs(labels: np.ndarray, points: np.ndarray, plane: np.ndarray, 
         a, b = find(k), find(host)
         root[max(a, b)] = min(a, b)
     out = labels.copy()
-    for k in host_of:
-        out[labels == k] = find(k)
-    for k in ids:  # a host that joined a part's chain takes the chain's label too
+    for k in ids:  # parts, and hosts that joined a part's chain, take the chain's label
         out[labels == k] = find(int(k))
     return out
 
