@@ -355,15 +355,14 @@ def operating_points(lines: list[str]) -> None:
     for t in shown:
         cells = []
         for _, sw in found:
-            row = next((r for r in sw["sweep"] if abs(r["threshold"] - t) < 1e-9), None)
+            row = _at(sw, t)
             cell = "n/a" if row is None else f"{pct(row['target_accuracy'])} / {pct(row['abstention_accuracy'])}"
             cells.append(f"**{cell}**" if abs(sw["checkpoint_threshold"] - t) < 1e-9 else cell)
         lines.append(f"| {t:.2f} | " + " | ".join(cells) + " |")
     lines.append("")
     for label, sw in found:
-        ok = [r for r in sw["sweep"] if r["abstention_accuracy"] >= 0.9]
-        if ok:
-            best = max(ok, key=lambda r: r["target_accuracy"])
+        best = _best90(sw)
+        if best:
             lines.append(f"- {label}: with abstention >= 90%, the best target accuracy is "
                          f"{pct(best['target_accuracy'])}% (threshold {best['threshold']:.2f}, abstention "
                          f"{pct(best['abstention_accuracy'])}%); {sw['n_samples']} samples.")
@@ -384,17 +383,18 @@ def latency(lines: list[str]) -> None:
         "| p50 ms without BCR (cached) |",
         "|---|---|---|---|---|---|",
     ]
-    for scene, row in lat["latency_ms"].items():
-        a, b, c = row["with_bcr/cached_intent"], row["with_bcr/new_intent"], row["without_bcr/cached_intent"]
-        cells = [a["p50"], a["p95"], b["p50"], b["p95"], c["p50"]]
-        lines.append(f"| {scene} | " + " | ".join(f"{v:.1f}" for v in cells) + " |")
-    big = load(RESULTS, "latency_mpnet.json")
-    if big:
-        for scene, row in big["latency_ms"].items():
+    def rows(result: dict, suffix: str = "") -> list[str]:
+        out = []
+        for scene, row in result["latency_ms"].items():
             a, b, c = row["with_bcr/cached_intent"], row["with_bcr/new_intent"], row["without_bcr/cached_intent"]
             cells = [a["p50"], a["p95"], b["p50"], b["p95"], c["p50"]]
-            lines.append(f"| {scene}, {big['checkpoint']} (all-mpnet-base-v2 runs for a new intent) | "
-                         + " | ".join(f"{v:.1f}" for v in cells) + " |")
+            out.append(f"| {scene}{suffix} | " + " | ".join(f"{v:.1f}" for v in cells) + " |")
+        return out
+
+    lines += rows(lat)
+    big = load(RESULTS, "latency_mpnet.json")
+    if big:
+        lines += rows(big, f", {big['checkpoint']} (all-mpnet-base-v2 runs for a new intent)")
         lines += ["", f"The all-mpnet-base-v2 rows: `benchmarks/bench_compassnet.py --threads {big['threads']} "
                   f"--checkpoint {big['checkpoint']} --text-path DIR/all-mpnet-base-v2`, a separate run "
                   f"(1-min load average {big['load_average_1min']:.1f} -> {big['load_average_1min_after']:.1f})."]
