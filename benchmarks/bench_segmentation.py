@@ -23,17 +23,14 @@ import numpy as np
 from compass_bringup.paths import config_file
 from compass_bringup.pipeline import PipelineConfig
 from compass_perception.render_scene import build_recording
+from compass_perception.segmentation.base import mask_owners
 from compass_perception.segmentation.geometric import GeometricSegmenter
 from tqdm import tqdm
 
 
 def score(masks, truth: np.ndarray, categories: list[str]) -> dict:
     """Split / merged / missed objects of one frame."""
-    owners = []
-    for m in masks:
-        slots, counts = np.unique(truth[m.mask], return_counts=True)
-        keep = slots >= 0
-        owners.append({int(s) for s, c in zip(slots[keep], counts[keep], strict=True) if c > 0.1 * counts[keep].sum()})
+    owners = mask_owners(masks, truth)
     visible = sorted(int(s) for s in np.unique(truth[truth >= 0]))
     per = {s: sum(s in o for o in owners) for s in visible}
     split = [categories[s] for s, n in per.items() if n > 1]

@@ -591,7 +591,7 @@ SHIPPED_PARTIAL = SHIPPED.parent / "compassnet_small_partial"
 SHIPPED_PARTIAL_MPNET = SHIPPED.parent / "compassnet_small_partial_mpnet"
 
 
-def ship(key: str, run: Path, dest: Path = SHIPPED, view: str = "full") -> None:
+def ship(key: str, run: Path, dest: Path, view: str) -> None:
     """Copy a run's final model + config into the package and write metrics.json from its eval JSONs."""
     final = run / "final"
     if not (final / "model.safetensors").is_file():
@@ -653,23 +653,17 @@ def main() -> None:
     p.add_argument(
         "--collect-ablations", default=None, metavar="DIR", help="a compass_perception.training.ablations --out dir"
     )
-    p.add_argument("--ship", default=None, metavar="KEY=RUN_DIR", help="copy RUN_DIR/final into the package")
-    p.add_argument("--ship-partial", default=None, metavar="KEY=RUN_DIR",
-                   help="copy a partial-view run's final into the package as compassnet_small_partial")
-    p.add_argument("--ship-named", nargs=3, action="append", default=[], metavar=("NAME", "KEY=RUN_DIR", "VIEW"),
-                   help="copy a run's final into the package as checkpoints/NAME (view full or partial), e.g. "
-                   "compassnet_small_mpnet category_level_mpnet_long=runs/catwimp_b full")
+    p.add_argument("--ship", nargs=3, action="append", default=[], metavar=("NAME", "KEY=RUN_DIR", "VIEW"),
+                   help="copy a run's final into the package as checkpoints/NAME (view full or partial), with a "
+                   "metrics.json naming main-table row KEY, e.g. compassnet_small_partial "
+                   "category_level_long=runs/catwipv_b partial (repeatable)")
     p.add_argument("--out", default=str(REPO / "BENCHMARKS.md"))
     args = p.parse_args()
-    for name, item, view in args.ship_named:
+    for name, item, view in args.ship:
+        if view not in ("full", "partial"):
+            raise SystemExit(f"--ship VIEW must be full or partial, got {view!r}")
         key, path = item.split("=", 1)
         ship(key, Path(path), SHIPPED.parent / name, view=view)
-    if args.ship:
-        key, path = args.ship.split("=", 1)
-        ship(key, Path(path))
-    if args.ship_partial:
-        key, path = args.ship_partial.split("=", 1)
-        ship(key, Path(path), SHIPPED_PARTIAL, view="partial")
     for item in args.collect_main:
         key, path = item.split("=", 1)
         if key not in MAIN_ROWS:

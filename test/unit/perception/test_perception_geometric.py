@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from compass_perception.backproject import mask_to_cloud
 from compass_perception.camera import Intrinsics
 from compass_perception.perception import Perceiver, PerceptionConfig
+from compass_perception.segmentation.base import SegmentMask, mask_owners
 from compass_perception.segmentation.geometric import GeometricConfig, GeometricSegmenter, Workspace
 from scipy.spatial import cKDTree
 from unit.perception.perception_synthetic import render_table_scene
@@ -129,14 +132,18 @@ def test_config_flat_round_trip_and_validation():
         PerceptionConfig(points_per_object=5000)
 
 
-def _owners(masks, truth):
-    """For each mask, the ground-truth slots holding at least 10% of its pixels."""
-    out = []
-    for m in masks:
-        slots, counts = np.unique(truth[m.mask], return_counts=True)
-        keep = slots >= 0
-        out.append({int(s) for s, c in zip(slots[keep], counts[keep], strict=True) if c > 0.1 * counts[keep].sum()})
-    return out
+def test_mask_owners_names_the_objects_under_each_mask():
+    truth = np.full((6, 6), -1)
+    truth[:, :3], truth[:, 3:5] = 0, 1
+    masks = [np.zeros((6, 6), bool) for _ in range(3)]
+    masks[0][:, :2] = True  # object 0 only
+    masks[1][:, 3:5] = True  # 12 pixels of object 1 ...
+    masks[1][0, 2] = True  # ... and 1 of object 0 (under 10%): owned by 1 alone
+    masks[2][:, 5] = True  # background only
+    owners = mask_owners([SegmentMask(m, "object", 1.0) for m in masks], truth)
+    assert owners == [{0}, {1}, set()]
+    masks[1][:, 2] = True  # 6 pixels of object 0 against 12 of object 1: a mask over two objects
+    assert mask_owners([SegmentMask(masks[1], "object", 1.0)], truth) == [{0, 1}]
 
 
 def test_an_overhanging_handle_joins_its_object():
@@ -150,9 +157,9 @@ def test_an_overhanging_handle_joins_its_object():
     rec = build_recording(5)
     kettle = rec.layout.categories.index("kettle")
     cfg = GeometricConfig(plane_distance=0.004)  # config/stack.yaml's
-    joined = _owners(GeometricSegmenter(cfg).segment(rec.view.rgb, rec.view.depth_m, rec.intrinsics), rec.view.instance)
-    apart = _owners(GeometricSegmenter(GeometricConfig(plane_distance=0.004, overhang_height=0.0)).segment(
-        rec.view.rgb, rec.view.depth_m, rec.intrinsics), rec.view.instance)
+    frame = (rec.view.rgb, rec.view.depth_m, rec.intrinsics)
+    joined = mask_owners(GeometricSegmenter(cfg).segment(*frame), rec.view.instance)
+    apart = mask_owners(GeometricSegmenter(replace(cfg, overhang_height=0.0)).segment(*frame), rec.view.instance)
     assert sum(kettle in o for o in joined) == 1 and sum(kettle in o for o in apart) == 2
     assert all(len(o) == 1 for o in joined + apart)
     assert len(joined) == len(rec.layout.categories)

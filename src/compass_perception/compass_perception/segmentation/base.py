@@ -39,3 +39,16 @@ def mask_bbox(mask: np.ndarray) -> tuple[int, int, int, int]:
     if rows.size == 0:
         raise ValueError("mask is empty; it has no bounding box")
     return int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1
+
+
+def mask_owners(masks: list[SegmentMask], truth: np.ndarray, share: float = 0.1) -> list[set[int]]:
+    """For each mask, the ground-truth instance ids (truth >= 0) holding more than `share` of its object pixels.
+
+    An empty set is a mask on no object (table, background); two or more, a mask merging objects.
+    """
+    out = []
+    for m in masks:
+        ids, counts = np.unique(truth[m.mask], return_counts=True)
+        keep = ids >= 0
+        out.append({int(i) for i, c in zip(ids[keep], counts[keep], strict=True) if c > share * counts[keep].sum()})
+    return out
