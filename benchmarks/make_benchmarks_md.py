@@ -321,6 +321,40 @@ def text_ceiling(lines: list[str]) -> None:
             at_h = bh["unseen_at_val_threshold"]
             lines.append(f"With the calibration hold-out it gets {pct(at_h['target_accuracy'])}% at "
                          f"{pct(at_h['abstention_accuracy'])}% (threshold {bh['val_threshold']}).")
+    phrasing_variety(lines, [("MiniLM", probe), ("all-mpnet-base-v2", big)])
+
+
+def phrasing_variety(lines: list[str], probes: list[tuple[str, dict | None]]) -> None:
+    """The abstaining probe trained on fewer seen purposes (probe_text_ceiling.py's phrasing_variety)."""
+    probes = [(name, p["phrasing_variety"]) for name, p in probes if p and p.get("phrasing_variety")]
+    if not probes:
+        return
+    counts = [r["purposes_per_list"] for r in probes[0][1]["rows"]]
+    lines += [
+        "",
+        "Would more varied training phrasings close the gap? The abstaining probe trained on the queries of only",
+        "the first k seen purposes of every (category, affordance) (and the same share of the seen negative",
+        "purposes); each cell is test_unseen target-instance accuracy at the best threshold with at least 90%",
+        "abstention (oracle threshold) / choice accuracy:",
+        "",
+        "| text encoder | " + " | ".join(f"k = {k}" for k in counts) + " | fit per log(k) | k for 90% (extrapolated) |",
+        "|---|" + "---|" * (len(counts) + 2),
+    ]
+    for name, pv in probes:
+        cells = [f"{pct(r['unseen_best_target_accuracy_with_abstention_90'])} / {pct(r['unseen_choice_accuracy'])}"
+                 for r in pv["rows"]]
+        need = pv["fit"]["extrapolated_purposes_for_90"]
+        lines.append(f"| {name} | " + " | ".join(cells) + f" | {100 * pv['fit']['slope_per_log_purpose']:+.1f} | "
+                     f"{'n/a' if need is None else f'{need:.0f}'} |")
+    lines += [
+        "",
+        "A straight line in log(k) through these points, extended beyond the data (an extrapolation, not a",
+        "measurement), puts 90% at about " + " and ".join(
+            f"{pv['fit']['extrapolated_purposes_for_90']:.0f} ({name})"
+            for name, pv in probes if pv["fit"]["extrapolated_purposes_for_90"] is not None)
+        + " seen purposes per",
+        f"(category, affordance), against the benchmark's {max(counts)}, for a probe with perfect object recognition.",
+    ]
 
 
 #: (label, stored `compass-eval --sweep --split test_unseen` JSON) for the operating-point table

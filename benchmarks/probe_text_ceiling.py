@@ -18,12 +18,19 @@ picks on val, and as the trade-off on test_unseen itself (the best target accura
 keeping abstention >= 90%: an oracle threshold, so a ceiling, never a result). It runs twice: trained
 on all of train and calibrated on all of val, and as train.calibration_holdout does it (trained without
 the calibration purposes, calibrated on val's queries with them: phrasings the probe has not seen).
+
+A third measurement asks whether more varied training phrasings would close the gap: the abstaining
+probe is trained on the queries of only the first 1, 2, 3 or all 4 seen purposes of every (category,
+affordance) (lists of 3 keep at most 3; the same share of the seen negative purposes), and its
+test_unseen figures are printed per purpose count, with a least-squares line in log(purposes) and the
+count where that line, extended beyond the data, would reach 90% (an extrapolation, labelled as one).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -31,10 +38,33 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from compass_perception.benchmark.dataset import BenchmarkDir, calibration_purposes, intent_category, select_queries
-from compass_perception.benchmark.vocabulary import CATEGORY_INDEX
+from compass_perception.benchmark.vocabulary import CATEGORIES, CATEGORY_INDEX, NEGATIVE_PURPOSES
 from compass_perception.model.configuration_compassnet import TextEncoderConfig
 from compass_perception.model.text_encoder import TextEncoder, sentence_embedding
 from compass_perception.training.evaluate import choose_threshold
+
+#: The longest seen-purpose list of any (category, affordance) (4; a few have 3).
+SEEN_PURPOSES_PER_LIST = max(len(p.seen) for cat in CATEGORIES.values() for p in cat.purposes.values())
+
+
+def phrasing_variety(bench: BenchmarkDir, emb: dict, steps: int) -> dict:
+    """The abstaining probe trained on 1..4 seen purposes per (category, affordance), and a log-linear fit."""
+    rows = []
+    for keep in range(1, SEEN_PURPOSES_PER_LIST + 1):
+        ab = abstaining_probe(bench, emb, steps, exclude=later_purposes(keep))
+        best = ab["unseen_best_with_abstention_90"]
+        rows.append({"purposes_per_list": keep, "n_train_queries": ab["n_train_queries"],
+                     "unseen_choice_accuracy": ab["unseen_choice_accuracy"],
+                     "unseen_best_target_accuracy_with_abstention_90": best and best["target_accuracy"]})
+        print(f"  {keep} seen purposes per list ({ab['n_train_queries']} training queries): test_unseen choice "
+              f"{ab['unseen_choice_accuracy']:.3f}, best target at abstention >= 0.9 "
+              f"{best and round(best['target_accuracy'], 3)}", flush=True)
+    x = np.log([r["purposes_per_list"] for r in rows])
+    y = np.array([r["unseen_best_target_accuracy_with_abstention_90"] or 0.0 for r in rows])
+    slope, intercept = np.polyfit(x, y, 1)
+    need = float(np.exp((0.9 - intercept) / slope)) if slope > 0 else None
+    return {"rows": rows, "fit": {"intercept": float(intercept), "slope_per_log_purpose": float(slope),
+                                  "extrapolated_purposes_for_90": need}}
 
 
 def sentence_embeddings(texts: list[str], batch: int = 256, text_path: str | None = None) -> dict[str, torch.Tensor]:
@@ -54,14 +84,23 @@ def sentence_embeddings(texts: list[str], batch: int = 256, text_path: str | Non
     return out
 
 
-def abstaining_probe(bench: BenchmarkDir, emb: dict, steps: int, holdout: bool = False) -> dict:
+def later_purposes(keep: int) -> frozenset[str]:
+    """Seen purposes beyond the first `keep` of every (category, affordance), and the same share of negatives."""
+    out = [p for cat in CATEGORIES.values() for pur in cat.purposes.values() for p in pur.seen[keep:]]
+    negative = NEGATIVE_PURPOSES.seen
+    out += negative[math.ceil(len(negative) * keep / SEEN_PURPOSES_PER_LIST):]
+    return frozenset(out)
+
+
+def abstaining_probe(bench: BenchmarkDir, emb: dict, steps: int, holdout: bool = False,
+                     exclude: frozenset[str] = frozenset()) -> dict:
     """Linear probe over categories + none with oracle recognition, thresholded for abstention.
 
     holdout: as train.calibration_holdout, train without the calibration purposes and pick the threshold
-    on val's queries with those purposes only.
+    on val's queries with those purposes only. exclude: purposes left out of training (val keeps them).
     """
     held = calibration_purposes(0) if holdout else frozenset()
-    train = select_queries([q for q in bench.queries if q["split"] == "train"], exclude_purposes=held)
+    train = select_queries([q for q in bench.queries if q["split"] == "train"], exclude_purposes=held | exclude)
     x = torch.stack([emb[q["text"]] for q in train])
     y = torch.tensor([intent_category(q) for q in train])  # CATEGORY_INDEX, len(CATEGORY_INDEX) = "none"
     probe = torch.nn.Linear(x.shape[1], len(CATEGORY_INDEX) + 1)
@@ -158,6 +197,11 @@ def main(argv: list[str] | None = None) -> int:
               f"{ab['val_threshold']}: test_unseen target {ab['unseen_at_val_threshold']['target_accuracy']:.3f}, "
               f"abstention {ab['unseen_at_val_threshold']['abstention_accuracy']:.3f}; best target at abstention "
               f">= 0.9 (oracle threshold): {best and round(best['target_accuracy'], 3)}", flush=True)
+    print("phrasing variety (abstaining probe, fewer seen purposes per (category, affordance)):", flush=True)
+    result["phrasing_variety"] = pv = phrasing_variety(bench, emb, args.steps)
+    need = pv["fit"]["extrapolated_purposes_for_90"]
+    print(f"  log-linear fit: {pv['fit']['slope_per_log_purpose']:.3f} per log(purposes); 90% would need about "
+          f"{need and round(need, 1)} seen purposes per list (extrapolated)", flush=True)
     if args.out:
         Path(args.out).write_text(json.dumps(result, indent=1) + "\n")
     return 0
