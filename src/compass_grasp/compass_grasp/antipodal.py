@@ -171,12 +171,19 @@ class AntipodalSampler:
         affordance: np.ndarray | None,
         scene: SceneModel,
         rng: np.random.Generator,
+        known: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         """Antipodal contact pairs: indices i (P,), j (P,), antipodality in [0, 1] (P,), anchors tried.
 
-        Pairs whose finger would have to sit below the support plane (the outer side of a contact lies
-        under it, e.g. closing vertically on an object resting on the table) are dropped here, because no
-        approach direction can fix them.
+        When either contact has a known normal (`known`, (M,) bool: completion walls), the closing line
+        must lie within half the friction cone's angle at both: a wall stands for a hidden face only to
+        within a cell, and a finger pad that meets the face at a slant swings its far end (finger_width / 2
+        away) into the face by that much times the sine of the slant, where the sparse wall may not show it.
+
+        Pairs whose fingers would have to reach below the support plane (the outer side of a contact,
+        min_depth further down, lies under it, e.g. closing vertically on an object resting on the table,
+        or closing on a part lower than min_depth) are dropped here, because no approach direction can fix
+        them.
         """
         cfg, grip = self.config, self.gripper
         m = points.shape[0]
@@ -193,6 +200,9 @@ class AntipodalSampler:
             return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0), 0
         anchors = rng.choice(m, size=n_anchor, replace=False, p=weights / weights.sum())
         cos_cone = math.cos(math.atan(cfg.friction_coef))
+        cone = np.full(m, cos_cone)
+        if known is not None:
+            cone[known] = math.cos(math.atan(cfg.friction_coef) / 2)
         pi, pj, quality = [], [], []
         sq = np.einsum("mk,mk->m", points, points)
         pn = np.einsum("mk,mk->m", points, normals)  # p_j . n_j
@@ -212,14 +222,18 @@ class AntipodalSampler:
                 # closing line vs inward normal at i, and vs outward normal at j
                 cos_i = -(normals[a] @ points.T - pn[a, None]) / dist
                 cos_j = (pn[None, :] - points[a] @ normals.T) / dist
-            ok = (dist >= grip.min_width) & (dist <= grip.max_contact_width) & (cos_i >= cos_cone) & (cos_j >= cos_cone)
+            ok = (dist >= grip.min_width) & (dist <= grip.max_contact_width)
+            strict = np.maximum(cone[a, None], cone[None, :])  # a wall at either end narrows both cones
+            ok &= (cos_i >= strict) & (cos_j >= strict)
             ok &= dist > 0
             if scene.support_plane is not None:
                 # Drop pairs whose finger would sit under the plane: the point `reach` beyond each contact
                 # along the closing line; its height changes by reach * (h_j - h_i) / |d|.
                 with np.errstate(invalid="ignore", divide="ignore"):
                     rise = reach * (height[None, :] - height[a, None]) / dist
-                low = scene.plane_clearance
+                # The finger tips reach at least min_depth past that point (straight down at best), so lower
+                # pairs only give candidates that go through the plane.
+                low = scene.plane_clearance + cfg.min_depth
                 ok &= (height[a, None] - rise >= low) & (height[None, :] + rise >= low)
             # A random valid partner per anchor: argmax of random keys restricted to valid entries.
             keys = np.where(ok, rng.random(ok.shape), -1.0)
@@ -250,6 +264,10 @@ class AntipodalSampler:
             span, start = math.pi, -math.pi / 2
         other = np.cross(closing, base)
         angles = start + span * (np.arange(n_app)[None, :] + rng.random((p, 1))) / n_app  # (P, A), stratified
+        if plane is not None:
+            # The first is straight down the plane's normal (as near as the closing axis allows): a low
+            # object is graspable only from there, with the finger tips just above the table.
+            angles[:, 0] = 0.0
         return np.cos(angles)[..., None] * base[:, None, :] + np.sin(angles)[..., None] * other[:, None, :]
 
     def sample(
@@ -258,6 +276,7 @@ class AntipodalSampler:
         scene: SceneModel,
         target_affordance: np.ndarray | None = None,
         object_id: int = -1,
+        known_normals: np.ndarray | None = None,
     ) -> tuple[GraspSet, SamplerStats]:
         """Collision-free antipodal grasps on the target, with confidence in `grasp_scores`.
 
@@ -268,6 +287,8 @@ class AntipodalSampler:
                 affordance at the grasp (mean over the target points between the fingers, the definition of
                 ranking.affordance_at_grasps); None leaves affordances at 1.
             object_id: instance id written into the grasps.
+            known_normals: (M, 3) outward unit normals where they are known (completion walls), NaN rows
+                elsewhere; known rows replace the estimated normals and are not re-oriented.
 
         Returns:
             the free grasps (scores = grasp_scores x affordances, unsorted) and stats.
@@ -279,7 +300,15 @@ class AntipodalSampler:
             return GraspSet.empty(), stats
         rng = np.random.default_rng(cfg.seed)
         normals = estimate_normals(points, cfg, scene.target_tree if len(scene.target_points) == len(points) else None)
-        i, j, quality, stats.anchors = self._pairs(points, normals, target_affordance, scene, rng)
+        if known_normals is not None:
+            known = np.asarray(known_normals, dtype=np.float64)
+            if known.shape != points.shape:
+                raise ValueError(f"known_normals must have shape {points.shape}, got {known.shape}")
+            given = np.isfinite(known).all(axis=1)
+            normals[given] = known[given]
+        else:
+            given = None
+        i, j, quality, stats.anchors = self._pairs(points, normals, target_affordance, scene, rng, given)
         stats.antipodal_pairs = int(i.size)
         if i.size == 0:
             return GraspSet.empty(), stats

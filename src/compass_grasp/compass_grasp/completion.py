@@ -3,14 +3,23 @@
 A camera sees an object's top and the faces turned to it; the far faces, which an antipodal grasp needs,
 are hidden. Assuming the object fills the space between what is seen and the table (a prism under its
 visible surface), its outline is known: the boundary of its footprint on the plane. Walls of points are
-added along that boundary, from the table up to the highest seen point of each footprint cell. This is
+added along that boundary, from the table up to the highest seen point of each footprint cell, under
+the cell's outermost seen point. This is
 exact for boxes and upright cylinders and conservative for overhangs (the space under a mug's handle is
 treated as full, so no finger is placed there).
+
+Each wall point comes with its normal: horizontal, pointing out of the footprint (minus the gradient of
+the footprint occupancy smoothed over about a cell). Estimating it from the cloud instead mixes the wall
+with the seen top within the normal radius, which on a flat object (a fork, a toothbrush lying on the
+table) tilts every side normal upwards and leaves no antipodal pair across it. The wall levels run
+from half a cell under each column's top down to half a cell above the table, at most a cell apart, so
+that a low object keeps a contact level near its top, where fingers closing on it still clear the table.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.ndimage import binary_fill_holes, gaussian_filter
 from scipy.spatial import cKDTree
 
 
@@ -21,7 +30,9 @@ def _plane_basis(normal: np.ndarray) -> np.ndarray:
     return np.stack([e1, np.cross(normal, e1)])  # (2, 3)
 
 
-def extrude_to_plane(points: np.ndarray, plane: np.ndarray, spacing: float = 0.004) -> tuple[np.ndarray, np.ndarray]:
+def extrude_to_plane(
+    points: np.ndarray, plane: np.ndarray, spacing: float = 0.004
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Wall points along the footprint boundary of `points` (M, 3), down to `plane` (a, b, c, d), unit normal up.
 
     Args:
@@ -30,14 +41,17 @@ def extrude_to_plane(points: np.ndarray, plane: np.ndarray, spacing: float = 0.0
         spacing: footprint cell size and vertical spacing of the wall points (metres).
 
     Returns:
-        new points (K, 3) and, for each, the index (K,) of the seen point whose footprint cell it extends
-        (the highest point of that cell), so that per-point values (affordance) can be carried over.
-        New points closer than spacing / 2 to a seen point are left out.
+        new points (K, 3); for each, the index (K,) of the seen point whose footprint cell it extends
+        (the highest point of that cell), so that per-point values (affordance) can be carried over;
+        and their outward unit normals (K, 3), parallel to the plane (NaN where the footprint gives no
+        direction, e.g. a single isolated cell). New points closer than spacing / 2 to a seen point are
+        left out.
     """
     points = np.asarray(points, dtype=np.float64)
     normal, offset = np.asarray(plane[:3], dtype=np.float64), float(plane[3])
+    none = np.zeros((0, 3)), np.zeros(0, dtype=np.int64), np.zeros((0, 3))
     if points.shape[0] == 0:
-        return np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
+        return none
     height = points @ normal + offset
     uv = points @ _plane_basis(normal).T  # (M, 2) footprint coordinates
     cell = np.floor(uv / spacing).astype(np.int64)
@@ -49,23 +63,46 @@ def extrude_to_plane(points: np.ndarray, plane: np.ndarray, spacing: float = 0.0
     order = np.argsort(height, kind="stable")
     top = np.full(shape[0] * shape[1], -1, dtype=np.int64)
     top[flat[order]] = order
-    occupied = (top >= 0).reshape(shape)
+    # Cells with no seen point inside the footprint are gaps in the sampling, not holes through the
+    # object (a wall there would face into the object); filled, only the outline carries walls.
+    occupied = binary_fill_holes((top >= 0).reshape(shape))
     padded = np.pad(occupied, 1)
     inner = padded[:-2, 1:-1] & padded[2:, 1:-1] & padded[1:-1, :-2] & padded[1:-1, 2:]
     boundary = np.flatnonzero((occupied & ~inner).reshape(-1))
     source = top[boundary]
     tops = np.maximum(height[source], 0.0)
-    counts = np.floor(tops / spacing).astype(np.int64)
-    keep = counts > 0
-    boundary, source, counts = boundary[keep], source[keep], counts[keep]
+    keep = tops >= spacing
+    # Levels from half a cell under the column's top down to half a cell above the table, at most a cell apart.
+    counts = np.where(keep, np.ceil(np.maximum(tops - spacing, 0.0) / spacing).astype(np.int64) + 1, 0)
+    boundary, source, counts, tops = boundary[keep], source[keep], counts[keep], tops[keep]
     if boundary.size == 0:
-        return np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
-    column = np.repeat(np.arange(boundary.size), counts)
-    level = (np.arange(column.size) - np.repeat(np.cumsum(counts) - counts, counts) + 0.5) * spacing
-    cu = (boundary // shape[1] + lo[0] + 0.5) * spacing
-    cv = (boundary % shape[1] + lo[1] + 0.5) * spacing
+        return none
     basis = _plane_basis(normal)
-    walls = cu[column, None] * basis[0] + cv[column, None] * basis[1] + (level - offset)[:, None] * normal
-    near, _ = cKDTree(points).query(walls, k=1, distance_upper_bound=spacing / 2)
+    # Outward = down the gradient of the smoothed footprint (axis 0 runs along basis[0], axis 1 along basis[1]).
+    gu, gv = np.gradient(gaussian_filter(occupied.astype(np.float64), sigma=1.0, mode="constant"))
+    out2 = -np.stack([gu.reshape(-1)[boundary], gv.reshape(-1)[boundary]], axis=1)
+    length = np.linalg.norm(out2, axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out2 = np.where(length > 1e-6, out2 / length, np.nan)
+    # Each wall stands under the outermost seen point of its cell (along the outward direction), not at
+    # the cell centre: where the seen edge is, the hidden face is too, to within the sampling.
+    slot = np.full(shape[0] * shape[1], -1, dtype=np.int64)
+    slot[boundary] = np.arange(boundary.size)
+    mine = np.flatnonzero(slot[flat] >= 0)
+    outward = np.nan_to_num(np.einsum("ij,ij->i", uv[mine], out2[slot[flat[mine]]]), nan=0.0)
+    best = np.zeros(boundary.size, dtype=np.int64)
+    order = np.lexsort((outward, slot[flat[mine]]))  # by cell, then outwardness: the last of a cell wins
+    best[slot[flat[mine[order]]]] = mine[order]
+    column = np.repeat(np.arange(boundary.size), counts)
+    rank = np.arange(column.size) - np.repeat(np.cumsum(counts) - counts, counts)  # 0 at the top of a column
+    gap = np.divide(tops - spacing, counts - 1, out=np.zeros(boundary.size), where=counts > 1)
+    level = tops[column] - 0.5 * spacing - rank * gap[column]
+    # The outermost seen point is on average half a sample gap inside the true edge: move the wall out by that.
+    tree = cKDTree(points)
+    gap = float(np.median(tree.query(points, k=2)[0][:, 1])) if len(points) > 1 else 0.0
+    foot = uv[best[column]] + 0.5 * gap * np.nan_to_num(out2[column])
+    walls = foot[:, :1] * basis[0] + foot[:, 1:] * basis[1] + (level - offset)[:, None] * normal
+    out = out2[column, :1] * basis[0] + out2[column, 1:] * basis[1]
+    near, _ = tree.query(walls, k=1, distance_upper_bound=spacing / 2)
     fresh = ~np.isfinite(near)
-    return walls[fresh], source[column][fresh]
+    return walls[fresh], source[column][fresh], out[fresh]

@@ -266,9 +266,10 @@ def plan_grasps(
     elif config.estimate_support_plane:
         plane = estimate_plane(leftover, centroid, config)
     backend = backend if backend is not None else make_backend(config)
-    completed = 0
+    completed, known_normals = 0, None
     if config.complete_to_plane and plane is not None and not isinstance(backend, AnyGraspBackend):
-        extra, source = extrude_to_plane(target_pts, plane, config.completion_spacing)
+        extra, source, wall_normals = extrude_to_plane(target_pts, plane, config.completion_spacing)
+        known_normals = np.concatenate([np.full_like(target_pts, np.nan), wall_normals])
         target_pts = np.concatenate([target_pts, extra])
         target_aff = np.concatenate([target_aff, target_aff[source]])
         completed = len(extra)
@@ -282,14 +283,14 @@ def plan_grasps(
             )
         grasps, sampler_stats = backend.sample(target_pts, scene_model, target_aff, target, colors=scene_colors)
     else:
-        grasps, stats_obj = backend.sample(target_pts, scene_model, target_aff, target)
+        grasps, stats_obj = backend.sample(target_pts, scene_model, target_aff, target, known_normals)
         sampler_stats = dict(vars(stats_obj))
         if len(grasps) == 0 and backend.config.affordance_bias > 0:
             # A sharp heat map puts most anchors where the fingers may not fit (a jar's rim, a kettle's
             # spout): one more round with anchors spread over the whole object. Ranking still weighs
             # affordance, and min_grasp_affordance still applies.
             uniform = AntipodalSampler(replace(backend.config, affordance_bias=0.0), backend.gripper)
-            grasps, retry = uniform.sample(target_pts, scene_model, target_aff, target)
+            grasps, retry = uniform.sample(target_pts, scene_model, target_aff, target, known_normals)
             sampler_stats = {**vars(retry), "biased_round": sampler_stats}
     stats = {
         "dropped": dropped,

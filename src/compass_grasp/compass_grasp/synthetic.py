@@ -264,6 +264,23 @@ def make_table(objects: list[SyntheticObject], extent: float = 0.5, spacing: flo
     return pts
 
 
+#: One of each shape, alone at the origin, in the poses the grasp tests and benchmarks use (2048 points).
+SINGLE_OBJECTS: dict[str, Callable[[], SyntheticObject]] = {
+    "box": lambda: make_box(2048, size=(0.05, 0.06, 0.09), yaw=0.4, seed=1),
+    "cylinder": lambda: make_cylinder(2048, radius=0.03, height=0.11, seed=2),
+    "mug": lambda: make_mug(2048, yaw=0.7, seed=3),
+    "knife": lambda: make_knife(2048, yaw=-0.3, seed=4),
+}
+
+
+def seen_from(obj: SyntheticObject, camera: np.ndarray) -> np.ndarray:
+    """The object's points whose outward SDF gradient faces `camera` (3,): what one view of it sees."""
+    eps = 1e-5
+    grad = np.stack([(obj.sdf(obj.points + eps * e) - obj.sdf(obj.points - eps * e)) / (2 * eps) for e in np.eye(3)],
+                    axis=1)
+    return obj.points[np.einsum("ij,ij->i", grad, np.asarray(camera) - obj.points) > 0]
+
+
 def four_object_scene(n_per_object: int = 2048, seed: int = 0, table_spacing: float = 0.01) -> SyntheticScene:
     """Mug, box, cylinder and knife on a table (instances 0..3), the layout of the grasp benchmark."""
     objects = [

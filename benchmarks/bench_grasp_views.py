@@ -1,0 +1,103 @@
+"""How often the grasp planner finds a grasp on each object a single camera view shows, per category.
+
+    .venv/bin/python benchmarks/bench_grasp_views.py --scenes 40 --out benchmarks/results/grasp_views.json
+
+The stack without the model: each seed's rendered table scene (compass_perception.render_scene, the
+demo's scenes: benchmark objects, one RGB-D camera) goes through config/stack.yaml's perception (the
+geometric segmenter, back-projection, sampling), and every segmented object that covers exactly one
+ground-truth object is planned on with config/stack.yaml's grasp settings and affordance 1 on all of its
+points (any grasp on the object counts). Figures: objects with a grasp, per category, and the reasons
+of the misses (the most frequent rejection in the planner's message). A setting can be compared in
+the same run with --set (several --set flags make one variant each).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from collections import Counter, defaultdict
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+from compass_bringup.paths import config_file
+from compass_bringup.pipeline import PipelineConfig
+from compass_grasp.planner import plan_grasps
+from compass_perception.perception import Perceiver
+from compass_perception.render_scene import build_recording
+from compass_perception.segmentation.base import mask_owners
+from tqdm import tqdm
+
+
+def _variant(config, item: str):
+    """Config with one `name=value` setting of GraspConfig replaced (value parsed as YAML)."""
+    import yaml
+
+    name, _, value = item.partition("=")
+    if not value or not hasattr(config, name):
+        raise SystemExit(f"--set expects NAME=VALUE with a GraspConfig field, got {item!r}")
+    return replace(config, **{name: yaml.safe_load(value)})
+
+
+def miss_reason(reason: str) -> str:
+    """The main cause in a no-grasp message: its most frequent rejection, or its parenthesised note."""
+    note = re.search(r"\(([^()]*)\)", reason)
+    if not note:
+        return reason
+    counts = [(int(m.group(1)), m.group(2)) for m in re.finditer(r"(\d+) ([^,]+)", note.group(1))]
+    return max(counts)[1] if counts else note.group(1)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--scenes", type=int, default=40, help="scene seeds 0 .. N-1 (default 40)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="also plan with this GraspConfig field changed, e.g. complete_to_plane=false")
+    p.add_argument("--out", type=Path, default=None, help="write the figures as JSON here")
+    args = p.parse_args(argv)
+    stack = PipelineConfig.from_params_file(config_file("stack.yaml"))
+    perceiver = Perceiver(stack.perception)
+    settings = {"configured": stack.grasp, **{item: _variant(stack.grasp, item) for item in args.set}}
+    rows = {k: [] for k in settings}
+    for seed in tqdm(range(args.scenes), desc="scenes", unit="scene"):
+        rec = build_recording(seed)
+        seen = perceiver.process(rec.view.rgb, rec.view.depth_m, rec.intrinsics)
+        owners = mask_owners([o for o in seen.objects], rec.view.instance)
+        objects = [(o, next(iter(w))) for o, w in zip(seen.objects, owners, strict=True) if len(w) == 1]
+        if not objects:
+            continue
+        points = np.concatenate([o.points for o, _ in objects])
+        instance = np.concatenate([np.full(len(o.points), k) for k, (o, _) in enumerate(objects)])
+        for key, cfg in settings.items():
+            for k, (_, slot) in enumerate(objects):
+                d = plan_grasps(points, (instance == k).astype(np.float64), instance, k, seen.scene_points, cfg)
+                rows[key].append({"seed": seed, "category": rec.layout.categories[slot], "status": d.status,
+                                  "reason": miss_reason(d.reason) if d.status != "ok" else ""})
+    summary = {"scenes": args.scenes, "settings": {}}
+    for key, rs in rows.items():
+        per = defaultdict(lambda: [0, 0])
+        for r in rs:
+            per[r["category"]][0] += r["status"] == "ok"
+            per[r["category"]][1] += 1
+        reasons = Counter(r["reason"] for r in rs if r["status"] != "ok")
+        summary["settings"][key] = {
+            "objects": len(rs), "with_grasp": sum(r["status"] == "ok" for r in rs),
+            "per_category": {c: {"with_grasp": v[0], "objects": v[1]} for c, v in sorted(per.items())},
+            "misses": dict(reasons.most_common()), "rows": rs}
+        s = summary["settings"][key]
+        failing = ", ".join(f"{c} {v['with_grasp']}/{v['objects']}" for c, v in s["per_category"].items()
+                            if v["with_grasp"] < v["objects"])
+        print(f"[grasp views] {key}: grasp on {s['with_grasp']}/{s['objects']} objects; misses: {failing or 'none'}",
+              flush=True)
+        for reason, n in reasons.most_common(4):
+            print(f"    {n} x {reason}", flush=True)
+    if args.out:
+        args.out.write_text(json.dumps(summary, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
