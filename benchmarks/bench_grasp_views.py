@@ -6,8 +6,11 @@ The stack without the model: each seed's rendered table scene (compass_perceptio
 demo's scenes: benchmark objects, one RGB-D camera) goes through config/stack.yaml's perception (the
 geometric segmenter, back-projection, sampling), and every segmented object that covers exactly one
 ground-truth object is planned on with config/stack.yaml's grasp settings and affordance 1 on all of its
-points (any grasp on the object counts). Figures: objects with a grasp, per category, and the reasons
-of the misses (the most frequent rejection in the planner's message). A setting can be compared in
+points (any grasp on the object counts). Figures: objects with a grasp, per category, the reasons of
+the misses (the most frequent rejection in the planner's message), and how many best grasps have a
+finger within 1.5 cm of the object's whole true surface (hidden faces included; the demo's test of a
+grasp "on the object"): a grasp whose fingers are all farther closes on completed geometry that is not
+there, e.g. under an overhang. A setting can be compared in
 the same run with --set (several --set flags make one variant each).
 """
 
@@ -25,6 +28,7 @@ import numpy as np
 from compass_bringup.paths import config_file
 from compass_bringup.pipeline import PipelineConfig
 from compass_grasp.planner import plan_grasps
+from compass_perception.benchmark.sampling import sample_surface
 from compass_perception.perception import Perceiver
 from compass_perception.render_scene import build_recording
 from compass_perception.segmentation.base import mask_owners
@@ -50,6 +54,13 @@ def miss_reason(reason: str) -> str:
     return max(counts)[1] if counts else note.group(1)
 
 
+def finger_gap(decision, surface: np.ndarray) -> float:
+    """Distance (m) from the nearer finger of the best grasp (centre -+ width / 2 along closing) to `surface`."""
+    g = decision.grasps
+    fingers = g.translations[0] + np.outer([-0.5, 0.5], g.rotations[0][:, 1] * g.widths[0])
+    return float(min(np.linalg.norm(surface - f, axis=1).min() for f in fingers))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point."""
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -69,13 +80,18 @@ def main(argv: list[str] | None = None) -> int:
         objects = [(o, next(iter(w))) for o, w in zip(seen.objects, owners, strict=True) if len(w) == 1]
         if not objects:
             continue
+        to_cam = np.linalg.inv(rec.camera_to_table)
+        rng = np.random.default_rng([seed, 11])
+        surfaces = {slot: sample_surface(rec.layout.world[slot], 4096, rng)[0] @ to_cam[:3, :3].T + to_cam[:3, 3]
+                    for _, slot in objects}
         points = np.concatenate([o.points for o, _ in objects])
         instance = np.concatenate([np.full(len(o.points), k) for k, (o, _) in enumerate(objects)])
         for key, cfg in settings.items():
             for k, (_, slot) in enumerate(objects):
                 d = plan_grasps(points, (instance == k).astype(np.float64), instance, k, seen.scene_points, cfg)
                 rows[key].append({"seed": seed, "category": rec.layout.categories[slot], "status": d.status,
-                                  "reason": miss_reason(d.reason) if d.status != "ok" else ""})
+                                  "reason": miss_reason(d.reason) if d.status != "ok" else "",
+                                  "finger_gap": finger_gap(d, surfaces[slot]) if d.status == "ok" else None})
     summary = {"scenes": args.scenes, "settings": {}}
     for key, rs in rows.items():
         per = defaultdict(lambda: [0, 0])
@@ -85,12 +101,16 @@ def main(argv: list[str] | None = None) -> int:
         reasons = Counter(r["reason"] for r in rs if r["status"] != "ok")
         summary["settings"][key] = {
             "objects": len(rs), "with_grasp": sum(r["status"] == "ok" for r in rs),
+            "best_grasp_on_surface": sum(r["finger_gap"] is not None and r["finger_gap"] < 0.015 for r in rs),
             "per_category": {c: {"with_grasp": v[0], "objects": v[1]} for c, v in sorted(per.items())},
             "misses": dict(reasons.most_common()), "rows": rs}
         s = summary["settings"][key]
         failing = ", ".join(f"{c} {v['with_grasp']}/{v['objects']}" for c, v in s["per_category"].items()
                             if v["with_grasp"] < v["objects"])
-        print(f"[grasp views] {key}: grasp on {s['with_grasp']}/{s['objects']} objects; misses: {failing or 'none'}",
+        off = [f"{r['category']} (seed {r['seed']})" for r in rs
+               if r["finger_gap"] is not None and r["finger_gap"] >= 0.015]
+        print(f"[grasp views] {key}: grasp on {s['with_grasp']}/{s['objects']} objects, best grasp on the true surface "
+              f"on {s['best_grasp_on_surface']} (off it: {', '.join(off) or 'none'}); misses: {failing or 'none'}",
               flush=True)
         for reason, n in reasons.most_common(4):
             print(f"    {n} x {reason}", flush=True)

@@ -27,6 +27,7 @@ grasp_node:
     scene_merge_radius: 0.004  # scene points this close to an object belong to it (m)
     complete_to_plane: false  # single camera views: extrude the target's footprint to the table first
     completion_spacing: 0.004  # cell size / wall point spacing of that completion (m)
+    completion_pair_depth: 0.015  # walls deeper than this under the seen top pair only with seen points (m)
     gripper:
       max_width: 0.08  # largest opening (m); Franka Hand 0.08
       min_width: 0.002  # smallest contact distance (m)

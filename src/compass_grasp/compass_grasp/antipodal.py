@@ -172,6 +172,7 @@ class AntipodalSampler:
         scene: SceneModel,
         rng: np.random.Generator,
         known: np.ndarray | None = None,
+        lone: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         """Antipodal contact pairs: indices i (P,), j (P,), antipodality in [0, 1] (P,), anchors tried.
 
@@ -179,6 +180,10 @@ class AntipodalSampler:
         must lie within half the friction cone's angle at both: a wall stands for a hidden face only to
         within a cell, and a finger pad that meets the face at a slant swings its far end (finger_width / 2
         away) into the face by that much times the sine of the slant, where the sparse wall may not show it.
+        `lone` ((M,) bool, walls deep under their column's seen top) marks walls that pair only with a seen
+        point: under an overhang (a spout, a flared rim) walls stand where there is no material, and a
+        contact the camera saw keeps the grasp on the object; near the top (and on low objects) two walls
+        may pair.
 
         Pairs whose fingers would have to reach below the support plane (the outer side of a contact,
         min_depth further down, lies under it, e.g. closing vertically on an object resting on the table,
@@ -225,6 +230,9 @@ class AntipodalSampler:
             ok = (dist >= grip.min_width) & (dist <= grip.max_contact_width)
             strict = np.maximum(cone[a, None], cone[None, :])  # a wall at either end narrows both cones
             ok &= (cos_i >= strict) & (cos_j >= strict)
+            if lone is not None:
+                # two walls only where neither stands deep under its seen top
+                ok &= ~(known[a, None] & known[None, :] & (lone[a, None] | lone[None, :]))
             ok &= dist > 0
             if scene.support_plane is not None:
                 # Drop pairs whose finger would sit under the plane: the point `reach` beyond each contact
@@ -277,6 +285,7 @@ class AntipodalSampler:
         target_affordance: np.ndarray | None = None,
         object_id: int = -1,
         known_normals: np.ndarray | None = None,
+        lone: np.ndarray | None = None,
     ) -> tuple[GraspSet, SamplerStats]:
         """Collision-free antipodal grasps on the target, with confidence in `grasp_scores`.
 
@@ -289,6 +298,8 @@ class AntipodalSampler:
             object_id: instance id written into the grasps.
             known_normals: (M, 3) outward unit normals where they are known (completion walls), NaN rows
                 elsewhere; known rows replace the estimated normals and are not re-oriented.
+            lone: (M,) bool, points with a known normal that may not pair with another such point (completion
+                walls deep under what the camera saw).
 
         Returns:
             the free grasps (scores = grasp_scores x affordances, unsorted) and stats.
@@ -308,7 +319,9 @@ class AntipodalSampler:
             normals[given] = known[given]
         else:
             given = None
-        i, j, quality, stats.anchors = self._pairs(points, normals, target_affordance, scene, rng, given)
+        if lone is not None and given is not None:
+            lone = np.asarray(lone, dtype=bool) & given
+        i, j, quality, stats.anchors = self._pairs(points, normals, target_affordance, scene, rng, given, lone)
         stats.antipodal_pairs = int(i.size)
         if i.size == 0:
             return GraspSet.empty(), stats

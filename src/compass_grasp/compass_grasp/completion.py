@@ -18,6 +18,8 @@ that a low object keeps a contact level near its top, where fingers closing on i
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from scipy.ndimage import binary_fill_holes, gaussian_filter
 from scipy.spatial import cKDTree
@@ -30,26 +32,43 @@ def _plane_basis(normal: np.ndarray) -> np.ndarray:
     return np.stack([e1, np.cross(normal, e1)])  # (2, 3)
 
 
+class Walls(NamedTuple):
+    """What extrude_to_plane adds: wall points and, per point, its source, normal and depth under the top."""
+
+    points: np.ndarray  # (K, 3)
+    source: np.ndarray  # (K,) index of the seen point whose footprint cell the wall extends (its highest)
+    normals: np.ndarray  # (K, 3) outward unit normals parallel to the plane (NaN where the footprint gives none)
+    depth: np.ndarray  # (K,) how far under the highest seen point of its cell the wall point is (metres)
+
+
 def extrude_to_plane(
-    points: np.ndarray, plane: np.ndarray, spacing: float = 0.004
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    points: np.ndarray,
+    plane: np.ndarray,
+    spacing: float = 0.004,
+    camera: np.ndarray | None = None,
+    observed: np.ndarray | None = None,
+) -> Walls:
     """Wall points along the footprint boundary of `points` (M, 3), down to `plane` (a, b, c, d), unit normal up.
 
     Args:
         points: (M, 3) the seen points of one object.
         plane: (4,) support plane, normal towards the object.
         spacing: footprint cell size and vertical spacing of the wall points (metres).
+        camera: (3,) the camera centre that saw `observed`, to carve walls the camera saw through.
+        observed: (K, 3) everything that camera saw (the object, the table, other objects). A wall point
+            with an observed point behind it on its camera ray (within a quarter cell sideways, more
+            than a cell farther) is free space and left out: the table seen under a spout or a handle.
 
     Returns:
-        new points (K, 3); for each, the index (K,) of the seen point whose footprint cell it extends
+        Walls: the new points; for each, the index of the seen point whose footprint cell it extends
         (the highest point of that cell), so that per-point values (affordance) can be carried over;
-        and their outward unit normals (K, 3), parallel to the plane (NaN where the footprint gives no
-        direction, e.g. a single isolated cell). New points closer than spacing / 2 to a seen point are
-        left out.
+        their outward unit normals, parallel to the plane (NaN where the footprint gives no direction,
+        e.g. a single isolated cell); and their depth under that highest point. New points closer than
+        spacing / 2 to a seen point are left out.
     """
     points = np.asarray(points, dtype=np.float64)
     normal, offset = np.asarray(plane[:3], dtype=np.float64), float(plane[3])
-    none = np.zeros((0, 3)), np.zeros(0, dtype=np.int64), np.zeros((0, 3))
+    none = Walls(np.zeros((0, 3)), np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0))
     if points.shape[0] == 0:
         return none
     height = points @ normal + offset
@@ -105,4 +124,24 @@ def extrude_to_plane(
     out = out2[column, :1] * basis[0] + out2[column, 1:] * basis[1]
     near, _ = tree.query(walls, k=1, distance_upper_bound=spacing / 2)
     fresh = ~np.isfinite(near)
-    return walls[fresh], source[column][fresh], out[fresh]
+    if camera is not None and observed is not None and len(observed):
+        fresh &= ~seen_through(walls, np.asarray(camera, dtype=np.float64), np.asarray(observed, np.float64), spacing)
+    return Walls(walls[fresh], source[column][fresh], out[fresh], (tops[column] - level)[fresh])
+
+
+def seen_through(points: np.ndarray, camera: np.ndarray, observed: np.ndarray, spacing: float) -> np.ndarray:
+    """(P,) bool: an observed point lies behind each point on its camera ray, so the camera saw past it.
+
+    "On its ray": directions within a quarter of `spacing` at the point's range; "behind": more than
+    `spacing` farther from the camera.
+    """
+    seen_dir = observed - camera
+    seen_range = np.linalg.norm(seen_dir, axis=1)
+    dirs = points - camera
+    ranges = np.linalg.norm(dirs, axis=1)
+    tree = cKDTree(seen_dir / np.maximum(seen_range, 1e-9)[:, None])
+    angle = 0.25 * spacing / np.maximum(ranges, 1e-9)
+    dist, idx = tree.query(dirs / np.maximum(ranges, 1e-9)[:, None], k=8, distance_upper_bound=float(angle.max()))
+    hit = np.isfinite(dist) & (dist <= angle[:, None])
+    behind = np.where(hit, seen_range[np.minimum(idx, len(observed) - 1)], -np.inf)
+    return (behind > ranges[:, None] + spacing).any(axis=1)

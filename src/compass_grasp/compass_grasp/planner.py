@@ -48,6 +48,10 @@ class GraspConfig:
         exist; needs a support plane; antipodal backend only. The new points carry the affordance of
         the seen point they extend.
     completion_spacing: cell size and wall point spacing of that completion (metres).
+    completion_pair_depth: walls deeper than this under the highest seen point of their cell pair only
+        with points the camera saw (under an overhang walls may stand where there is nothing; metres).
+        With the camera known (antipodal.normal_orientation "camera"), walls the camera saw past are
+        left out first.
     """
 
     backend: str = "antipodal"
@@ -69,6 +73,7 @@ class GraspConfig:
     scene_merge_radius: float = 0.004
     complete_to_plane: bool = False
     completion_spacing: float = 0.004
+    completion_pair_depth: float = 0.015
 
     def __post_init__(self) -> None:
         if self.backend not in BACKENDS:
@@ -90,6 +95,8 @@ class GraspConfig:
             raise ValueError("GraspConfig.plane_distance_threshold must be > 0, plane_min_inlier_fraction in (0, 1]")
         if self.completion_spacing <= 0:
             raise ValueError(f"GraspConfig.completion_spacing must be > 0, got {self.completion_spacing}")
+        if not self.completion_pair_depth >= 0:
+            raise ValueError(f"GraspConfig.completion_pair_depth must be >= 0, got {self.completion_pair_depth}")
         if self.plane_clearance < 0 or self.scene_merge_radius < 0:
             raise ValueError("GraspConfig.plane_clearance and scene_merge_radius must be >= 0")
         if not 0 <= self.min_approach_elevation_deg < 90:
@@ -266,13 +273,18 @@ def plan_grasps(
     elif config.estimate_support_plane:
         plane = estimate_plane(leftover, centroid, config)
     backend = backend if backend is not None else make_backend(config)
-    completed, known_normals = 0, None
+    completed, known_normals, lone = 0, None, None
     if config.complete_to_plane and plane is not None and not isinstance(backend, AnyGraspBackend):
-        extra, source, wall_normals = extrude_to_plane(target_pts, plane, config.completion_spacing)
-        known_normals = np.concatenate([np.full_like(target_pts, np.nan), wall_normals])
-        target_pts = np.concatenate([target_pts, extra])
-        target_aff = np.concatenate([target_aff, target_aff[source]])
-        completed = len(extra)
+        camera = None
+        if config.antipodal.normal_orientation == "camera":  # a single view: carve what the camera saw through
+            camera = np.asarray(config.antipodal.camera_position, dtype=np.float64)
+        walls = extrude_to_plane(target_pts, plane, config.completion_spacing, camera,
+                                 np.concatenate([target_pts, obstacle_pts]))
+        known_normals = np.concatenate([np.full_like(target_pts, np.nan), walls.normals])
+        lone = np.concatenate([np.zeros(len(target_pts), bool), walls.depth > config.completion_pair_depth])
+        target_pts = np.concatenate([target_pts, walls.points])
+        target_aff = np.concatenate([target_aff, target_aff[walls.source]])
+        completed = len(walls.points)
     scene_model = SceneModel(target_pts, obstacle_pts, plane, config.plane_clearance, config.min_approach_elevation_deg)
 
     if isinstance(backend, AnyGraspBackend):
@@ -283,14 +295,14 @@ def plan_grasps(
             )
         grasps, sampler_stats = backend.sample(target_pts, scene_model, target_aff, target, colors=scene_colors)
     else:
-        grasps, stats_obj = backend.sample(target_pts, scene_model, target_aff, target, known_normals)
+        grasps, stats_obj = backend.sample(target_pts, scene_model, target_aff, target, known_normals, lone)
         sampler_stats = dict(vars(stats_obj))
         if len(grasps) == 0 and backend.config.affordance_bias > 0:
             # A sharp heat map puts most anchors where the fingers may not fit (a jar's rim, a kettle's
             # spout): one more round with anchors spread over the whole object. Ranking still weighs
             # affordance, and min_grasp_affordance still applies.
             uniform = AntipodalSampler(replace(backend.config, affordance_bias=0.0), backend.gripper)
-            grasps, retry = uniform.sample(target_pts, scene_model, target_aff, target, known_normals)
+            grasps, retry = uniform.sample(target_pts, scene_model, target_aff, target, known_normals, lone)
             sampler_stats = {**vars(retry), "biased_round": sampler_stats}
     stats = {
         "dropped": dropped,

@@ -8,7 +8,7 @@ def test_top_face_becomes_a_box_outline():
     """Only the top of a 6 x 4 x 5 cm box is seen: walls appear on the outline, none inside, up to 5 cm."""
     rng = np.random.default_rng(0)
     top = np.stack([rng.uniform(-0.03, 0.03, 3000), rng.uniform(-0.02, 0.02, 3000), np.full(3000, 0.05)], axis=1)
-    walls, source, _ = extrude_to_plane(top, np.array([0.0, 0.0, 1.0, 0.0]), spacing=0.004)
+    walls, source, _, _ = extrude_to_plane(top, np.array([0.0, 0.0, 1.0, 0.0]), spacing=0.004)
     assert len(walls) > 100 and source.shape == (len(walls),) and source.max() < len(top)
     assert walls[:, 2].min() > 0 and walls[:, 2].max() < 0.05
     # every wall point lies within one cell of the outline, never in the middle of the footprint
@@ -26,17 +26,17 @@ def test_tilted_plane_and_empty_input():
     u, v = rng.uniform(-0.02, 0.02, (2, 2000))
     e1, e2 = np.array([1.0, 0.0, 0.0]), np.cross(normal, [1.0, 0.0, 0.0])
     top = u[:, None] * e1 + v[:, None] * e2 + 0.03 * normal
-    walls, _, _ = extrude_to_plane(top, np.concatenate([normal, [0.0]]), spacing=0.004)
+    walls, _, _, _ = extrude_to_plane(top, np.concatenate([normal, [0.0]]), spacing=0.004)
     heights = walls @ normal
     assert len(walls) > 0 and heights.min() > 0 and heights.max() < 0.03
-    empty, src, nrm = extrude_to_plane(np.zeros((0, 3)), np.array([0.0, 0.0, 1.0, 0.0]))
+    empty, src, nrm, _ = extrude_to_plane(np.zeros((0, 3)), np.array([0.0, 0.0, 1.0, 0.0]))
     assert empty.shape == (0, 3) and src.shape == (0,) and nrm.shape == (0, 3)
 
 
 def test_wall_normals_point_out_of_the_footprint_along_the_table():
     rng = np.random.default_rng(2)
     top = np.stack([rng.uniform(-0.03, 0.03, 3000), rng.uniform(-0.02, 0.02, 3000), np.full(3000, 0.05)], axis=1)
-    walls, _, normals = extrude_to_plane(top, np.array([0.0, 0.0, 1.0, 0.0]), spacing=0.004)
+    walls, _, normals, _ = extrude_to_plane(top, np.array([0.0, 0.0, 1.0, 0.0]), spacing=0.004)
     ok = np.isfinite(normals).all(axis=1)
     assert ok.mean() > 0.95
     np.testing.assert_allclose(np.linalg.norm(normals[ok], axis=1), 1.0, atol=1e-9)
@@ -55,7 +55,7 @@ def test_levels_reach_from_near_the_top_to_near_the_table():
     rng = np.random.default_rng(3)
     for height in (0.007, 0.05):
         top = np.stack([rng.uniform(-0.03, 0.03, 3000), rng.uniform(-0.01, 0.01, 3000), np.full(3000, height)], axis=1)
-        walls, _, _ = extrude_to_plane(top, np.array([0.0, 0.0, 1.0, 0.0]), spacing=0.004)
+        walls, _, _, _ = extrude_to_plane(top, np.array([0.0, 0.0, 1.0, 0.0]), spacing=0.004)
         levels = np.unique(walls[:, 2].round(6))
         assert abs(levels.max() - (height - 0.002)) < 1e-6 and abs(levels.min() - 0.002) < 1e-6
         assert np.diff(levels).max() <= 0.004 + 1e-9
@@ -66,6 +66,6 @@ def test_gaps_in_the_seen_top_get_no_walls():
     rng = np.random.default_rng(4)
     top = np.stack([rng.uniform(-0.03, 0.03, 3000), rng.uniform(-0.02, 0.02, 3000), np.full(3000, 0.05)], axis=1)
     top = top[np.linalg.norm(top[:, :2], axis=1) > 0.008]  # a 16 mm empty patch in the middle
-    walls, _, _ = extrude_to_plane(top, np.array([0.0, 0.0, 1.0, 0.0]), spacing=0.004)
+    walls, _, _, _ = extrude_to_plane(top, np.array([0.0, 0.0, 1.0, 0.0]), spacing=0.004)
     to_edge = np.minimum(0.03 - np.abs(walls[:, 0]), 0.02 - np.abs(walls[:, 1]))
     assert len(walls) > 100 and np.all(to_edge < 0.004 + 1e-9)

@@ -98,6 +98,8 @@ PARAMETERS: dict[str, tuple[str, object]] = {
     "scene_merge_radius": ("scene points this close to an object belong to it (m)", (0.0, 1.0)),
     "complete_to_plane": ("single camera views: extrude the target's footprint to the table first", None),
     "completion_spacing": ("cell size / wall point spacing of that completion (m)", (0.0005, 0.05)),
+    "completion_pair_depth": ("walls deeper than this under the seen top pair only with seen points (m)",
+                              (0.0, 1.0)),
     "gripper.max_width": ("largest opening (m); Franka Hand 0.08", _M),
     "gripper.min_width": ("smallest contact distance (m)", _M),
     "gripper.width_margin": ("opening beyond the contact distance (m)", _M),
