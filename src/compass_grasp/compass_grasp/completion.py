@@ -56,8 +56,8 @@ def extrude_to_plane(
         spacing: footprint cell size and vertical spacing of the wall points (metres).
         camera: (3,) the camera centre that saw `observed`, to carve walls the camera saw through.
         observed: (K, 3) everything that camera saw (the object, the table, other objects). A wall point
-            with an observed point behind it on its camera ray (within a quarter cell sideways, more
-            than a cell farther) is free space and left out: the table seen under a spout or a handle.
+            the camera saw past, together with the space half a cell around it (seen_through), is free
+            space and left out: the table seen under a spout or a handle.
 
     Returns:
         Walls: the new points; for each, the index of the seen point whose footprint cell it extends
@@ -130,18 +130,30 @@ def extrude_to_plane(
 
 
 def seen_through(points: np.ndarray, camera: np.ndarray, observed: np.ndarray, spacing: float) -> np.ndarray:
-    """(P,) bool: an observed point lies behind each point on its camera ray, so the camera saw past it.
+    """(P,) bool: the camera saw past each point, and past the space half a cell around it.
 
-    "On its ray": directions within a quarter of `spacing` at the point's range; "behind": more than
-    `spacing` farther from the camera.
+    "Past" a direction: an observed point within a quarter of `spacing` sideways (at the point's range)
+    lies more than `spacing` farther from the camera. The point and four points half a cell to its sides
+    (across the ray) must all be seen past, so that a wall standing just outside an object's silhouette,
+    where the table beside the object shows, is kept: only walls inside a see-through region go.
     """
     seen_dir = observed - camera
     seen_range = np.linalg.norm(seen_dir, axis=1)
-    dirs = points - camera
-    ranges = np.linalg.norm(dirs, axis=1)
     tree = cKDTree(seen_dir / np.maximum(seen_range, 1e-9)[:, None])
+    rays = points - camera
+    ranges = np.linalg.norm(rays, axis=1)
+    unit = rays / np.maximum(ranges, 1e-9)[:, None]
+    helper = np.where(np.abs(unit[:, :1]) < 0.9, np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]]))
+    side1 = np.cross(unit, helper)
+    side1 /= np.linalg.norm(side1, axis=1, keepdims=True)
+    side2 = np.cross(unit, side1)
     angle = 0.25 * spacing / np.maximum(ranges, 1e-9)
-    dist, idx = tree.query(dirs / np.maximum(ranges, 1e-9)[:, None], k=8, distance_upper_bound=float(angle.max()))
-    hit = np.isfinite(dist) & (dist <= angle[:, None])
-    behind = np.where(hit, seen_range[np.minimum(idx, len(observed) - 1)], -np.inf)
-    return (behind > ranges[:, None] + spacing).any(axis=1)
+    out = np.ones(len(points), dtype=bool)
+    for offset in (0.0, side1, -side1, side2, -side2):
+        probe = rays + 0.5 * spacing * offset
+        probe /= np.linalg.norm(probe, axis=1, keepdims=True)
+        dist, idx = tree.query(probe, k=8, distance_upper_bound=float(angle.max()))
+        hit = np.isfinite(dist) & (dist <= angle[:, None])
+        behind = np.where(hit, seen_range[np.minimum(idx, len(observed) - 1)], -np.inf)
+        out &= (behind > ranges[:, None] + spacing).any(axis=1)
+    return out

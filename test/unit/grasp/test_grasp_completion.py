@@ -69,3 +69,53 @@ def test_gaps_in_the_seen_top_get_no_walls():
     walls, _, _, _ = extrude_to_plane(top, np.array([0.0, 0.0, 1.0, 0.0]), spacing=0.004)
     to_edge = np.minimum(0.03 - np.abs(walls[:, 0]), 0.02 - np.abs(walls[:, 1]))
     assert len(walls) > 100 and np.all(to_edge < 0.004 + 1e-9)
+
+
+def _view(camera: np.ndarray, solid: bool):
+    """A 4 x 4 cm top 5 cm over the table (a box when solid, else a floating slab) and the table the camera sees."""
+    rng = np.random.default_rng(5)
+    top = np.stack([rng.uniform(-0.02, 0.02, 2000), rng.uniform(-0.02, 0.02, 2000), np.full(2000, 0.05)], axis=1)
+    g = np.arange(-0.06, 0.06, 0.001)  # as dense as a depth image's pixels at this range
+    table = np.stack([*np.meshgrid(g, g), np.zeros((len(g), len(g)))], axis=-1).reshape(-1, 3)
+    steps = np.linspace(0.0, 1.0, 200)[None, :, None]
+    ray = table[:, None, :] + steps * (camera - table)[:, None, :]  # table point -> camera
+    inside = (np.abs(ray[..., :2]) < 0.02).all(axis=-1)
+    inside &= (ray[..., 2] < 0.05) if solid else (np.abs(ray[..., 2] - 0.05) < 0.001)
+    return top, table[~inside.any(axis=1)]
+
+
+def test_walls_the_camera_saw_past_are_left_out():
+    """Walls the camera saw past go; walls hidden behind the object stay.
+
+    Under a floating slab the camera sees the table, so the walls there go. Behind a box it sees nothing,
+    so the box's hidden far side keeps its walls. Without a camera nothing is carved.
+    """
+    camera = np.array([0.3, 0.0, 0.3])
+    plane = np.array([0.0, 0.0, 1.0, 0.0])
+    for solid in (False, True):
+        top, table = _view(camera, solid)
+        every = extrude_to_plane(top, plane, 0.004).points
+        kept = extrude_to_plane(top, plane, 0.004, camera, np.concatenate([top, table])).points
+        near, far = every[:, 0] > 0.018, every[:, 0] < -0.018
+        assert near.sum() > 50 and far.sum() > 50
+        if solid:  # nothing is seen behind the far side: the box hides it
+            assert (kept[:, 0] < -0.018).sum() >= 0.95 * far.sum()
+        else:
+            assert (kept[:, 0] > 0.018).sum() < 0.25 * near.sum()  # those half a cell under the slab stay
+            assert len(kept) < 0.5 * len(every)
+
+
+def test_deep_walls_pair_only_with_seen_points():
+    """Two facing walls 4 cm under the seen top (lone) give no antipodal pair; marked as not lone, they do."""
+    from compass_grasp.antipodal import AntipodalSampler
+    from compass_grasp.collision import SceneModel
+
+    x, z = np.meshgrid(np.linspace(-0.02, 0.02, 11), np.linspace(0.02, 0.06, 11))
+    side = np.stack([x.ravel(), np.full(x.size, 0.01), z.ravel()], axis=1)
+    points = np.concatenate([side, side * [1.0, -1.0, 1.0]])
+    normals = np.concatenate([np.tile([0.0, 1.0, 0.0], (len(side), 1)), np.tile([0.0, -1.0, 0.0], (len(side), 1))])
+    scene = SceneModel(points, np.zeros((0, 3)), np.array([0.0, 0.0, 1.0, 0.0]))
+    sampler = AntipodalSampler()
+    _, free = sampler.sample(points, scene, known_normals=normals, lone=np.zeros(len(points), bool))
+    _, lone = sampler.sample(points, scene, known_normals=normals, lone=np.ones(len(points), bool))
+    assert free.antipodal_pairs > 0 and lone.antipodal_pairs == 0
