@@ -10,8 +10,9 @@ points (any grasp on the object counts). Figures: objects with a grasp, per cate
 the misses (the most frequent rejection in the planner's message), and how many best grasps have a
 finger within 1.5 cm of the object's whole true surface (hidden faces included; the demo's test of a
 grasp "on the object"): a grasp whose fingers are all farther closes on completed geometry that is not
-there, e.g. under an overhang. A setting can be compared in
-the same run with --set (several --set flags make one variant each).
+there, e.g. under an overhang. Also plan_grasps' wall time per object (p50 / p95; the machine's load
+moves it). A setting can be compared in the same run with --set (several --set flags make one variant
+each).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import argparse
 import json
 import re
 import sys
+import time
 from collections import Counter, defaultdict
 from dataclasses import replace
 from pathlib import Path
@@ -88,10 +90,13 @@ def main(argv: list[str] | None = None) -> int:
         instance = np.concatenate([np.full(len(o.points), k) for k, (o, _) in enumerate(objects)])
         for key, cfg in settings.items():
             for k, (_, slot) in enumerate(objects):
+                t0 = time.perf_counter()
                 d = plan_grasps(points, (instance == k).astype(np.float64), instance, k, seen.scene_points, cfg)
+                ms = 1e3 * (time.perf_counter() - t0)
                 rows[key].append({"seed": seed, "category": rec.layout.categories[slot], "status": d.status,
                                   "reason": miss_reason(d.reason) if d.status != "ok" else "",
-                                  "finger_gap": finger_gap(d, surfaces[slot]) if d.status == "ok" else None})
+                                  "finger_gap": finger_gap(d, surfaces[slot]) if d.status == "ok" else None,
+                                  "ms": ms})
     summary = {"scenes": args.scenes, "settings": {}}
     for key, rs in rows.items():
         per = defaultdict(lambda: [0, 0])
@@ -102,6 +107,8 @@ def main(argv: list[str] | None = None) -> int:
         summary["settings"][key] = {
             "objects": len(rs), "with_grasp": sum(r["status"] == "ok" for r in rs),
             "best_grasp_on_surface": sum(r["finger_gap"] is not None and r["finger_gap"] < 0.015 for r in rs),
+            "plan_ms_p50": float(np.median([r["ms"] for r in rs])) if rs else None,
+            "plan_ms_p95": float(np.percentile([r["ms"] for r in rs], 95)) if rs else None,
             "per_category": {c: {"with_grasp": v[0], "objects": v[1]} for c, v in sorted(per.items())},
             "misses": dict(reasons.most_common()), "rows": rs}
         s = summary["settings"][key]
@@ -110,8 +117,8 @@ def main(argv: list[str] | None = None) -> int:
         off = [f"{r['category']} (seed {r['seed']})" for r in rs
                if r["finger_gap"] is not None and r["finger_gap"] >= 0.015]
         print(f"[grasp views] {key}: grasp on {s['with_grasp']}/{s['objects']} objects, best grasp on the true surface "
-              f"on {s['best_grasp_on_surface']} (off it: {', '.join(off) or 'none'}); misses: {failing or 'none'}",
-              flush=True)
+              f"on {s['best_grasp_on_surface']} (off it: {', '.join(off) or 'none'}); misses: {failing or 'none'}; "
+              f"plan_grasps p50 {s['plan_ms_p50']:.0f} ms, p95 {s['plan_ms_p95']:.0f} ms", flush=True)
         for reason, n in reasons.most_common(4):
             print(f"    {n} x {reason}", flush=True)
     if args.out:
