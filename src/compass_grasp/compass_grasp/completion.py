@@ -137,18 +137,28 @@ def seen_through(points: np.ndarray, camera: np.ndarray, observed: np.ndarray, s
     (across the ray) must all be seen past, so that a wall standing just outside an object's silhouette,
     where the table beside the object shows, is kept: only walls inside a see-through region go.
     """
-    seen_dir = observed - camera
-    seen_range = np.linalg.norm(seen_dir, axis=1)
-    tree = cKDTree(seen_dir / np.maximum(seen_range, 1e-9)[:, None])
     rays = points - camera
     ranges = np.linalg.norm(rays, axis=1)
     unit = rays / np.maximum(ranges, 1e-9)[:, None]
+    seen_dir = observed - camera
+    seen_range = np.linalg.norm(seen_dir, axis=1)
+    seen_unit = seen_dir / np.maximum(seen_range, 1e-9)[:, None]
+    # Only the observed points in the cone of directions the points span (plus the probes' reach) matter.
+    axis = unit.mean(axis=0)
+    axis /= max(float(np.linalg.norm(axis)), 1e-12)
+    reach = float(np.arccos(np.clip(unit @ axis, -1.0, 1.0)).max()) + float((spacing / np.maximum(ranges, 1e-9)).max())
+    near = seen_unit @ axis >= np.cos(min(reach, np.pi))
+    seen_unit, seen_range, observed = seen_unit[near], seen_range[near], observed[near]
+    out = np.zeros(len(points), dtype=bool)
+    if not len(observed):
+        return out
+    tree = cKDTree(seen_unit)
     helper = np.where(np.abs(unit[:, :1]) < 0.9, np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]]))
     side1 = np.cross(unit, helper)
     side1 /= np.linalg.norm(side1, axis=1, keepdims=True)
     side2 = np.cross(unit, side1)
     angle = 0.25 * spacing / np.maximum(ranges, 1e-9)
-    out = np.ones(len(points), dtype=bool)
+    out[:] = True
     for offset in (0.0, side1, -side1, side2, -side2):
         probe = rays + 0.5 * spacing * offset
         probe /= np.linalg.norm(probe, axis=1, keepdims=True)
