@@ -319,8 +319,11 @@ class AntipodalSampler:
             normals[given] = known[given]
         else:
             given = None
-        if lone is not None and given is not None:
-            lone = np.asarray(lone, dtype=bool) & given
+        if lone is not None:
+            lone = np.asarray(lone, dtype=bool)
+            if lone.shape != (len(points),):
+                raise ValueError(f"lone must have shape ({len(points)},), got {lone.shape}")
+            lone = None if given is None else lone & given  # only points with a known normal are walls
         i, j, quality, stats.anchors = self._pairs(points, normals, target_affordance, scene, rng, given, lone)
         stats.antipodal_pairs = int(i.size)
         if i.size == 0:

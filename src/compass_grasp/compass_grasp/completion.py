@@ -4,9 +4,9 @@ A camera sees an object's top and the faces turned to it; the far faces, which a
 are hidden. Assuming the object fills the space between what is seen and the table (a prism under its
 visible surface), its outline is known: the boundary of its footprint on the plane. Walls of points are
 added along that boundary, from the table up to the highest seen point of each footprint cell, under
-the cell's outermost seen point. This is
-exact for boxes and upright cylinders and conservative for overhangs (the space under a mug's handle is
-treated as full, so no finger is placed there).
+the cell's outermost seen point. This is exact for boxes and upright cylinders and conservative for
+overhangs (the space under a mug's handle is treated as full, so no finger is placed there), except
+where the camera saw past a wall (the table seen under a spout): such walls are left out.
 
 Each wall point comes with its normal: horizontal, pointing out of the footprint (minus the gradient of
 the footprint occupancy smoothed over about a cell). Estimating it from the cloud instead mixes the wall
@@ -114,12 +114,12 @@ def extrude_to_plane(
     best[slot[flat[mine[order]]]] = mine[order]
     column = np.repeat(np.arange(boundary.size), counts)
     rank = np.arange(column.size) - np.repeat(np.cumsum(counts) - counts, counts)  # 0 at the top of a column
-    gap = np.divide(tops - spacing, counts - 1, out=np.zeros(boundary.size), where=counts > 1)
-    level = tops[column] - 0.5 * spacing - rank * gap[column]
+    step = np.divide(tops - spacing, counts - 1, out=np.zeros(boundary.size), where=counts > 1)
+    level = tops[column] - 0.5 * spacing - rank * step[column]
     # The outermost seen point is on average half a sample gap inside the true edge: move the wall out by that.
     tree = cKDTree(points)
-    gap = float(np.median(tree.query(points, k=2)[0][:, 1])) if len(points) > 1 else 0.0
-    foot = uv[best[column]] + 0.5 * gap * np.nan_to_num(out2[column])
+    sample_gap = float(np.median(tree.query(points, k=2)[0][:, 1])) if len(points) > 1 else 0.0
+    foot = uv[best[column]] + 0.5 * sample_gap * np.nan_to_num(out2[column])
     walls = foot[:, :1] * basis[0] + foot[:, 1:] * basis[1] + (level - offset)[:, None] * normal
     out = out2[column, :1] * basis[0] + out2[column, 1:] * basis[1]
     near, _ = tree.query(walls, k=1, distance_upper_bound=spacing / 2)

@@ -1,6 +1,9 @@
-"""extrude_to_plane: walls along the footprint boundary, from the table to the seen height."""
+"""extrude_to_plane: walls along the footprint boundary down to the table, and how the sampler uses them."""
 
 import numpy as np
+import pytest
+from compass_grasp.antipodal import AntipodalSampler
+from compass_grasp.collision import SceneModel
 from compass_grasp.completion import extrude_to_plane
 
 
@@ -107,9 +110,6 @@ def test_walls_the_camera_saw_past_are_left_out():
 
 def test_deep_walls_pair_only_with_seen_points():
     """Two facing walls 4 cm under the seen top (lone) give no antipodal pair; marked as not lone, they do."""
-    from compass_grasp.antipodal import AntipodalSampler
-    from compass_grasp.collision import SceneModel
-
     x, z = np.meshgrid(np.linspace(-0.02, 0.02, 11), np.linspace(0.02, 0.06, 11))
     side = np.stack([x.ravel(), np.full(x.size, 0.01), z.ravel()], axis=1)
     points = np.concatenate([side, side * [1.0, -1.0, 1.0]])
@@ -119,3 +119,13 @@ def test_deep_walls_pair_only_with_seen_points():
     _, free = sampler.sample(points, scene, known_normals=normals, lone=np.zeros(len(points), bool))
     _, lone = sampler.sample(points, scene, known_normals=normals, lone=np.ones(len(points), bool))
     assert free.antipodal_pairs > 0 and lone.antipodal_pairs == 0
+
+
+def test_sampler_rejects_misshapen_wall_inputs():
+    points = np.random.default_rng(6).uniform(-0.02, 0.02, (50, 3))
+    scene = SceneModel(points, np.zeros((0, 3)))
+    with pytest.raises(ValueError, match="known_normals"):
+        AntipodalSampler().sample(points, scene, known_normals=np.zeros((49, 3)))
+    with pytest.raises(ValueError, match="lone"):
+        AntipodalSampler().sample(points, scene, known_normals=np.full((50, 3), np.nan), lone=np.zeros(3, bool))
+    AntipodalSampler().sample(points, scene, lone=np.ones(50, bool))  # no known normals: no walls, no error
