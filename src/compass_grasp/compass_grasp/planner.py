@@ -116,6 +116,7 @@ class GraspDecision:
     target_instance: int = -1
     support_plane: np.ndarray | None = None
     stats: dict = field(default_factory=dict)
+    completion: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (K, 3) walls complete_to_plane added
 
     @property
     def best_grasp(self) -> GraspSet | None:
@@ -273,7 +274,7 @@ def plan_grasps(
     elif config.estimate_support_plane:
         plane = estimate_plane(leftover, centroid, config)
     backend = backend if backend is not None else make_backend(config)
-    completed, known_normals, lone = 0, None, None
+    completed, known_normals, lone, wall_points = 0, None, None, np.zeros((0, 3))
     if config.complete_to_plane and plane is not None and not isinstance(backend, AnyGraspBackend):
         camera = None
         if config.antipodal.normal_orientation == "camera":  # a single view: carve what the camera saw through
@@ -284,7 +285,7 @@ def plan_grasps(
         lone = np.concatenate([np.zeros(len(target_pts), bool), walls.depth > config.completion_pair_depth])
         target_pts = np.concatenate([target_pts, walls.points])
         target_aff = np.concatenate([target_aff, target_aff[walls.source]])
-        completed = len(walls.points)
+        completed, wall_points = len(walls.points), walls.points
     scene_model = SceneModel(target_pts, obstacle_pts, plane, config.plane_clearance, config.min_approach_elevation_deg)
 
     if isinstance(backend, AnyGraspBackend):
@@ -325,6 +326,7 @@ def plan_grasps(
             target,
             plane,
             stats,
+            wall_points,
         )
 
     if isinstance(backend, AntipodalSampler):
@@ -343,6 +345,7 @@ def plan_grasps(
             target,
             plane,
             stats,
+            wall_points,
         )
     ranked = rank_grasps(grasps[np.flatnonzero(keep)], at_grasp[keep])
     ranked = ranked.nms(config.nms_translation, config.nms_rotation_deg)[: config.max_grasps]
@@ -356,7 +359,7 @@ def plan_grasps(
         f"{top.grasp_scores[0]:.3f} x affordance {top.affordances[0]:.3f}, width {top.widths[0] * 100:.1f} cm"
         f"{spread}{note}"
     )
-    return GraspDecision("ok", reason, ranked, 0, target, plane, stats)
+    return GraspDecision("ok", reason, ranked, 0, target, plane, stats, wall_points)
 
 
 __all__ = ["BACKENDS", "STATUSES", "GraspConfig", "GraspDecision", "estimate_plane", "make_backend", "plan_grasps"]

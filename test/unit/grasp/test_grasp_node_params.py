@@ -123,3 +123,26 @@ def test_messages_from_a_decision():
     assert res.status == GraspResult.NO_TARGET and not res.has_grasp and res.target_instance == -1
     err = result_of(header, "x", None, {}, error="boom")
     assert err.status == GraspResult.ERROR and err.reason == "boom"
+
+
+def test_completion_walls_are_drawn_with_the_grasps():
+    """A single view planned with complete_to_plane keeps its walls in the decision; markers_of draws them."""
+    from compass_grasp.antipodal import AntipodalConfig
+    from compass_grasp.synthetic import SINGLE_OBJECTS, make_table, seen_from
+
+    camera = np.array([0.45, 0.0, 0.45])
+    box = SINGLE_OBJECTS["box"]()
+    seen = seen_from(box, camera)
+    config = GraspConfig(complete_to_plane=True,
+                         antipodal=AntipodalConfig(normal_orientation="camera", camera_position=tuple(camera)))
+    d = plan_grasps(seen, np.ones(len(seen)), np.zeros(len(seen), int), 0, make_table([box], 0.4, seed=5), config)
+    assert d.status == "ok" and len(d.completion) == d.stats["completed_points"] > 0
+    header = Header(frame_id="camera_color_optical_frame")
+    walls = [m for m in markers_of(header, d.grasps, config, top_k=2, completion=d.completion).markers
+             if m.ns == "completion"]
+    assert len(walls) == 1 and walls[0].type == walls[0].POINTS and len(walls[0].points) == len(d.completion)
+    assert walls[0].points[0].x == pytest.approx(d.completion[0, 0])
+    plain = plan_grasps(seen, np.ones(len(seen)), np.zeros(len(seen), int), 0, None)  # no completion
+    assert plain.completion.shape == (0, 3)
+    assert not [m for m in markers_of(header, plain.grasps, config, 2, plain.completion).markers
+                if m.ns == "completion"]

@@ -6,7 +6,8 @@ Publications (reliable, depth 10), all with the input's stamp and its frame (or 
 /compass/grasp_candidates (compass_msgs/GraspCandidateArray, best first), /compass/grasp_result
 (compass_msgs/GraspResult: OK / NO_TARGET / NO_GRASP / ERROR with a reason), /grasp_pose
 (geometry_msgs/PoseStamped, only when a grasp exists), /compass/grasp_markers
-(visualization_msgs/MarkerArray: fingers and palm of the top `top_k_markers` grasps).
+(visualization_msgs/MarkerArray: fingers and palm of the top `top_k_markers` grasps, and the
+completion walls complete_to_plane assumed for the hidden side as one POINTS marker).
 Service: /compass/get_grasp (compass_msgs/srv/GetGrasp): publishes the requested intent on /intent
 (latched) when it is not the current one (`service_sets_intent`), so a request alone drives the stack;
 then waits up to timeout_s (<= 0: `service_timeout_s`)
@@ -224,10 +225,30 @@ def candidates_of(grasps: GraspSet) -> list[GraspCandidate]:
     ]
 
 
-def markers_of(header: Header, grasps: GraspSet, config: GraspConfig, top_k: int) -> MarkerArray:
-    """Fingers and palm of the best `top_k` grasps as CUBE markers (best opaque green, others fading)."""
+def markers_of(
+    header: Header, grasps: GraspSet, config: GraspConfig, top_k: int, completion: np.ndarray | None = None
+) -> MarkerArray:
+    """Fingers and palm of the best `top_k` grasps as CUBE markers (best opaque green, others fading).
+
+    With `completion` ((K, 3) wall points complete_to_plane added, in the header's frame), one POINTS
+    marker (namespace "completion", light blue) shows what the planner assumed about the hidden side.
+    """
     out = MarkerArray()
     out.markers.append(Marker(header=header, ns="grasps", id=0, action=Marker.DELETEALL))
+    if completion is not None and len(completion):
+        out.markers.append(
+            Marker(
+                header=header,
+                ns="completion",
+                id=0,
+                type=Marker.POINTS,
+                action=Marker.ADD,
+                pose=_pose(np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0])),
+                scale=Vector3(x=0.003, y=0.003, z=0.0),
+                color=ColorRGBA(r=0.3, g=0.7, b=1.0, a=0.8),
+                points=[Point(x=float(x), y=float(y), z=float(z)) for x, y, z in completion],
+            )
+        )
     shown = grasps[: max(0, top_k)]
     if len(shown) == 0:
         return out
@@ -406,13 +427,16 @@ class GraspNode(Node):
             out_header, rot, trans = self._output_transform(header)
             grasps = decision.grasps if rot is None else decision.grasps.transformed(rot, trans)
             decision.grasps = grasps
+            walls = decision.completion if rot is None else decision.completion @ rot.T + trans
             result = result_of(out_header, intent, decision, labels)
             self.candidates_pub.publish(
                 GraspCandidateArray(header=out_header, intent=intent, candidates=candidates_of(grasps))
             )
             if decision.status == "ok":
                 self.pose_pub.publish(PoseStamped(header=out_header, pose=result.grasp.pose))
-            self.markers_pub.publish(markers_of(out_header, grasps, self.settings.grasp, self.settings.top_k_markers))
+            self.markers_pub.publish(
+                markers_of(out_header, grasps, self.settings.grasp, self.settings.top_k_markers, walls)
+            )
             self.counts[decision.status] += 1
             self.get_logger().info(f"'{intent}': {decision.reason} [{elapsed * 1000:.0f} ms]")
         except Exception as exc:  # noqa: BLE001 - one bad cloud must not stop the node
