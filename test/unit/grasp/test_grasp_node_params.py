@@ -8,6 +8,7 @@ import yaml
 from compass_grasp.config import config_from_flat, config_to_flat
 from compass_grasp.planner import GraspConfig, plan_grasps
 from compass_grasp.ros.grasp_node import (
+    COMPLETION_MARKER_POINTS,
     PARAMETERS,
     candidates_of,
     default_parameters,
@@ -140,8 +141,11 @@ def test_completion_walls_are_drawn_with_the_grasps():
     header = Header(frame_id="camera_color_optical_frame")
     walls = [m for m in markers_of(header, d.grasps, config, top_k=2, completion=d.completion).markers
              if m.ns == "completion"]
-    assert len(walls) == 1 and walls[0].type == walls[0].POINTS and len(walls[0].points) == len(d.completion)
+    assert len(walls) == 1 and walls[0].type == walls[0].POINTS
+    assert len(walls[0].points) == min(len(d.completion), COMPLETION_MARKER_POINTS)
     assert walls[0].points[0].x == pytest.approx(d.completion[0, 0])
+    many = markers_of(header, d.grasps, config, 2, np.random.default_rng(0).uniform(size=(4001, 3)))
+    assert 1000 < len([m for m in many.markers if m.ns == "completion"][0].points) <= COMPLETION_MARKER_POINTS
     plain = plan_grasps(seen, np.ones(len(seen)), np.zeros(len(seen), int), 0, None)  # no completion
     assert plain.completion.shape == (0, 3)
     assert not [m for m in markers_of(header, plain.grasps, config, 2, plain.completion).markers

@@ -225,17 +225,23 @@ def candidates_of(grasps: GraspSet) -> list[GraspCandidate]:
     ]
 
 
+#: Most completion wall points drawn in the marker array.
+COMPLETION_MARKER_POINTS = 2000
+
+
 def markers_of(
     header: Header, grasps: GraspSet, config: GraspConfig, top_k: int, completion: np.ndarray | None = None
 ) -> MarkerArray:
     """Fingers and palm of the best `top_k` grasps as CUBE markers (best opaque green, others fading).
 
     With `completion` ((K, 3) wall points complete_to_plane added, in the header's frame), one POINTS
-    marker (namespace "completion", light blue) shows what the planner assumed about the hidden side.
+    marker (namespace "completion", light blue) shows what the planner assumed about the hidden side,
+    thinned to at most COMPLETION_MARKER_POINTS points (a display, not data: about 2.5 ms per 1000 points).
     """
     out = MarkerArray()
     out.markers.append(Marker(header=header, ns="grasps", id=0, action=Marker.DELETEALL))
     if completion is not None and len(completion):
+        completion = completion[:: -(-len(completion) // COMPLETION_MARKER_POINTS)]
         out.markers.append(
             Marker(
                 header=header,
