@@ -23,28 +23,19 @@ import re
 import sys
 import time
 from collections import Counter, defaultdict
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 from compass_bringup.paths import config_file
 from compass_bringup.pipeline import PipelineConfig
+from compass_grasp.cli import load_settings
+from compass_grasp.config import config_from_flat, config_to_flat
 from compass_grasp.planner import plan_grasps
 from compass_perception.benchmark.sampling import sample_surface
 from compass_perception.perception import Perceiver
 from compass_perception.render_scene import build_recording
 from compass_perception.segmentation.base import mask_owners
 from tqdm import tqdm
-
-
-def _variant(config, item: str):
-    """Config with one `name=value` setting of GraspConfig replaced (value parsed as YAML)."""
-    import yaml
-
-    name, _, value = item.partition("=")
-    if not value or not hasattr(config, name):
-        raise SystemExit(f"--set expects NAME=VALUE with a GraspConfig field, got {item!r}")
-    return replace(config, **{name: yaml.safe_load(value)})
 
 
 def miss_reason(reason: str) -> str:
@@ -68,12 +59,18 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--scenes", type=int, default=40, help="scene seeds 0 .. N-1 (default 40)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="also plan with this GraspConfig field changed, e.g. complete_to_plane=false")
+                   help="also plan with this grasp setting changed (compass-grasp-plan's names), e.g. "
+                   "complete_to_plane=false or antipodal.friction_coef=0.4")
     p.add_argument("--out", type=Path, default=None, help="write the figures as JSON here")
     args = p.parse_args(argv)
     stack = PipelineConfig.from_params_file(config_file("stack.yaml"))
     perceiver = Perceiver(stack.perception)
-    settings = {"configured": stack.grasp, **{item: _variant(stack.grasp, item) for item in args.set}}
+    settings = {"configured": stack.grasp}
+    try:  # the same name=value parsing as compass-grasp-plan --set, over config/stack.yaml's settings
+        for item in args.set:
+            settings[item] = config_from_flat({**config_to_flat(stack.grasp), **load_settings(None, [item])})
+    except ValueError as exc:
+        raise SystemExit(str(exc)) from exc
     rows = {k: [] for k in settings}
     for seed in tqdm(range(args.scenes), desc="scenes", unit="scene"):
         rec = build_recording(seed)
