@@ -150,7 +150,7 @@ def estimate_normals(points: np.ndarray, config: AntipodalConfig, tree: cKDTree 
     return normals
 
 
-def _perpendicular(axis: np.ndarray) -> np.ndarray:
+def perpendicular(axis: np.ndarray) -> np.ndarray:
     """Unit vectors (P, 3) perpendicular to unit vectors `axis` (P, 3)."""
     helper = np.where(np.abs(axis[:, :1]) < 0.9, np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]]))
     perp = np.cross(axis, helper)
@@ -260,7 +260,7 @@ class AntipodalSampler:
         """Approach directions (P, A, 3) perpendicular to the closing axes (P, 3)."""
         n_app = self.config.approaches_per_pair
         p = closing.shape[0]
-        base = _perpendicular(closing)
+        base = perpendicular(closing)
         span, start = 2 * math.pi, 0.0
         if plane is not None:
             down = -plane[:3]
@@ -391,4 +391,4 @@ class AntipodalSampler:
         return f"AntipodalSampler({self.config!r}, {self.gripper!r})"
 
 
-__all__ = ["FREE", "AntipodalConfig", "AntipodalSampler", "SamplerStats", "estimate_normals"]
+__all__ = ["FREE", "AntipodalConfig", "AntipodalSampler", "SamplerStats", "estimate_normals", "perpendicular"]

@@ -24,11 +24,11 @@ import numpy as np
 from scipy.ndimage import binary_fill_holes, gaussian_filter
 from scipy.spatial import cKDTree
 
+from compass_grasp.antipodal import perpendicular
+
 
 def _plane_basis(normal: np.ndarray) -> np.ndarray:
-    helper = np.array([1.0, 0.0, 0.0]) if abs(normal[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    e1 = np.cross(normal, helper)
-    e1 /= np.linalg.norm(e1)
+    e1 = perpendicular(normal[None])[0]
     return np.stack([e1, np.cross(normal, e1)])  # (2, 3)
 
 
@@ -72,7 +72,8 @@ def extrude_to_plane(
     if points.shape[0] == 0:
         return none
     height = points @ normal + offset
-    uv = points @ _plane_basis(normal).T  # (M, 2) footprint coordinates
+    basis = _plane_basis(normal)
+    uv = points @ basis.T  # (M, 2) footprint coordinates
     cell = np.floor(uv / spacing).astype(np.int64)
     lo = cell.min(axis=0) - 1
     cell -= lo
@@ -96,7 +97,6 @@ def extrude_to_plane(
     boundary, source, counts, tops = boundary[keep], source[keep], counts[keep], tops[keep]
     if boundary.size == 0:
         return none
-    basis = _plane_basis(normal)
     # Outward = down the gradient of the smoothed footprint (axis 0 runs along basis[0], axis 1 along basis[1]).
     gu, gv = np.gradient(gaussian_filter(occupied.astype(np.float64), sigma=1.0, mode="constant"))
     out2 = -np.stack([gu.reshape(-1)[boundary], gv.reshape(-1)[boundary]], axis=1)
@@ -153,9 +153,7 @@ def seen_through(points: np.ndarray, camera: np.ndarray, observed: np.ndarray, s
     if not len(observed):
         return out
     tree = cKDTree(seen_unit)
-    helper = np.where(np.abs(unit[:, :1]) < 0.9, np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]]))
-    side1 = np.cross(unit, helper)
-    side1 /= np.linalg.norm(side1, axis=1, keepdims=True)
+    side1 = perpendicular(unit)
     side2 = np.cross(unit, side1)
     angle = 0.25 * spacing / np.maximum(ranges, 1e-9)
     out[:] = True

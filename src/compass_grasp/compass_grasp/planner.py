@@ -274,7 +274,7 @@ def plan_grasps(
     elif config.estimate_support_plane:
         plane = estimate_plane(leftover, centroid, config)
     backend = backend if backend is not None else make_backend(config)
-    completed, known_normals, lone, wall_points = 0, None, None, np.zeros((0, 3))
+    known_normals, lone, wall_points = None, None, np.zeros((0, 3))
     if config.complete_to_plane and plane is not None and not isinstance(backend, AnyGraspBackend):
         camera = None
         if config.antipodal.normal_orientation == "camera":  # a single view: carve what the camera saw through
@@ -285,7 +285,7 @@ def plan_grasps(
         lone = np.concatenate([np.zeros(len(target_pts), bool), walls.depth > config.completion_pair_depth])
         target_pts = np.concatenate([target_pts, walls.points])
         target_aff = np.concatenate([target_aff, target_aff[walls.source]])
-        completed, wall_points = len(walls.points), walls.points
+        wall_points = walls.points
     scene_model = SceneModel(target_pts, obstacle_pts, plane, config.plane_clearance, config.min_approach_elevation_deg)
 
     if isinstance(backend, AnyGraspBackend):
@@ -310,7 +310,7 @@ def plan_grasps(
         "target_points": int(target_pts.shape[0]),
         "obstacle_points": int(len(obstacle_pts)),
         "support_plane": plane is not None,
-        "completed_points": completed,
+        "completed_points": len(wall_points),
         **sampler_stats,
     }
 
