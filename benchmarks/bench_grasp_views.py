@@ -39,7 +39,17 @@ from tqdm import tqdm
 
 
 def miss_reason(reason: str) -> str:
-    """The main cause in a no-grasp message: its most frequent rejection, or its parenthesised note."""
+    """The main cause in a no-grasp message: its most frequent rejection, or its parenthesised note.
+
+    No contact pair at all is named by the first test of the planner's pair funnel that no anchor passed
+    (planner.no_pair_reason).
+    """
+    funnel = re.search(r"of (\d+) anchor points (\d+) have [^,]*, (\d+) an opposed [^,]*(?:, (\d+) with both)?", reason)
+    if funnel:
+        stages = ("no point within the contact width", "no opposed surfaces", "contacts too low for the fingers")
+        counts = [int(c) for c in funnel.groups()[1:] if c is not None]
+        first_zero = next((k for k, c in enumerate(counts) if c == 0), None)
+        return "no antipodal contact pair: " + (stages[first_zero] if first_zero is not None else "none sampled")
     note = re.search(r"\(([^()]*)\)", reason)
     if not note:
         return reason

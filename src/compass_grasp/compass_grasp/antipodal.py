@@ -122,6 +122,10 @@ class SamplerStats:
     candidates: int = 0
     collision_free: int = 0
     rejected: dict[str, int] = field(default_factory=dict)
+    # Anchors tried, and how many of them kept a partner through each test of the pair search in turn:
+    # within the gripper's contact width, then inside the friction cones, then high enough above the
+    # support plane for the finger tips (what a "no contact pair" message reports).
+    pair_funnel: dict[str, int] = field(default_factory=dict)
 
 
 def estimate_normals(points: np.ndarray, config: AntipodalConfig, tree: cKDTree | None = None) -> np.ndarray:
@@ -174,7 +178,7 @@ class AntipodalSampler:
         known: np.ndarray | None = None,
         lone: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
-        """Antipodal contact pairs: indices i (P,), j (P,), antipodality in [0, 1] (P,), anchors tried.
+        """Antipodal contact pairs: indices i (P,), j (P,), antipodality in [0, 1] (P,), the pair funnel.
 
         When either contact has a known normal (`known`, (M,) bool: completion walls), the closing line
         must lie within half the friction cone's angle at both: a wall stands for a hidden face only to
@@ -201,8 +205,9 @@ class AntipodalSampler:
             weights = (1 - cfg.affordance_bias) * weights + cfg.affordance_bias * affordance / affordance.sum()
         weights[np.isnan(normals[:, 0])] = 0.0  # no normal, no pair
         n_anchor = min(n_anchor, int(np.count_nonzero(weights)))
+        funnel = dict.fromkeys(("anchors", "within_width", "antipodal", "above_plane"), 0)
         if n_anchor == 0:
-            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0), 0
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0), funnel
         anchors = rng.choice(m, size=n_anchor, replace=False, p=weights / weights.sum())
         cos_cone = math.cos(math.atan(cfg.friction_coef))
         cone = np.full(m, cos_cone)
@@ -214,12 +219,12 @@ class AntipodalSampler:
         if scene.support_plane is not None:
             height = scene.height(points)
             reach = grip.width_margin / 2 + grip.finger_thickness  # the finger beyond a contact reaches this far
-        found, tried = 0, 0
+        found = 0
         for start in range(0, n_anchor, chunk):  # rounds also bound the (A, M) matrices to a few MB
             if found >= n_pairs:
                 break
             a = anchors[start : start + chunk]
-            tried += a.size
+            funnel["anchors"] += a.size
             # All (A, M) terms from matrix products, no (A, M, 3) arrays: d = p_j - p_i,
             # |d|^2 = |p_j|^2 + |p_i|^2 - 2 p_i.p_j, d.n_i = p_j.n_i - p_i.n_i, d.n_j = p_j.n_j - p_i.n_j.
             dist = np.sqrt(np.maximum(sq[None, :] + sq[a, None] - 2 * points[a] @ points.T, 0.0))
@@ -228,12 +233,14 @@ class AntipodalSampler:
                 cos_i = -(normals[a] @ points.T - pn[a, None]) / dist
                 cos_j = (pn[None, :] - points[a] @ normals.T) / dist
             ok = (dist >= grip.min_width) & (dist <= grip.max_contact_width)
+            funnel["within_width"] += int(ok.any(axis=1).sum())
             strict = np.maximum(cone[a, None], cone[None, :])  # a wall at either end narrows both cones
             ok &= (cos_i >= strict) & (cos_j >= strict)
             if lone is not None:
                 # two walls only where neither stands deep under its seen top
                 ok &= ~(known[a, None] & known[None, :] & (lone[a, None] | lone[None, :]))
             ok &= dist > 0
+            funnel["antipodal"] += int(ok.any(axis=1).sum())
             if scene.support_plane is not None:
                 # Drop pairs whose finger would sit under the plane: the point `reach` beyond each contact
                 # along the closing line; its height changes by reach * (h_j - h_i) / |d|.
@@ -243,6 +250,7 @@ class AntipodalSampler:
                 # pairs only give candidates that go through the plane.
                 low = scene.plane_clearance + cfg.min_depth
                 ok &= (height[a, None] - rise >= low) & (height[None, :] + rise >= low)
+            funnel["above_plane"] += int(ok.any(axis=1).sum())
             # A random valid partner per anchor: argmax of random keys restricted to valid entries.
             keys = np.where(ok, rng.random(ok.shape), -1.0)
             best = np.argmax(keys, axis=1)
@@ -254,7 +262,7 @@ class AntipodalSampler:
             worst_cos = np.minimum(cos_i[rows, best[rows]], cos_j[rows, best[rows]])
             quality.append(np.clip((worst_cos - cos_cone) / (1 - cos_cone), 0.0, 1.0))
         i, j, q = np.concatenate(pi), np.concatenate(pj), np.concatenate(quality)
-        return i[:n_pairs], j[:n_pairs], q[:n_pairs], tried
+        return i[:n_pairs], j[:n_pairs], q[:n_pairs], funnel
 
     def _approaches(self, closing: np.ndarray, plane: np.ndarray | None, rng: np.random.Generator) -> np.ndarray:
         """Approach directions (P, A, 3) perpendicular to the closing axes (P, 3)."""
@@ -324,7 +332,8 @@ class AntipodalSampler:
             if lone.shape != (len(points),):
                 raise ValueError(f"lone must have shape ({len(points)},), got {lone.shape}")
             lone = None if given is None else lone & given  # only points with a known normal are walls
-        i, j, quality, stats.anchors = self._pairs(points, normals, target_affordance, scene, rng, given, lone)
+        i, j, quality, stats.pair_funnel = self._pairs(points, normals, target_affordance, scene, rng, given, lone)
+        stats.anchors = stats.pair_funnel["anchors"]
         stats.antipodal_pairs = int(i.size)
         if i.size == 0:
             return GraspSet.empty(), stats

@@ -12,7 +12,7 @@ import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-import open3d as o3d
+from compass_perception.plane_fit import ransac_plane
 from scipy.spatial import cKDTree
 
 from compass_grasp.antipodal import AntipodalConfig, AntipodalSampler
@@ -138,16 +138,30 @@ def estimate_plane(points: np.ndarray, toward: np.ndarray, config: GraspConfig) 
     """
     if points.shape[0] < 50:
         return None
-    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
-    o3d.utility.random.seed(config.antipodal.seed)  # RANSAC draws from open3d's generator: keep it repeatable
-    plane, inliers = pcd.segment_plane(config.plane_distance_threshold, ransac_n=3, num_iterations=200)
-    if len(inliers) < config.plane_min_inlier_fraction * points.shape[0]:
+    # (compass_perception.plane_fit: the same plane on every run, which open3d's threaded RANSAC is not)
+    plane, inliers = ransac_plane(points, config.plane_distance_threshold, 200, config.antipodal.seed)
+    if inliers.sum() < config.plane_min_inlier_fraction * points.shape[0]:
         return None
-    plane = np.asarray(plane, dtype=np.float64)
-    plane /= np.linalg.norm(plane[:3])
     if plane[:3] @ toward + plane[3] < 0:
         plane = -plane
     return plane
+
+
+def no_pair_reason(funnel: dict[str, int], config: GraspConfig, plane: bool) -> str:
+    """"No contact pair" with how many anchors kept a partner through each test (the sampler's pair funnel).
+
+    The first count that drops to 0 names the cause: nothing thin enough for the opening, no opposed
+    surfaces, or (with a support plane) contacts too low for the finger tips.
+    """
+    if not funnel.get("anchors"):
+        return "no antipodal contact pair found: no target point has a usable surface normal"
+    text = (f"no antipodal contact pair found: of {funnel['anchors']} anchor points {funnel['within_width']} have "
+            f"a point within the gripper's {100 * config.gripper.max_contact_width:.1f} cm contact width, "
+            f"{funnel['antipodal']} an opposed one inside the friction cones")
+    if plane:
+        low = config.plane_clearance + config.antipodal.min_depth
+        text += f", {funnel['above_plane']} with both contacts at least {1000 * low:.0f} mm above the support plane"
+    return text
 
 
 def _decision(status: str, reason: str, target: int, **stats) -> GraspDecision:
@@ -316,7 +330,8 @@ def plan_grasps(
 
     if len(grasps) == 0:
         rejected = sampler_stats.get("rejected") or {}
-        detail = ", ".join(f"{v} {k}" for k, v in rejected.items()) or "no antipodal contact pair found"
+        detail = ", ".join(f"{v} {k}" for k, v in rejected.items()) or no_pair_reason(
+            sampler_stats.get("pair_funnel") or {}, config, plane is not None)
         tried = sampler_stats.get("candidates", sampler_stats.get("sdk_grasps", 0))
         return GraspDecision(
             "no_grasp",

@@ -225,3 +225,6 @@ def test_too_low_to_grasp_says_so():
     """
     _, _, _, d = _plan_view(make_box(2048, size=(0.12, 0.02, 0.006), yaw=0.5, seed=3), np.array([0.4, 0.0, 0.45]))
     assert d.status == "no_grasp" and "no antipodal contact pair" in d.reason
+    funnel = d.stats["pair_funnel"]
+    assert funnel["antipodal"] > 0 and funnel["above_plane"] == 0, funnel  # opposed faces exist, all too low
+    assert "0 with both contacts at least 5 mm above the support plane" in d.reason

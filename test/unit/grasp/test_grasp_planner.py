@@ -1,5 +1,7 @@
 """plan_grasps: ranking by confidence x affordance, and statuses for abstention, bad and empty input."""
 
+import re
+
 import numpy as np
 import pytest
 from compass_grasp.antipodal import AntipodalConfig
@@ -117,10 +119,14 @@ def test_nan_points_are_dropped_and_counted():
 
 
 def test_too_wide_object_is_no_grasp():
-    """A 15 cm cube has no contact pair within 8 cm: no_grasp with the reason."""
+    """A 15 cm cube has no contact pair within 7 cm: no_grasp, and the funnel says which test removed them."""
     cube = make_box(1024, size=(0.15, 0.15, 0.15), seed=2)
     d = plan_grasps(cube.points, np.ones(len(cube.points)), np.zeros(len(cube.points), dtype=int), 0, None)
     assert d.status == "no_grasp" and "no antipodal contact pair" in d.reason
+    m = re.search(r"of (\d+) anchor points (\d+) have a point within the gripper's 7\.0 cm contact width, "
+                  r"(\d+) an opposed one", d.reason)
+    assert m and int(m.group(1)) > 0 and int(m.group(3)) == 0, d.reason  # near points exist, none opposed
+    assert "support plane" not in d.reason  # no plane given, so no height test
 
 
 def test_caged_object_is_no_grasp_with_counts():

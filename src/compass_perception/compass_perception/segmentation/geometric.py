@@ -17,6 +17,7 @@ from scipy.spatial import cKDTree
 
 from compass_perception.backproject import backproject_image
 from compass_perception.camera import Intrinsics
+from compass_perception.plane_fit import ransac_plane
 from compass_perception.segmentation.base import SegmentMask
 from compass_perception.visualize import project
 
@@ -61,7 +62,7 @@ class GeometricConfig:
     # RANSAC inlier distance of the support plane; points higher than this above it are object points.
     plane_distance: float = 0.01
     plane_iterations: int = 200
-    # RANSAC runs on at most this many points (a random subset) to bound its cost.
+    # RANSAC scores its hypotheses on at most this many points (a seeded subset) to bound its cost.
     plane_max_points: int = 30000
     # DBSCAN neighbourhood radius and minimum neighbours of a core point.
     cluster_eps: float = 0.02
@@ -94,14 +95,8 @@ class GeometricConfig:
 
 def fit_support_plane(points: np.ndarray, config: GeometricConfig) -> np.ndarray:
     """Plane (4,) [a, b, c, d] with unit normal, oriented so the camera (origin) has positive distance."""
-    rng = np.random.default_rng(config.seed)
-    if points.shape[0] > config.plane_max_points:
-        points = points[rng.choice(points.shape[0], config.plane_max_points, replace=False)]
-    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points.astype(np.float64)))
-    o3d.utility.random.seed(config.seed)
-    plane, _ = cloud.segment_plane(config.plane_distance, 3, config.plane_iterations)
-    plane = np.asarray(plane, dtype=np.float64)
-    plane /= np.linalg.norm(plane[:3])
+    plane, _ = ransac_plane(points, config.plane_distance, config.plane_iterations, config.seed,
+                            max_score_points=config.plane_max_points)
     return -plane if plane[3] < 0 else plane
 
 

@@ -1,0 +1,67 @@
+"""RANSAC plane fit that gives the same plane for the same points and seed, every run.
+
+open3d's `PointCloud.segment_plane` scores its hypotheses on several threads, and even after
+`open3d.utility.random.seed` two calls on one cloud can return different planes (measured here: 2
+distinct planes in 20 calls). A slightly different table plane moves the segmentation's foreground cut
+and the grasp planner's clearance, so one recorded frame could give a grasp on one run and none on the
+next. This fit draws its hypotheses from a numpy generator, scores them in a fixed order (ties go to the
+first) and refines the winner by least squares on its inliers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Hypotheses scored per matrix product (bounds the (points, hypotheses) distance matrix).
+CHUNK = 64
+
+
+def ransac_plane(points: np.ndarray, distance: float, iterations: int, seed: int = 0,
+                 max_score_points: int = 20000) -> tuple[np.ndarray, np.ndarray]:
+    """Plane (4,) [a, b, c, d] with a unit normal, a.x + d = 0, and its inlier mask (N,) bool.
+
+    Args:
+        points: (N, 3) finite points, N >= 3.
+        distance: inlier distance to the plane (m).
+        iterations: 3-point hypotheses drawn.
+        seed: the hypotheses' generator seed.
+        max_score_points: hypotheses are counted on at most this many points (an even, seeded subset);
+            the final inliers and the refit use all of them.
+
+    Raises:
+        ValueError: fewer than 3 points, non-finite points, or no hypothesis spans a plane (all
+            points on a line).
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] < 3:
+        raise ValueError(f"a plane fit needs (N >= 3, 3) points, got shape {pts.shape}")
+    if not np.isfinite(pts).all():
+        raise ValueError("a plane fit needs finite points (drop NaN/inf depth first)")
+    if not (distance > 0 and iterations >= 1):
+        raise ValueError(f"distance must be > 0 and iterations >= 1, got {distance}, {iterations}")
+    rng = np.random.default_rng(seed)
+    n = pts.shape[0]
+    score = pts if n <= max_score_points else pts[np.sort(rng.choice(n, max_score_points, replace=False))]
+    tri = pts[rng.integers(0, n, size=(iterations, 3))]  # (H, 3 corners, 3)
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    length = np.linalg.norm(normal, axis=1)
+    spans = length > 1e-12
+    if not spans.any():
+        raise ValueError("no three sampled points span a plane (the points are collinear or repeated)")
+    normal = normal[spans] / length[spans, None]
+    offset = -np.einsum("hk,hk->h", normal, tri[spans, 0])
+    counts = np.concatenate([
+        (np.abs(score @ normal[k : k + CHUNK].T + offset[k : k + CHUNK]) <= distance).sum(axis=0)
+        for k in range(0, len(normal), CHUNK)
+    ])
+    best = int(np.argmax(counts))  # the first of equal counts
+    plane = np.append(normal[best], offset[best])
+    inliers = np.abs(pts @ plane[:3] + plane[3]) <= distance
+    if inliers.sum() >= 3:  # least-squares refit: the smallest principal axis of the inliers
+        centre = pts[inliers].mean(axis=0)
+        refit = np.linalg.svd(pts[inliers] - centre, full_matrices=False)[2][-1]
+        if refit @ plane[:3] < 0:
+            refit = -refit
+        plane = np.append(refit, -refit @ centre)
+        inliers = np.abs(pts @ plane[:3] + plane[3]) <= distance
+    return plane, inliers
