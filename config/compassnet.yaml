@@ -85,3 +85,4 @@ train:
   val_max_samples: 200
   checkpoint_every_steps: 500
   calibration_holdout: false  # project addition: true holds phrasings out of training to calibrate on (docs/compassnet.md)
+  extra_purposes: false       # project addition: true swaps in training-only phrasings (benchmark/training_purposes.json; docs/compassnet.md)

@@ -20,7 +20,14 @@ import torch
 from torch.utils.data import Dataset
 
 from compass_perception.benchmark.generate import FORMAT_VERSION, SPLITS
-from compass_perception.benchmark.vocabulary import CATEGORIES, CATEGORY_INDEX, NEGATIVE_PURPOSES
+from compass_perception.benchmark.queries import default_filter
+from compass_perception.benchmark.vocabulary import (
+    CATEGORIES,
+    CATEGORY_INDEX,
+    EXTRA_NEGATIVE_PURPOSES,
+    EXTRA_PURPOSES,
+    NEGATIVE_PURPOSES,
+)
 
 VIEWS = ("full", "partial")
 
@@ -108,11 +115,64 @@ def calibration_purposes(seed: int = 0) -> frozenset[str]:
     return frozenset(out)
 
 
+class Rephraser:
+    """Swaps a training query's seen purpose for another of its list, training-only purposes included.
+
+    A seen purpose belongs to one list (a (category, affordance), or the negatives); its pool is that
+    list's seen purposes plus vocabulary.EXTRA_PURPOSES (EXTRA_NEGATIVE_PURPOSES), minus `exclude`. A
+    query keeps its template, prefix, suffix, scene and labels; only the purpose words change, drawn
+    uniformly from the pool (the stored one included). Queries whose purpose is in no seen list (an
+    unseen one) pass unchanged. train.extra_purposes.
+    """
+
+    def __init__(self, exclude: frozenset[str] = frozenset()):
+        self.pool: dict[str, tuple[str, ...]] = {}
+        lists = [(pur.seen, EXTRA_PURPOSES.get((c.name, a), ())) for c in CATEGORIES.values()
+                 for a, pur in c.purposes.items()]
+        lists.append((NEGATIVE_PURPOSES.seen, EXTRA_NEGATIVE_PURPOSES))
+        for seen, extra in lists:
+            pool = tuple(p for p in (*seen, *extra) if p not in exclude)
+            for p in seen:
+                self.pool[p] = pool
+        self.filter = default_filter()
+
+    def __call__(self, query: dict, rng: np.random.Generator) -> dict:
+        """`query` with a purpose drawn from its pool (a copy; the text is checked for category names)."""
+        pool = self.pool.get(query.get("purpose", ""))
+        if not pool:
+            return query
+        new = pool[int(rng.integers(len(pool)))]
+        if new == query["purpose"]:
+            return query
+        text = query["text"].replace(query["purpose"], new, 1)
+        if text == query["text"] or self.filter.leaks(text):
+            return query
+        return {**query, "purpose": new, "text": text}
+
+    def variants(self, queries: list[dict], per_query: int, seed: int = 0) -> list[dict]:
+        """`per_query` rephrasings of every query (fixed by `seed`): the intent-classifier warm start's set."""
+        rng = np.random.default_rng([seed, 11])
+        return [self(q, rng) for q in queries for _ in range(per_query)]
+
+
 def select_queries(queries: list[dict], exclude_purposes: frozenset[str] = frozenset(),
                    only_purposes: frozenset[str] | None = None) -> list[dict]:
     """Queries whose purpose is not in `exclude_purposes` and, when given, is in `only_purposes`."""
     return [q for q in queries if q.get("purpose") not in exclude_purposes
             and (only_purposes is None or q.get("purpose") in only_purposes)]
+
+
+#: Rephrasings per query added to intents() when a rephraser is set.
+REPHRASED_VARIANTS = 2
+
+
+def query_intents(queries: list[dict], rephraser: Rephraser | None = None,
+                  seed: int = 0) -> tuple[list[str], list[int]]:
+    """Texts and intent_category of `queries`, plus REPHRASED_VARIANTS rephrasings each with a rephraser."""
+    qs = list(queries)
+    if rephraser is not None:
+        qs += rephraser.variants(qs, REPHRASED_VARIANTS, seed)
+    return [q["text"] for q in qs], [intent_category(q) for q in qs]
 
 
 def pad_categories(rows: list[np.ndarray]) -> torch.Tensor:
@@ -129,7 +189,7 @@ class CompassDataset(Dataset):
 
     def __init__(self, root: str | Path, split: str = "train", points_per_object: int | None = 512,
                  view: str = "full", seed: int = 0, exclude_purposes: frozenset[str] = frozenset(),
-                 only_purposes: frozenset[str] | None = None):
+                 only_purposes: frozenset[str] | None = None, rephraser: Rephraser | None = None):
         if split not in SPLITS:
             raise ValueError(f"unknown split {split!r}; choose one of {SPLITS}")
         if view not in VIEWS:
@@ -144,6 +204,7 @@ class CompassDataset(Dataset):
         if not self.queries:
             raise ValueError(f"split {split!r} of {root} has no queries" + (" with the selected purposes"
                              if exclude_purposes or only_purposes is not None else ""))
+        self.rephraser = rephraser
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -154,8 +215,11 @@ class CompassDataset(Dataset):
         return len(self.queries)
 
     def intents(self) -> tuple[list[str], list[int]]:
-        """Every query's text and intent_category (CompassNet's intent-classifier warm start)."""
-        return [q["text"] for q in self.queries], [intent_category(q) for q in self.queries]
+        """Every query's text and intent_category (CompassNet's intent-classifier warm start).
+
+        With a rephraser, also REPHRASED_VARIANTS rephrasings of every query.
+        """
+        return query_intents(self.queries, self.rephraser, self.seed)
 
     def __getitem__(self, index: int) -> dict:
         if not 0 <= index < len(self.queries):
@@ -165,6 +229,8 @@ class CompassDataset(Dataset):
         pre = "" if self.view == "full" else "pv_"
         pts, inst, gt = arr[pre + "points"], arr[pre + "instance"].astype(np.int64), arr[pre + "gt"]
         rng = np.random.default_rng([self.seed, self.epoch, index])
+        if self.rephraser is not None:
+            q = self.rephraser(q, rng)
         sel = []
         for k in np.unique(inst):
             idx = np.flatnonzero(inst == k)

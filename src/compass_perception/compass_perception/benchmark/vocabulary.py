@@ -12,7 +12,10 @@ never occur in a seen purpose (a unit test checks this).
 
 from __future__ import annotations
 
+import json
+import re
 from dataclasses import dataclass, field
+from pathlib import Path
 
 #: The 16 affordances of the paper, in a fixed order (indices are stored on disk).
 AFFORDANCES: tuple[str, ...] = (
@@ -580,6 +583,43 @@ NEGATIVE_PURPOSES = Purposes(
 )
 
 
+#: Training-only purposes (training_purposes.json beside this module): more phrasings of every
+#: (category, affordance) with purposes, and of the negatives, under the seen partition's rules. No
+#: generated split uses them; train.extra_purposes swaps a training query's seen purpose for one of its
+#: list's (benchmark.dataset.Rephraser), so val and both test splits read exactly as generated. They
+#: share no word with an unseen purpose (validate_vocabulary checks, stems included).
+TRAINING_PURPOSES_FILE = Path(__file__).with_name("training_purposes.json")
+
+
+def _load_training_purposes() -> tuple[dict[tuple[str, str], tuple[str, ...]], tuple[str, ...]]:
+    raw = json.loads(TRAINING_PURPOSES_FILE.read_text())
+    extra = {(c, a): tuple(v) for c, affs in raw["categories"].items() for a, v in affs.items()}
+    return extra, tuple(raw["negative"])
+
+
+EXTRA_PURPOSES, EXTRA_NEGATIVE_PURPOSES = _load_training_purposes()
+
+#: Words of no content (shared by the unseen-partition disjointness checks).
+STOP_WORDS = frozenset(
+    "a an the to of my in on for at with and from into onto off up out down over by i me some all is it its "
+    "one's while after before during amid using without under along across beyond through about as so that "
+    "this those these".split()
+)
+
+
+def content_words(text: str) -> set[str]:
+    """Lower-case words of `text` minus STOP_WORDS."""
+    return set(re.findall(r"[a-z0-9'\-]+", text.lower())) - STOP_WORDS
+
+
+def word_stem(word: str) -> str:
+    """A crude stem (plural, -ed, -ing, -er, -ly endings cut), so "slices" and "slicing" meet "slice"."""
+    for end in ("ing", "ies", "ed", "es", "er", "ly", "s", "e"):
+        if word.endswith(end) and len(word) - len(end) >= 3:
+            return word[: -len(end)]
+    return word
+
+
 def pair_members(pair: ConfusingPair) -> tuple[Category, Category]:
     """The two Category objects of a pair."""
     return CATEGORIES[pair.a], CATEGORIES[pair.b]
@@ -599,6 +639,7 @@ def validate_vocabulary() -> None:
                 raise ValueError(f"category {cat.name!r} affordance {a!r}: needs >= 3 seen, >= 2 unseen")
         if cat.scene not in ("table", "room"):
             raise ValueError(f"category {cat.name!r}: scene must be 'table' or 'room'")
+    _validate_training_purposes()
     for pair in CONFUSING_PAIRS:
         for cname in (pair.a, pair.b):
             if cname not in CATEGORIES:
@@ -612,6 +653,29 @@ def validate_vocabulary() -> None:
                                      "and have purposes")
             elif pair.affordance not in cat.primary:
                 raise ValueError(f"pair {pair.name}: {cname} has no purposes for {pair.affordance}")
+
+
+def _validate_training_purposes() -> None:
+    """Training-only purposes: for known lists, new strings, and no word (or stem) of an unseen purpose."""
+    unseen = [p for c in CATEGORIES.values() for pur in c.purposes.values() for p in pur.unseen]
+    unseen += NEGATIVE_PURPOSES.unseen
+    unseen_stems = {word_stem(w) for p in unseen for w in content_words(p)}
+    known = {p for c in CATEGORIES.values() for pur in c.purposes.values() for p in pur.seen + pur.unseen}
+    known |= set(NEGATIVE_PURPOSES.seen + NEGATIVE_PURPOSES.unseen)
+    lists = [(f"{c}:{a}", v) for (c, a), v in EXTRA_PURPOSES.items()] + [("negative", EXTRA_NEGATIVE_PURPOSES)]
+    for (cname, aff) in EXTRA_PURPOSES:
+        if cname not in CATEGORIES or aff not in CATEGORIES[cname].purposes:
+            raise ValueError(f"{TRAINING_PURPOSES_FILE.name}: {cname}:{aff} is no (category, affordance) "
+                             "with purposes")
+    for where, purposes in lists:
+        for p in purposes:
+            if p in known:
+                raise ValueError(f"{TRAINING_PURPOSES_FILE.name}: {where}: {p!r} is already a purpose")
+            known.add(p)
+            shared = {w for w in content_words(p) if word_stem(w) in unseen_stems}
+            if shared:
+                raise ValueError(f"{TRAINING_PURPOSES_FILE.name}: {where}: {p!r} shares {sorted(shared)} "
+                                 "with an unseen purpose")
 
 
 validate_vocabulary()

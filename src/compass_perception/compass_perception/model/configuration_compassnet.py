@@ -267,6 +267,11 @@ class TrainConfig:
     # those purposes only: phrasings the model has never read, as test_unseen's are. Off: calibrate on all
     # of val, whose phrasings all occur in training and separate more cleanly than new ones do.
     calibration_holdout: bool = False
+    # Swap each training query's seen purpose for one drawn from its list's seen purposes plus the
+    # training-only ones (benchmark/training_purposes.json, about 16 more per list; benchmark.dataset.
+    # Rephraser): more phrasings to learn from, with val and the test splits untouched. The intent
+    # classifier's warm start also reads 2 rephrasings of every training query.
+    extra_purposes: bool = False
 
     def __post_init__(self) -> None:
         _check(self.epochs >= 1, "train.epochs must be >= 1")

@@ -16,9 +16,11 @@ from torch.utils.data import Dataset
 
 from compass_perception.benchmark.dataset import (
     BenchmarkDir,
+    Rephraser,
     instance_categories,
     intent_category,
     pad_categories,
+    query_intents,
     select_queries,
 )
 from compass_perception.model.modeling_compassnet import (
@@ -39,7 +41,8 @@ class CompositionQueries(Dataset):
     """One item = one composition of `split` with up to `queries` of its queries (a fresh subset per epoch)."""
 
     def __init__(self, root: str | Path, split: str, points_per_object: int = 512, queries: int = 8,
-                 view: str = "full", seed: int = 0, exclude_purposes: frozenset[str] = frozenset()):
+                 view: str = "full", seed: int = 0, exclude_purposes: frozenset[str] = frozenset(),
+                 rephraser: Rephraser | None = None):
         if queries < 1:
             raise ValueError("queries per composition must be >= 1")
         self.bench = BenchmarkDir(root)
@@ -52,6 +55,7 @@ class CompositionQueries(Dataset):
             raise ValueError(f"split {split!r} of {root} has no queries")
         self.compositions = sorted(by_comp)
         self.by_comp = by_comp
+        self.rephraser = rephraser
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -59,9 +63,11 @@ class CompositionQueries(Dataset):
         self.epoch = int(epoch)
 
     def intents(self) -> tuple[list[str], list[int]]:
-        """Every query's text and intent_category (CompassNet's intent-classifier warm start)."""
-        qs = [q for comp in self.by_comp.values() for q in comp]
-        return [q["text"] for q in qs], [intent_category(q) for q in qs]
+        """Every query's text and intent_category (CompassNet's intent-classifier warm start).
+
+        With a rephraser, also its rephrasings (benchmark.dataset.query_intents).
+        """
+        return query_intents([q for comp in self.by_comp.values() for q in comp], self.rephraser, self.seed)
 
     def __len__(self) -> int:
         return len(self.compositions)
@@ -82,6 +88,8 @@ class CompositionQueries(Dataset):
         qs = self.by_comp[cid]
         pick = rng.choice(len(qs), min(self.queries, len(qs)), replace=False)
         queries = [qs[i] for i in pick]
+        if self.rephraser is not None:
+            queries = [self.rephraser(q, rng) for q in queries]
         aff = np.stack([
             gt[q["region"], sel].astype(np.float32) if q["region"] >= 0 else np.zeros(len(sel), np.float32)
             for q in queries

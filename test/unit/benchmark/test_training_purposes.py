@@ -1,0 +1,84 @@
+"""Training-only purposes (vocabulary.EXTRA_PURPOSES) and the Rephraser that feeds them to training."""
+
+import numpy as np
+import pytest
+from compass_perception.benchmark import vocabulary as V
+from compass_perception.benchmark.dataset import CompassDataset, Rephraser, calibration_purposes, query_intents
+from compass_perception.benchmark.queries import NameLeakFilter
+from compass_perception.training.multiquery import CompositionQueries
+
+
+def _unseen():
+    out = [p for c in V.CATEGORIES.values() for pur in c.purposes.values() for p in pur.unseen]
+    return out + list(V.NEGATIVE_PURPOSES.unseen)
+
+
+def test_every_list_has_training_purposes_and_none_names_a_category():
+    """Each (category, affordance) with purposes gets >= 10 more; the negatives >= 30; no category name."""
+    keys = {(c.name, a) for c in V.CATEGORIES.values() for a in c.purposes}
+    assert set(V.EXTRA_PURPOSES) == keys
+    assert min(len(v) for v in V.EXTRA_PURPOSES.values()) >= 10
+    assert len(V.EXTRA_NEGATIVE_PURPOSES) >= 30
+    leak = NameLeakFilter()
+    for p in [p for v in V.EXTRA_PURPOSES.values() for p in v] + list(V.EXTRA_NEGATIVE_PURPOSES):
+        assert not leak.leaks(p), p
+
+
+def test_training_purposes_share_no_word_or_stem_with_an_unseen_purpose():
+    """test_unseen stays held out: no training-only purpose uses an unseen purpose's words (stems too)."""
+    stems = {V.word_stem(w) for p in _unseen() for w in V.content_words(p)}
+    for p in [p for v in V.EXTRA_PURPOSES.values() for p in v] + list(V.EXTRA_NEGATIVE_PURPOSES):
+        assert not {V.word_stem(w) for w in V.content_words(p)} & stems, p
+    assert V.word_stem("slices") == V.word_stem("slice") == V.word_stem("slicing")
+
+
+def test_validation_refuses_a_training_purpose_with_an_unseen_word(monkeypatch):
+    """_validate_training_purposes names the list, the purpose and the shared word."""
+    word = sorted(V.content_words(V.CATEGORIES["knife"].purposes["cut"].unseen[0]))[0]
+    bad = dict(V.EXTRA_PURPOSES)
+    bad[("knife", "cut")] = (*bad[("knife", "cut")], f"quickly {word} everything")
+    monkeypatch.setattr(V, "EXTRA_PURPOSES", bad)
+    with pytest.raises(ValueError, match=rf"knife:cut: .*shares \['{word}'\] with an unseen purpose"):
+        V.validate_vocabulary()
+    monkeypatch.setattr(V, "EXTRA_PURPOSES", {("knife", "ride"): ("go fast",)})
+    with pytest.raises(ValueError, match="knife:ride is no"):
+        V.validate_vocabulary()
+
+
+def test_rephraser_swaps_the_purpose_within_its_list_only():
+    """A seen purpose becomes one of its list's (seen + extra); template, labels and unseen ones stay."""
+    knife = V.CATEGORIES["knife"].purposes["cut"]
+    pool = set(knife.seen) | set(V.EXTRA_PURPOSES[("knife", "cut")])
+    q = {"text": f"Hey, I want to {knife.seen[0]}. Thanks.", "purpose": knife.seen[0], "target_instance": 1,
+         "kind": "positive", "target_category": "knife"}
+    r, rng = Rephraser(), np.random.default_rng(0)
+    got = [r(q, rng) for _ in range(400)]
+    assert {g["purpose"] for g in got} == pool  # every one drawn, none from elsewhere
+    for g in got:
+        assert g["text"] == f"Hey, I want to {g['purpose']}. Thanks." and g["target_instance"] == 1
+    unseen = {**q, "text": f"I want to {knife.unseen[0]}.", "purpose": knife.unseen[0]}
+    assert r(unseen, rng) is unseen
+    neg = {"text": f"I want to {V.NEGATIVE_PURPOSES.seen[0]}.", "purpose": V.NEGATIVE_PURPOSES.seen[0]}
+    negatives = set(V.NEGATIVE_PURPOSES.seen) | set(V.EXTRA_NEGATIVE_PURPOSES)
+    assert {r(neg, rng)["purpose"] for _ in range(600)} == negatives
+    held = calibration_purposes(0)
+    assert not {r2 for p in Rephraser(exclude=held).pool.values() for r2 in p} & held
+
+
+def test_datasets_rephrase_training_queries_and_the_warm_start_reads_variants(tiny_dir):
+    """With a rephraser the texts of a split vary by epoch, labels do not; intents() adds 2 variants a query."""
+    plain = CompassDataset(tiny_dir, "train", points_per_object=16)
+    ds = CompassDataset(tiny_dir, "train", points_per_object=16, rephraser=Rephraser())
+    changed = 0
+    for i in range(min(len(ds), 40)):
+        a, b = plain[i], ds[i]
+        assert a["target_instance"] == b["target_instance"] and a["intent_category"] == b["intent_category"]
+        changed += a["text"] != b["text"]
+    assert changed > 20
+    texts, labels = ds.intents()
+    assert len(texts) == 3 * len(plain) and len(set(texts)) > len(set(plain.intents()[0]))
+    assert query_intents(plain.queries) == plain.intents()
+    mq = CompositionQueries(tiny_dir, "train", points_per_object=16, queries=3, rephraser=Rephraser())
+    assert len(mq.intents()[0]) == 3 * len(CompositionQueries(tiny_dir, "train", 16, 3).intents()[0])
+    item = mq[0]
+    assert len(item["text"]) == len(item["target_instance"])
