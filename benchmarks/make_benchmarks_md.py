@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
+from compass_perception.benchmark.vocabulary import CATEGORIES, EXTRA_PURPOSES
 
 REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "benchmarks" / "results" / "compassnet"
@@ -73,6 +74,8 @@ MAIN_ROWS: dict[str, MainRow] = {
             "all-mpnet-base-v2 text encoder"),
     **_pair("category_holdout", "CompassNet + category-factorised intent matching, object level from the match, "
             "calibration hold-out (train.calibration_holdout)"),
+    **_pair("category_level_extra", "CompassNet + category-factorised intent matching, object level from the "
+            "match, training-only purposes (train.extra_purposes)"),
 }
 
 PAPER_MAIN = [
@@ -326,6 +329,7 @@ def text_ceiling(lines: list[str]) -> None:
 
 def phrasing_variety(lines: list[str], probes: list[tuple[str, dict | None]]) -> None:
     """The abstaining probe trained on fewer seen purposes (probe_text_ceiling.py's phrasing_variety)."""
+    full = probes
     probes = [(name, p["phrasing_variety"]) for name, p in probes if p and p.get("phrasing_variety")]
     if not probes:
         return
@@ -355,6 +359,35 @@ def phrasing_variety(lines: list[str], probes: list[tuple[str, dict | None]]) ->
         + " seen purposes per",
         f"(category, affordance), against the benchmark's {max(counts)}, for a probe with perfect object recognition.",
     ]
+    measured = [(name, p["extra_purposes"]) for name, p in full if p and p.get("extra_purposes")]
+    if not measured:
+        return
+    n_lists = len(EXTRA_PURPOSES)
+    per_list = (sum(len(v) for v in EXTRA_PURPOSES.values()) + sum(
+        len(p.seen) for c in CATEGORIES.values() for p in c.purposes.values())) / n_lists
+    lines += [
+        "",
+        f"Measured instead of extrapolated: the same probe trained on the training queries plus 2 rephrasings of each "
+        f"with the training-only purposes (`vocabulary.EXTRA_PURPOSES`, {per_list:.0f} phrasings per list on average; "
+        "what `train.extra_purposes` gives CompassNet):",
+        "",
+        "| text encoder | k = 4 | with training-only purposes | at val's threshold, k = 4 "
+        "| with training-only purposes |",
+        "|---|---|---|---|---|",
+    ]
+    for name, ab in measured:
+        base = dict(full)[name]["abstaining"]
+        cell = [f"{pct(r['unseen_best_with_abstention_90']['target_accuracy'])} / {pct(r['unseen_choice_accuracy'])}"
+                for r in (base, ab)]
+        thr = [f"{pct(r['unseen_at_val_threshold']['target_accuracy'])} / "
+               f"{pct(r['unseen_at_val_threshold']['abstention_accuracy'])}" for r in (base, ab)]
+        lines.append(f"| {name} | {cell[0]} | {cell[1]} | {thr[0]} | {thr[1]} |")
+    lines += [
+        "",
+        "(best target accuracy with abstention >= 90% / choice accuracy; then target / abstention accuracy at the",
+        "threshold compass-eval's rule picks on val.) Five times the phrasings do not buy what the line promised:",
+        "the held-out phrasings need knowledge the sentence embedding lacks (docs/compassnet.md).",
+    ]
 
 
 #: (label, stored `compass-eval --sweep --split test_unseen` JSON) for the operating-point table
@@ -362,6 +395,8 @@ SWEEPS = (
     ("shipped, full views", RESULTS / "main" / "category_level_long" / "sweep_test_unseen.json"),
     ("shipped, partial views (the stack's)", RESULTS / "camera_views" / "sweep_test_unseen_partial.json"),
     ("calibration hold-out, full views", RESULTS / "main" / "category_holdout_long" / "sweep_test_unseen.json"),
+    ("training-only purposes, full views",
+     RESULTS / "main" / "category_level_extra_long" / "sweep_test_unseen.json"),
     ("all-mpnet-base-v2 text encoder, full views",
      RESULTS / "main" / "category_level_mpnet_long" / "sweep_test_unseen.json"),
     ("all-mpnet-base-v2 text encoder, partial views",
@@ -572,6 +607,29 @@ def findings(lines: list[str], main: dict) -> None:
             f"{100 * unseen[big]['aiou']:.1f} against {100 * unseen[ship]['aiou']:.1f}."
             + (f" Its best operating point with at least 90% abstention is {_p1(bbest['target_accuracy'])} at "
                f"{_p1(bbest['abstention_accuracy'])}." if bbest else ""),
+        ]
+    extra = "category_level_extra_long"
+    if extra in unseen:
+        ebest, sbest = _best90(load(RESULTS / "main" / extra, "sweep_test_unseen.json")), _best90(sweep)
+        lines += [
+            "",
+            "More phrasings to learn from (train.extra_purposes, rows marked training-only purposes; the same",
+            "recipe, MiniLM): every training query's purpose is swapped for one of its list's seen and",
+            "training-only purposes (about 20 a list, none sharing a word with an unseen purpose;",
+            "docs/compassnet.md). At budget B its test_unseen aIoU is "
+            f"{100 * unseen[extra]['aiou']:.1f} against {100 * unseen[ship]['aiou']:.1f}, target accuracy at its val "
+            f"threshold {_p1(unseen[extra]['target_instance_accuracy'])} at "
+            f"{_p1(unseen[extra]['abstention_accuracy'])} abstention against "
+            f"{_p1(unseen[ship]['target_instance_accuracy'])} at {_p1(unseen[ship]['abstention_accuracy'])}, "
+            f"choice accuracy {_p1(unseen[extra]['choice_accuracy'])} against {_p1(unseen[ship]['choice_accuracy'])}"
+            + (f", and its best operating point with at least 90% abstention {_p1(ebest['target_accuracy'])} at "
+               f"{_p1(ebest['abstention_accuracy'])} against {_p1(sbest['target_accuracy'])} at "
+               f"{_p1(sbest['abstention_accuracy'])}" if ebest and sbest else "")
+            + f". test_seen aIoU falls from {100 * seen[ship]['aiou']:.1f} to {100 * seen[extra]['aiou']:.1f}: the "
+            "benchmark's own phrasings are now about a fifth of what training reads. The object choice, not",
+            "the part map, is what held-out phrasings need, and it moves by "
+            f"{100 * (unseen[extra]['choice_accuracy'] - unseen[ship]['choice_accuracy']):+.1f} points: as the "
+            "text probe measured, more phrasings of the same kind do not carry this encoder to the 90% target.",
         ]
 
 

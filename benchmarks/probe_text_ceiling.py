@@ -24,6 +24,10 @@ probe is trained on the queries of only the first 1, 2, 3 or all 4 seen purposes
 affordance) (lists of 3 keep at most 3; the same share of the seen negative purposes), and its
 test_unseen figures are printed per purpose count, with a least-squares line in log(purposes) and the
 count where that line, extended beyond the data, would reach 90% (an extrapolation, labelled as one).
+
+A fourth measures it instead of extrapolating: the abstaining probe trained on the training queries plus
+2 rephrasings of each with the training-only purposes (vocabulary.EXTRA_PURPOSES, about 20 phrasings per
+list in all; what train.extra_purposes feeds CompassNet's intent classifier), on the same test_unseen.
 """
 
 from __future__ import annotations
@@ -37,8 +41,15 @@ from pathlib import Path
 import numpy as np
 import torch
 import torch.nn.functional as F
-from compass_perception.benchmark.dataset import BenchmarkDir, calibration_purposes, intent_category, select_queries
-from compass_perception.benchmark.vocabulary import CATEGORIES, CATEGORY_INDEX, NEGATIVE_PURPOSES
+from compass_perception.benchmark.dataset import (
+    REPHRASED_VARIANTS,
+    BenchmarkDir,
+    Rephraser,
+    calibration_purposes,
+    intent_category,
+    select_queries,
+)
+from compass_perception.benchmark.vocabulary import CATEGORIES, CATEGORY_INDEX, EXTRA_PURPOSES, NEGATIVE_PURPOSES
 from compass_perception.model.configuration_compassnet import TextEncoderConfig
 from compass_perception.model.text_encoder import TextEncoder, sentence_embedding
 from compass_perception.training.evaluate import choose_threshold
@@ -93,14 +104,17 @@ def later_purposes(keep: int) -> frozenset[str]:
 
 
 def abstaining_probe(bench: BenchmarkDir, emb: dict, steps: int, holdout: bool = False,
-                     exclude: frozenset[str] = frozenset()) -> dict:
+                     exclude: frozenset[str] = frozenset(), rephrased: bool = False) -> dict:
     """Linear probe over categories + none with oracle recognition, thresholded for abstention.
 
     holdout: as train.calibration_holdout, train without the calibration purposes and pick the threshold
     on val's queries with those purposes only. exclude: purposes left out of training (val keeps them).
+    rephrased: add rephrased_training_queries (their texts must be in `emb`).
     """
     held = calibration_purposes(0) if holdout else frozenset()
     train = select_queries([q for q in bench.queries if q["split"] == "train"], exclude_purposes=held | exclude)
+    if rephrased:
+        train = train + rephrased_training_queries(train)
     x = torch.stack([emb[q["text"]] for q in train])
     y = torch.tensor([intent_category(q) for q in train])  # CATEGORY_INDEX, len(CATEGORY_INDEX) = "none"
     probe = torch.nn.Linear(x.shape[1], len(CATEGORY_INDEX) + 1)
@@ -142,6 +156,11 @@ def abstaining_probe(bench: BenchmarkDir, emb: dict, steps: int, holdout: bool =
         "unseen_at_val_threshold": rates("test_unseen", thr),
         "unseen_best_with_abstention_90": {"threshold": best[0], **best[1]} if best else None,
     }
+
+
+def rephrased_training_queries(train: list[dict]) -> list[dict]:
+    """REPHRASED_VARIANTS rephrasings of every training query with the training-only purposes (seed 0)."""
+    return Rephraser().variants(train, REPHRASED_VARIANTS, seed=0)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -202,6 +221,17 @@ def main(argv: list[str] | None = None) -> int:
     need = pv["fit"]["extrapolated_purposes_for_90"]
     print(f"  log-linear fit: {pv['fit']['slope_per_log_purpose']:.3f} per log(purposes); 90% would need about "
           f"{need and round(need, 1)} seen purposes per list (extrapolated)", flush=True)
+    if EXTRA_PURPOSES:
+        train_queries = [q for q in bench.queries if q["split"] == "train"]
+        new = sorted({q["text"] for q in rephrased_training_queries(train_queries)} - set(emb))
+        emb.update(sentence_embeddings(new, text_path=args.text_path))
+        result["extra_purposes"] = ab = abstaining_probe(bench, emb, args.steps, rephrased=True)
+        best = ab["unseen_best_with_abstention_90"]
+        print(f"abstaining probe + training-only purposes ({ab['n_train_queries']} training queries): val threshold "
+              f"{ab['val_threshold']}: test_unseen target {ab['unseen_at_val_threshold']['target_accuracy']:.3f}, "
+              f"abstention {ab['unseen_at_val_threshold']['abstention_accuracy']:.3f}; choice "
+              f"{ab['unseen_choice_accuracy']:.3f}; best target at abstention >= 0.9 (oracle threshold): "
+              f"{best and round(best['target_accuracy'], 3)}", flush=True)
     if args.out:
         Path(args.out).write_text(json.dumps(result, indent=1) + "\n")
     return 0
