@@ -4,8 +4,9 @@ open3d's `PointCloud.segment_plane` scores its hypotheses on several threads, an
 `open3d.utility.random.seed` two calls on one cloud can return different planes (measured here: 2
 distinct planes in 20 calls). A slightly different table plane moves the segmentation's foreground cut
 and the grasp planner's clearance, so one recorded frame could give a grasp on one run and none on the
-next. This fit draws its hypotheses from a numpy generator, scores them in a fixed order (ties go to the
-first) and refines the winner by least squares on its inliers.
+next. This fit draws its hypotheses from a numpy generator, counts their inliers on a small seeded subset,
+recounts the best few on up to `max_score_points` points (ties go to the first) and refines the winner by
+least squares on its inliers.
 """
 
 from __future__ import annotations
@@ -14,6 +15,18 @@ import numpy as np
 
 #: Hypotheses scored per matrix product (bounds the (points, hypotheses) distance matrix).
 CHUNK = 64
+#: Every hypothesis is first counted on this many points (a seeded subset); the FINALISTS best are then
+#: counted on the whole scoring set. Counting all of them on 30,000 points took 200 ms here, open3d 3 ms.
+PRESCORE_POINTS = 1024
+FINALISTS = 8
+
+
+def _inlier_counts(points: np.ndarray, normal: np.ndarray, offset: np.ndarray, distance: float) -> np.ndarray:
+    """(H,) number of `points` within `distance` of each plane (normal (H, 3), offset (H,))."""
+    return np.concatenate([
+        (np.abs(points @ normal[k : k + CHUNK].T + offset[k : k + CHUNK]) <= distance).sum(axis=0)
+        for k in range(0, len(normal), CHUNK)
+    ])
 
 
 def ransac_plane(points: np.ndarray, distance: float, iterations: int, seed: int = 0,
@@ -50,11 +63,11 @@ def ransac_plane(points: np.ndarray, distance: float, iterations: int, seed: int
         raise ValueError("no three sampled points span a plane (the points are collinear or repeated)")
     normal = normal[spans] / length[spans, None]
     offset = -np.einsum("hk,hk->h", normal, tri[spans, 0])
-    counts = np.concatenate([
-        (np.abs(score @ normal[k : k + CHUNK].T + offset[k : k + CHUNK]) <= distance).sum(axis=0)
-        for k in range(0, len(normal), CHUNK)
-    ])
-    best = int(np.argmax(counts))  # the first of equal counts
+    pre = score if len(score) <= PRESCORE_POINTS else score[np.sort(rng.choice(len(score), PRESCORE_POINTS,
+                                                                               replace=False))]
+    finalists = np.sort(np.argsort(-_inlier_counts(pre, normal, offset, distance), kind="stable")[:FINALISTS])
+    counts = _inlier_counts(score, normal[finalists], offset[finalists], distance)
+    best = int(finalists[int(np.argmax(counts))])  # the first of equal counts
     plane = np.append(normal[best], offset[best])
     inliers = np.abs(pts @ plane[:3] + plane[3]) <= distance
     if inliers.sum() >= 3:  # least-squares refit: the smallest principal axis of the inliers
