@@ -19,6 +19,9 @@ CHUNK = 64
 #: counted on the whole scoring set. Counting all of them on 30,000 points took 200 ms here, open3d 3 ms.
 PRESCORE_POINTS = 1024
 FINALISTS = 8
+#: Least-squares refits, each on the previous plane's inliers: they make the plane depend on the
+#: surface, not on which 3-point hypothesis won.
+REFITS = 3
 
 
 def _inlier_counts(points: np.ndarray, normal: np.ndarray, offset: np.ndarray, distance: float) -> np.ndarray:
@@ -70,7 +73,9 @@ def ransac_plane(points: np.ndarray, distance: float, iterations: int, seed: int
     best = int(finalists[int(np.argmax(counts))])  # the first of equal counts
     plane = np.append(normal[best], offset[best])
     inliers = np.abs(pts @ plane[:3] + plane[3]) <= distance
-    if inliers.sum() >= 3:  # least-squares refit: the smallest principal axis of the inliers
+    for _ in range(REFITS):  # least-squares refit: the smallest principal axis of the inliers
+        if inliers.sum() < 3:
+            break
         centre = pts[inliers].mean(axis=0)
         refit = np.linalg.svd(pts[inliers] - centre, full_matrices=False)[2][-1]
         if refit @ plane[:3] < 0:
