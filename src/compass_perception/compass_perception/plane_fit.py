@@ -77,7 +77,8 @@ def ransac_plane(points: np.ndarray, distance: float, iterations: int, seed: int
         if inliers.sum() < 3:
             break
         centre = pts[inliers].mean(axis=0)
-        refit = np.linalg.svd(pts[inliers] - centre, full_matrices=False)[2][-1]
+        spread = pts[inliers] - centre
+        refit = np.linalg.eigh(spread.T @ spread)[1][:, 0]  # the 3x3 scatter's smallest eigenvector
         if refit @ plane[:3] < 0:
             refit = -refit
         plane = np.append(refit, -refit @ centre)
