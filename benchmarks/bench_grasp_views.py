@@ -37,19 +37,22 @@ from compass_perception.render_scene import build_recording
 from compass_perception.segmentation.base import mask_owners
 from tqdm import tqdm
 
+#: The sampler's pair-funnel counts in order, and what it means when a count is the first to reach 0.
+FUNNEL_STAGES = (("anchors", "no usable surface normals"), ("within_width", "no point within the contact width"),
+                 ("antipodal", "no opposed surfaces"), ("above_plane", "contacts too low for the fingers"))
 
-def miss_reason(reason: str) -> str:
-    """The main cause in a no-grasp message: its most frequent rejection, or its parenthesised note.
 
-    No contact pair at all is named by the first test of the planner's pair funnel that no anchor passed
-    (planner.no_pair_reason).
+def miss_reason(decision) -> str:
+    """The main cause of a no-grasp decision.
+
+    No contact pair at all: the first test of the sampler's pair funnel (decision.stats["pair_funnel"])
+    that no anchor passed. Otherwise the most frequent rejection in the message, or its parenthesised note.
     """
-    funnel = re.search(r"of (\d+) anchor points (\d+) have [^,]*, (\d+) an opposed [^,]*(?:, (\d+) with both)?", reason)
-    if funnel:
-        stages = ("no point within the contact width", "no opposed surfaces", "contacts too low for the fingers")
-        counts = [int(c) for c in funnel.groups()[1:] if c is not None]
-        first_zero = next((k for k, c in enumerate(counts) if c == 0), None)
-        return "no antipodal contact pair: " + (stages[first_zero] if first_zero is not None else "none sampled")
+    funnel = decision.stats.get("pair_funnel")
+    if funnel and not decision.stats.get("rejected"):
+        first_zero = next((label for key, label in FUNNEL_STAGES if funnel.get(key, 1) == 0), "none sampled")
+        return "no antipodal contact pair: " + first_zero
+    reason = decision.reason
     note = re.search(r"\(([^()]*)\)", reason)
     if not note:
         return reason
@@ -101,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
                 d = plan_grasps(points, (instance == k).astype(np.float64), instance, k, seen.scene_points, cfg)
                 ms = 1e3 * (time.perf_counter() - t0)
                 rows[key].append({"seed": seed, "category": rec.layout.categories[slot], "status": d.status,
-                                  "reason": miss_reason(d.reason) if d.status != "ok" else "",
+                                  "reason": miss_reason(d) if d.status != "ok" else "",
                                   "finger_gap": finger_gap(d, surfaces[slot]) if d.status == "ok" else None,
                                   "ms": ms})
     summary = {"scenes": args.scenes, "settings": {}}

@@ -329,11 +329,10 @@ def text_ceiling(lines: list[str]) -> None:
 
 def phrasing_variety(lines: list[str], probes: list[tuple[str, dict | None]]) -> None:
     """The abstaining probe trained on fewer seen purposes (probe_text_ceiling.py's phrasing_variety)."""
-    full = probes
-    probes = [(name, p["phrasing_variety"]) for name, p in probes if p and p.get("phrasing_variety")]
-    if not probes:
+    variety = [(name, p["phrasing_variety"]) for name, p in probes if p and p.get("phrasing_variety")]
+    if not variety:
         return
-    counts = [r["purposes_per_list"] for r in probes[0][1]["rows"]]
+    counts = [r["purposes_per_list"] for r in variety[0][1]["rows"]]
     lines += [
         "",
         "Would more varied training phrasings close the gap? The abstaining probe trained on the queries of only",
@@ -344,7 +343,7 @@ def phrasing_variety(lines: list[str], probes: list[tuple[str, dict | None]]) ->
         "| text encoder | " + " | ".join(f"k = {k}" for k in counts) + " | fit per log(k) | k for 90% (extrapolated) |",
         "|---|" + "---|" * (len(counts) + 2),
     ]
-    for name, pv in probes:
+    for name, pv in variety:
         cells = [f"{pct(r['unseen_best_target_accuracy_with_abstention_90'])} / {pct(r['unseen_choice_accuracy'])}"
                  for r in pv["rows"]]
         need = pv["fit"]["extrapolated_purposes_for_90"]
@@ -355,11 +354,11 @@ def phrasing_variety(lines: list[str], probes: list[tuple[str, dict | None]]) ->
         "A straight line in log(k) through these points, extended beyond the data (an extrapolation, not a",
         "measurement), puts 90% at about " + " and ".join(
             f"{pv['fit']['extrapolated_purposes_for_90']:.0f} ({name})"
-            for name, pv in probes if pv["fit"]["extrapolated_purposes_for_90"] is not None)
+            for name, pv in variety if pv["fit"]["extrapolated_purposes_for_90"] is not None)
         + " seen purposes per",
         f"(category, affordance), against the benchmark's {max(counts)}, for a probe with perfect object recognition.",
     ]
-    measured = [(name, p["extra_purposes"]) for name, p in full if p and p.get("extra_purposes")]
+    measured = [(name, p) for name, p in probes if p and p.get("extra_purposes")]
     if not measured:
         return
     n_lists = len(EXTRA_PURPOSES)
@@ -375,8 +374,8 @@ def phrasing_variety(lines: list[str], probes: list[tuple[str, dict | None]]) ->
         "| with training-only purposes |",
         "|---|---|---|---|---|",
     ]
-    for name, ab in measured:
-        base = dict(full)[name]["abstaining"]
+    for name, probe in measured:
+        base, ab = probe["abstaining"], probe["extra_purposes"]
         cell = [f"{pct(r['unseen_best_with_abstention_90']['target_accuracy'])} / {pct(r['unseen_choice_accuracy'])}"
                 for r in (base, ab)]
         thr = [f"{pct(r['unseen_at_val_threshold']['target_accuracy'])} / "

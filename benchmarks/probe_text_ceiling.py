@@ -104,17 +104,16 @@ def later_purposes(keep: int) -> frozenset[str]:
 
 
 def abstaining_probe(bench: BenchmarkDir, emb: dict, steps: int, holdout: bool = False,
-                     exclude: frozenset[str] = frozenset(), rephrased: bool = False) -> dict:
+                     exclude: frozenset[str] = frozenset(), extra: list[dict] | tuple = ()) -> dict:
     """Linear probe over categories + none with oracle recognition, thresholded for abstention.
 
     holdout: as train.calibration_holdout, train without the calibration purposes and pick the threshold
     on val's queries with those purposes only. exclude: purposes left out of training (val keeps them).
-    rephrased: add rephrased_training_queries (their texts must be in `emb`).
+    extra: more training queries (rephrased_training_queries; their texts must be in `emb`).
     """
     held = calibration_purposes(0) if holdout else frozenset()
     train = select_queries([q for q in bench.queries if q["split"] == "train"], exclude_purposes=held | exclude)
-    if rephrased:
-        train = train + rephrased_training_queries(train)
+    train = train + list(extra)
     x = torch.stack([emb[q["text"]] for q in train])
     y = torch.tensor([intent_category(q) for q in train])  # CATEGORY_INDEX, len(CATEGORY_INDEX) = "none"
     probe = torch.nn.Linear(x.shape[1], len(CATEGORY_INDEX) + 1)
@@ -222,10 +221,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  log-linear fit: {pv['fit']['slope_per_log_purpose']:.3f} per log(purposes); 90% would need about "
           f"{need and round(need, 1)} seen purposes per list (extrapolated)", flush=True)
     if EXTRA_PURPOSES:
-        train_queries = [q for q in bench.queries if q["split"] == "train"]
-        new = sorted({q["text"] for q in rephrased_training_queries(train_queries)} - set(emb))
-        emb.update(sentence_embeddings(new, text_path=args.text_path))
-        result["extra_purposes"] = ab = abstaining_probe(bench, emb, args.steps, rephrased=True)
+        rephrased = rephrased_training_queries([q for q in bench.queries if q["split"] == "train"])
+        emb.update(sentence_embeddings(sorted({q["text"] for q in rephrased} - set(emb)), text_path=args.text_path))
+        result["extra_purposes"] = ab = abstaining_probe(bench, emb, args.steps, extra=rephrased)
         best = ab["unseen_best_with_abstention_90"]
         print(f"abstaining probe + training-only purposes ({ab['n_train_queries']} training queries): val threshold "
               f"{ab['val_threshold']}: test_unseen target {ab['unseen_at_val_threshold']['target_accuracy']:.3f}, "

@@ -177,7 +177,7 @@ class AntipodalSampler:
         rng: np.random.Generator,
         known: np.ndarray | None = None,
         lone: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, int]]:
         """Antipodal contact pairs: indices i (P,), j (P,), antipodality in [0, 1] (P,), the pair funnel.
 
         When either contact has a known normal (`known`, (M,) bool: completion walls), the closing line

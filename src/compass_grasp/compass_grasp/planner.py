@@ -147,8 +147,8 @@ def estimate_plane(points: np.ndarray, toward: np.ndarray, config: GraspConfig) 
     return plane
 
 
-def no_pair_reason(funnel: dict[str, int], config: GraspConfig, plane: bool) -> str:
-    """"No contact pair" with how many anchors kept a partner through each test (the sampler's pair funnel).
+def no_pair_reason(funnel: dict[str, int], config: GraspConfig, has_plane: bool) -> str:
+    """The no-contact-pair message, with how many anchors kept a partner through each test (the pair funnel).
 
     The first count that drops to 0 names the cause: nothing thin enough for the opening, no opposed
     surfaces, or (with a support plane) contacts too low for the finger tips.
@@ -158,7 +158,7 @@ def no_pair_reason(funnel: dict[str, int], config: GraspConfig, plane: bool) -> 
     text = (f"no antipodal contact pair found: of {funnel['anchors']} anchor points {funnel['within_width']} have "
             f"a point within the gripper's {100 * config.gripper.max_contact_width:.1f} cm contact width, "
             f"{funnel['antipodal']} an opposed one inside the friction cones")
-    if plane:
+    if has_plane:
         low = config.plane_clearance + config.antipodal.min_depth
         text += f", {funnel['above_plane']} with both contacts at least {1000 * low:.0f} mm above the support plane"
     return text

@@ -5,8 +5,8 @@ open3d's `PointCloud.segment_plane` scores its hypotheses on several threads, an
 distinct planes in 20 calls). A slightly different table plane moves the segmentation's foreground cut
 and the grasp planner's clearance, so one recorded frame could give a grasp on one run and none on the
 next. This fit draws its hypotheses from a numpy generator, counts their inliers on a small seeded subset,
-recounts the best few on up to `max_score_points` points (ties go to the first) and refines the winner by
-least squares on its inliers.
+recounts the best few on up to `max_score_points` points (ties go to the first) and refits the winner by
+least squares on its inliers, REFITS times.
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ def ransac_plane(points: np.ndarray, distance: float, iterations: int, seed: int
         distance: inlier distance to the plane (m).
         iterations: 3-point hypotheses drawn.
         seed: the hypotheses' generator seed.
-        max_score_points: hypotheses are counted on at most this many points (an even, seeded subset);
+        max_score_points: hypotheses are counted on at most this many points (a seeded subset);
             the final inliers and the refit use all of them.
 
     Raises:

@@ -12,7 +12,7 @@ from compass_perception.benchmark.vocabulary import (
     CATEGORIES,
     CONFUSING_PAIRS,
     NEGATIVE_PURPOSES,
-    STOP_WORDS,
+    content_words,
     validate_vocabulary,
 )
 
@@ -57,9 +57,9 @@ def test_unseen_partition_disjoint_from_seen():
     """Unseen verbs, purpose words, templates, prefixes and suffixes never occur in the seen partition."""
     seen, unseen = _purposes("seen"), _purposes("unseen")
     assert {_words(p)[0] for p in seen}.isdisjoint({_words(p)[0] for p in unseen})
-    seen_words = {w for p in seen for w in _words(p)} - STOP_WORDS
+    seen_words = {w for p in seen for w in content_words(p)}
     for p in unseen:
-        assert not (set(_words(p)) - STOP_WORDS) & seen_words, p
+        assert not content_words(p) & seen_words, p
     for d in (Q.ACTION_TEMPLATES, Q.HOLD_TEMPLATES):
         assert set(d["seen"]).isdisjoint(d["unseen"])
     assert set(Q.PREFIXES["seen"]) & set(Q.PREFIXES["unseen"]) <= {""}
