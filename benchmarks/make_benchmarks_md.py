@@ -325,6 +325,8 @@ def text_ceiling(lines: list[str]) -> None:
             lines.append(f"With the calibration hold-out it gets {pct(at_h['target_accuracy'])}% at "
                          f"{pct(at_h['abstention_accuracy'])}% (threshold {bh['val_threshold']}).")
     phrasing_variety(lines, [("MiniLM", probe), ("all-mpnet-base-v2", big)])
+    finetuned(lines, [("MiniLM", probe, load(RESULTS, "text_ceiling_finetuned.json")),
+                      ("all-mpnet-base-v2", big, load(RESULTS, "text_ceiling_finetuned_mpnet.json"))])
 
 
 def phrasing_variety(lines: list[str], probes: list[tuple[str, dict | None]]) -> None:
@@ -386,6 +388,40 @@ def phrasing_variety(lines: list[str], probes: list[tuple[str, dict | None]]) ->
         "(best target accuracy with abstention >= 90% / choice accuracy; then target / abstention accuracy at the",
         "threshold compass-eval's rule picks on val.) Five times the phrasings do not buy what the line promised:",
         "the held-out phrasings need knowledge the sentence embedding lacks (docs/compassnet.md).",
+    ]
+
+
+def finetuned(lines: list[str], probes: list[tuple[str, dict | None, dict | None]]) -> None:
+    """The abstaining probe on a fine-tuned encoder (benchmarks/probe_text_finetune.py) beside the frozen one."""
+    rows = [(name, frozen, ft) for name, frozen, ft in probes if frozen and ft and frozen.get("extra_purposes")]
+    if not rows:
+        return
+
+    def cell(r: dict) -> str:
+        best = r["unseen_best_with_abstention_90"]
+        return f"{pct(best and best['target_accuracy'])} / {pct(r['unseen_choice_accuracy'])}"
+
+    lines += [
+        "",
+        "Or fine-tune the encoder itself (`benchmarks/probe_text_finetune.py`): every layer trained as an intent",
+        "classifier (library category or none) on the training queries and their rephrasings with the",
+        "training-only purposes, then the same probe on its embeddings. Cells as above (best target accuracy with",
+        "abstention >= 90%, oracle threshold / choice accuracy, test_unseen):",
+        "",
+        "| text encoder | fine-tuning | frozen | frozen, with training-only purposes | fine-tuned "
+        "| fine-tuned, with training-only purposes |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, frozen, ft in rows:
+        lines.append(f"| {name} | {ft['epochs']:g} epoch of {ft['finetune_queries']} queries, "
+                     f"{ft['finetune_minutes']:.0f} min | {cell(frozen['abstaining'])} | "
+                     f"{cell(frozen['extra_purposes'])} | {cell(ft['abstaining'])} | {cell(ft['extra_purposes'])} |")
+    best = max((ft[k]["unseen_best_with_abstention_90"] or {"target_accuracy": 0.0, "abstention_accuracy": 0.0}
+                for _, _, ft in rows for k in ("abstaining", "extra_purposes")), key=lambda b: b["target_accuracy"])
+    lines += [
+        "",
+        f"With the encoder's own weights fitted to the training intents the probe {_reaches(best)} 90% target "
+        f"accuracy at 90% abstention (best {pct(best['target_accuracy'])}% at {pct(best['abstention_accuracy'])}%).",
     ]
 
 
