@@ -416,12 +416,19 @@ def finetuned(lines: list[str], probes: list[tuple[str, dict | None, dict | None
         lines.append(f"| {name} | {ft['epochs']:g} epoch of {ft['finetune_queries']} queries, "
                      f"{ft['finetune_minutes']:.0f} min | {cell(frozen['abstaining'])} | "
                      f"{cell(frozen['extra_purposes'])} | {cell(ft['abstaining'])} | {cell(ft['extra_purposes'])} |")
-    best = max((ft[k]["unseen_best_with_abstention_90"] or {"target_accuracy": 0.0, "abstention_accuracy": 0.0}
-                for _, _, ft in rows for k in ("abstaining", "extra_purposes")), key=lambda b: b["target_accuracy"])
+    scored = [(ft[k]["unseen_best_with_abstention_90"], ft[k]["unseen_at_val_threshold"], name)
+              for name, _, ft in rows for k in ("abstaining", "extra_purposes")
+              if ft[k]["unseen_best_with_abstention_90"]]
+    if not scored:
+        return
+    best, at, name = max(scored, key=lambda r: r[0]["target_accuracy"])
     lines += [
         "",
         f"With the encoder's own weights fitted to the training intents the probe {_reaches(best)} 90% target "
-        f"accuracy at 90% abstention (best {pct(best['target_accuracy'])}% at {pct(best['abstention_accuracy'])}%).",
+        f"accuracy at 90% abstention: best {pct(best['target_accuracy'])}% at {pct(best['abstention_accuracy'])}% "
+        f"({name}), with perfect object recognition and a threshold chosen on test_unseen, so a ceiling, not a "
+        f"result; at the threshold val picks it is {pct(at['target_accuracy'])}% at "
+        f"{pct(at['abstention_accuracy'])}%. CompassNet has not yet been trained with a fine-tuned encoder.",
     ]
 
 

@@ -73,6 +73,14 @@ def embed(enc: TextEncoder, texts: list[str], batch: int = 256) -> dict[str, tor
     return out
 
 
+def save_encoder(enc: TextEncoder, out: str | Path) -> Path:
+    """The fine-tuned backbone and its tokenizer as a local transformers dir (text.kind hf, text.path)."""
+    out = Path(out)
+    enc.backbone.save_pretrained(out)
+    enc.tokenizer.save_pretrained(out)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point."""
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -86,6 +94,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--out", help="write the figures as JSON here")
+    p.add_argument("--save", help="also save the fine-tuned encoder here (save_pretrained: a local model dir that "
+                   "text.kind hf / text.path can load)")
     args = p.parse_args(argv)
     if args.epochs <= 0 or args.lr <= 0 or args.batch < 2:
         p.error("--epochs and --lr must be > 0 and --batch >= 2")
@@ -101,6 +111,8 @@ def main(argv: list[str] | None = None) -> int:
     minutes = (time.perf_counter() - start) / 60
     print(f"fine-tuned on {len(train) + len(rephrased)} queries in {minutes:.1f} min; final loss "
           f"{sum(losses[-50:]) / len(losses[-50:]):.3f}", flush=True)
+    if args.save:
+        save_encoder(enc, args.save)
     emb = embed(enc, sorted({q["text"] for q in bench.queries} | {q["text"] for q in rephrased}))
     torch.manual_seed(args.seed)
     result = {"data": str(args.data), "text_encoder": args.text_path or "minilm", "epochs": args.epochs,

@@ -24,7 +24,7 @@ def _encoder(text_dir: Path) -> TextEncoder:
     return TextEncoder(TextEncoderConfig(kind="hf", path=str(text_dir), freeze=False), out_dim=8)
 
 
-def test_finetune_moves_every_layer_lowers_the_loss_and_repeats(tiny_text_dir):
+def test_finetune_moves_every_layer_lowers_the_loss_and_repeats(tiny_text_dir, tmp_path):
     enc = _encoder(tiny_text_dir)
     before = {k: v.clone() for k, v in enc.backbone.state_dict().items()}
     losses = probe.finetune(enc, QUERIES, epochs=40, lr=1e-3, batch=4, seed=0, progress=False)
@@ -38,3 +38,6 @@ def test_finetune_moves_every_layer_lowers_the_loss_and_repeats(tiny_text_dir):
     assert all(abs(float(e.norm()) - 1) < 1e-5 for e in emb.values())
     again = _encoder(tiny_text_dir)
     assert probe.finetune(again, QUERIES, epochs=40, lr=1e-3, batch=4, seed=0, progress=False) == losses
+    saved = TextEncoder(TextEncoderConfig(kind="hf", path=str(probe.save_encoder(enc, tmp_path / "ft"))), out_dim=8)
+    again_emb = probe.embed(saved, [q["text"] for q in QUERIES])
+    assert all(torch.allclose(again_emb[t], emb[t], atol=1e-5) for t in emb)  # what text.path would load
