@@ -329,6 +329,12 @@ def text_ceiling(lines: list[str]) -> None:
                       ("all-mpnet-base-v2", big, load(RESULTS, "text_ceiling_finetuned_mpnet.json"))])
 
 
+def _probe_cell(r: dict) -> str:
+    """An abstaining probe's test_unseen 'best target accuracy with abstention >= 90% / choice accuracy'."""
+    best = r["unseen_best_with_abstention_90"]
+    return f"{pct(best and best['target_accuracy'])} / {pct(r['unseen_choice_accuracy'])}"
+
+
 def phrasing_variety(lines: list[str], probes: list[tuple[str, dict | None]]) -> None:
     """The abstaining probe trained on fewer seen purposes (probe_text_ceiling.py's phrasing_variety)."""
     variety = [(name, p["phrasing_variety"]) for name, p in probes if p and p.get("phrasing_variety")]
@@ -378,8 +384,7 @@ def phrasing_variety(lines: list[str], probes: list[tuple[str, dict | None]]) ->
     ]
     for name, probe in measured:
         base, ab = probe["abstaining"], probe["extra_purposes"]
-        cell = [f"{pct(r['unseen_best_with_abstention_90']['target_accuracy'])} / {pct(r['unseen_choice_accuracy'])}"
-                for r in (base, ab)]
+        cell = [_probe_cell(r) for r in (base, ab)]
         thr = [f"{pct(r['unseen_at_val_threshold']['target_accuracy'])} / "
                f"{pct(r['unseen_at_val_threshold']['abstention_accuracy'])}" for r in (base, ab)]
         lines.append(f"| {name} | {cell[0]} | {cell[1]} | {thr[0]} | {thr[1]} |")
@@ -397,10 +402,6 @@ def finetuned(lines: list[str], probes: list[tuple[str, dict | None, dict | None
     if not rows:
         return
 
-    def cell(r: dict) -> str:
-        best = r["unseen_best_with_abstention_90"]
-        return f"{pct(best and best['target_accuracy'])} / {pct(r['unseen_choice_accuracy'])}"
-
     lines += [
         "",
         "Or fine-tune the encoder itself (`benchmarks/probe_text_finetune.py`): every layer trained as an intent",
@@ -414,8 +415,9 @@ def finetuned(lines: list[str], probes: list[tuple[str, dict | None, dict | None
     ]
     for name, frozen, ft in rows:
         lines.append(f"| {name} | {ft['epochs']:g} epoch of {ft['finetune_queries']} queries, "
-                     f"{ft['finetune_minutes']:.0f} min | {cell(frozen['abstaining'])} | "
-                     f"{cell(frozen['extra_purposes'])} | {cell(ft['abstaining'])} | {cell(ft['extra_purposes'])} |")
+                     f"{ft['finetune_minutes']:.0f} min | {_probe_cell(frozen['abstaining'])} | "
+                     f"{_probe_cell(frozen['extra_purposes'])} | {_probe_cell(ft['abstaining'])} | "
+                     f"{_probe_cell(ft['extra_purposes'])} |")
     scored = [(ft[k]["unseen_best_with_abstention_90"], ft[k]["unseen_at_val_threshold"], name)
               for name, _, ft in rows for k in ("abstaining", "extra_purposes")
               if ft[k]["unseen_best_with_abstention_90"]]

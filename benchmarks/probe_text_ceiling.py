@@ -85,13 +85,17 @@ def sentence_embeddings(texts: list[str], batch: int = 256, text_path: str | Non
     (text.kind: hf).
     """
     cfg = TextEncoderConfig(kind="hf", path=text_path) if text_path else TextEncoderConfig()
-    enc = TextEncoder(cfg, out_dim=8)
+    return encode_texts(TextEncoder(cfg, out_dim=8), texts, batch)
+
+
+def encode_texts(enc: TextEncoder, texts: list[str], batch: int = 256) -> dict[str, torch.Tensor]:
+    """Text -> L2-normalised sentence embedding of `enc`'s backbone (frozen or not), in batches, no gradients."""
     out = {}
-    for i in range(0, len(texts), batch):
-        chunk = texts[i : i + batch]
-        emb = sentence_embedding(*enc.raw_features(chunk))
-        out.update(zip(chunk, emb, strict=True))
-        enc._cache.clear()
+    with torch.no_grad():
+        for i in range(0, len(texts), batch):
+            chunk = texts[i : i + batch]
+            out.update(zip(chunk, sentence_embedding(*enc.raw_features(chunk)), strict=True))
+            enc._cache.clear()  # a frozen encoder caches each text's features: these are read once
     return out
 
 

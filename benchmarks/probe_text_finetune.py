@@ -30,7 +30,7 @@ from compass_perception.benchmark.dataset import BenchmarkDir, intent_category
 from compass_perception.benchmark.vocabulary import CATEGORY_INDEX
 from compass_perception.model.configuration_compassnet import TextEncoderConfig
 from compass_perception.model.text_encoder import TextEncoder, sentence_embedding
-from probe_text_ceiling import abstaining_probe, rephrased_training_queries
+from probe_text_ceiling import abstaining_probe, encode_texts, rephrased_training_queries
 from tqdm import tqdm
 
 #: Temperature of the cosine classifier the encoder is fine-tuned under.
@@ -61,16 +61,6 @@ def finetune(enc: TextEncoder, rows: list[dict], epochs: float, lr: float, batch
         losses.append(float(loss.detach()))
     enc.backbone.eval()
     return losses
-
-
-def embed(enc: TextEncoder, texts: list[str], batch: int = 256) -> dict[str, torch.Tensor]:
-    """Text -> L2-normalised sentence embedding of the (fine-tuned) backbone."""
-    out = {}
-    with torch.no_grad():
-        for i in range(0, len(texts), batch):
-            chunk = texts[i : i + batch]
-            out.update(zip(chunk, sentence_embedding(*enc.raw_features(chunk)), strict=True))
-    return out
 
 
 def save_encoder(enc: TextEncoder, out: str | Path) -> Path:
@@ -106,18 +96,19 @@ def main(argv: list[str] | None = None) -> int:
     enc = TextEncoder(cfg, out_dim=8)
     train = [q for q in bench.queries if q["split"] == "train"]
     rephrased = rephrased_training_queries(train)
+    rows = train + rephrased
     start = time.perf_counter()
-    losses = finetune(enc, train + rephrased, args.epochs, args.lr, args.batch, args.seed, not args.no_progress)
+    losses = finetune(enc, rows, args.epochs, args.lr, args.batch, args.seed, not args.no_progress)
     minutes = (time.perf_counter() - start) / 60
-    print(f"fine-tuned on {len(train) + len(rephrased)} queries in {minutes:.1f} min; final loss "
-          f"{sum(losses[-50:]) / len(losses[-50:]):.3f}", flush=True)
+    final_loss = sum(losses[-50:]) / len(losses[-50:])
+    print(f"fine-tuned on {len(rows)} queries in {minutes:.1f} min; final loss {final_loss:.3f}", flush=True)
     if args.save:
         save_encoder(enc, args.save)
-    emb = embed(enc, sorted({q["text"] for q in bench.queries} | {q["text"] for q in rephrased}))
+    emb = encode_texts(enc, sorted({q["text"] for q in bench.queries} | {q["text"] for q in rephrased}))
     torch.manual_seed(args.seed)
     result = {"data": str(args.data), "text_encoder": args.text_path or "minilm", "epochs": args.epochs,
-              "lr": args.lr, "batch": args.batch, "finetune_queries": len(train) + len(rephrased),
-              "finetune_minutes": round(minutes, 1), "final_loss": sum(losses[-50:]) / len(losses[-50:])}
+              "lr": args.lr, "batch": args.batch, "finetune_queries": len(rows),
+              "finetune_minutes": round(minutes, 1), "final_loss": final_loss}
     for key, extra in (("abstaining", ()), ("extra_purposes", rephrased)):
         result[key] = ab = abstaining_probe(bench, emb, args.steps, extra=extra)
         best = ab["unseen_best_with_abstention_90"]

@@ -34,10 +34,10 @@ def test_finetune_moves_every_layer_lowers_the_loss_and_repeats(tiny_text_dir, t
                and not torch.equal(v, before[k])]
     assert any(".layer.0." in k for k in changed) and any("embeddings" in k for k in changed)
     assert not enc.backbone.training  # back in eval mode for the embeddings
-    emb = probe.embed(enc, [q["text"] for q in QUERIES])
+    emb = probe.encode_texts(enc, [q["text"] for q in QUERIES])
     assert all(abs(float(e.norm()) - 1) < 1e-5 for e in emb.values())
     again = _encoder(tiny_text_dir)
     assert probe.finetune(again, QUERIES, epochs=40, lr=1e-3, batch=4, seed=0, progress=False) == losses
     saved = TextEncoder(TextEncoderConfig(kind="hf", path=str(probe.save_encoder(enc, tmp_path / "ft"))), out_dim=8)
-    again_emb = probe.embed(saved, [q["text"] for q in QUERIES])
+    again_emb = probe.encode_texts(saved, [q["text"] for q in QUERIES])
     assert all(torch.allclose(again_emb[t], emb[t], atol=1e-5) for t in emb)  # what text.path would load
