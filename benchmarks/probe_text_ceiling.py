@@ -42,9 +42,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from compass_perception.benchmark.dataset import (
-    REPHRASED_VARIANTS,
     BenchmarkDir,
-    Rephraser,
     calibration_purposes,
     intent_category,
     select_queries,
@@ -53,6 +51,7 @@ from compass_perception.benchmark.vocabulary import CATEGORIES, CATEGORY_INDEX, 
 from compass_perception.model.configuration_compassnet import TextEncoderConfig
 from compass_perception.model.text_encoder import TextEncoder, sentence_embedding
 from compass_perception.training.evaluate import choose_threshold
+from compass_perception.training.finetune_text import training_rows
 
 #: The longest seen-purpose list of any (category, affordance) (4; a few have 3).
 SEEN_PURPOSES_PER_LIST = max(len(p.seen) for cat in CATEGORIES.values() for p in cat.purposes.values())
@@ -113,7 +112,7 @@ def abstaining_probe(bench: BenchmarkDir, emb: dict, steps: int, holdout: bool =
 
     holdout: as train.calibration_holdout, train without the calibration purposes and pick the threshold
     on val's queries with those purposes only. exclude: purposes left out of training (val keeps them).
-    extra: more training queries (rephrased_training_queries; their texts must be in `emb`).
+    extra: more training queries (finetune_text.training_rows; their texts must be in `emb`).
     """
     held = calibration_purposes(0) if holdout else frozenset()
     train = select_queries([q for q in bench.queries if q["split"] == "train"], exclude_purposes=held | exclude)
@@ -159,11 +158,6 @@ def abstaining_probe(bench: BenchmarkDir, emb: dict, steps: int, holdout: bool =
         "unseen_at_val_threshold": rates("test_unseen", thr),
         "unseen_best_with_abstention_90": {"threshold": best[0], **best[1]} if best else None,
     }
-
-
-def rephrased_training_queries(train: list[dict]) -> list[dict]:
-    """REPHRASED_VARIANTS rephrasings of every training query with the training-only purposes (seed 0)."""
-    return Rephraser().variants(train, REPHRASED_VARIANTS, seed=0)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -225,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  log-linear fit: {pv['fit']['slope_per_log_purpose']:.3f} per log(purposes); 90% would need about "
           f"{need and round(need, 1)} seen purposes per list (extrapolated)", flush=True)
     if EXTRA_PURPOSES:
-        rephrased = rephrased_training_queries([q for q in bench.queries if q["split"] == "train"])
+        rephrased = training_rows(bench)[1]
         emb.update(sentence_embeddings(sorted({q["text"] for q in rephrased} - set(emb)), text_path=args.text_path))
         result["extra_purposes"] = ab = abstaining_probe(bench, emb, args.steps, extra=rephrased)
         best = ab["unseen_best_with_abstention_90"]

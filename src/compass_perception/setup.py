@@ -31,6 +31,7 @@ setup(
             "compass-eval = compass_perception.training.evaluate:main",
             "compass-infer = compass_perception.training.infer:main",
             "compass-fetch-text-encoder = compass_perception.model.fetch_text_encoder:main",
+            "compass-finetune-text-encoder = compass_perception.training.finetune_text:main",
             "compass-perceive = compass_perception.perceive_cli:main",
             "compass-render-scene = compass_perception.render_scene:main",
         ],

@@ -1,0 +1,78 @@
+"""compass-finetune-text-encoder: the encoder's layers learn the intent classes, reproducibly; text.path loads it."""
+
+import importlib
+import json
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from compass_perception.benchmark.vocabulary import CATEGORY_INDEX
+from compass_perception.model.configuration_compassnet import TextEncoderConfig
+from compass_perception.model.fetch_text_encoder import sha256
+from compass_perception.model.text_encoder import TextEncoder
+from compass_perception.training import finetune_text as ft
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[3] / "benchmarks"))
+encode_texts = importlib.import_module("probe_text_ceiling").encode_texts
+
+CATS = sorted(CATEGORY_INDEX)[:2]
+QUERIES = [{"text": f"{verb} the {thing}", "target_category": CATS[i % 2]}
+           for i, (verb, thing) in enumerate([("slice", "bread"), ("pour", "tea"), ("cut", "cheese"),
+                                              ("fill", "cup"), ("chop", "onion"), ("serve", "soup")])]
+QUERIES.append({"text": "play some music"})  # no category: the "none" class
+
+
+def _encoder(text_dir: Path) -> TextEncoder:
+    torch.manual_seed(0)
+    return TextEncoder(TextEncoderConfig(kind="hf", path=str(text_dir), freeze=False), out_dim=8)
+
+
+def test_finetune_moves_every_layer_lowers_the_loss_and_repeats(tiny_text_dir, tmp_path):
+    enc = _encoder(tiny_text_dir)
+    before = {k: v.clone() for k, v in enc.backbone.state_dict().items()}
+    losses = ft.finetune(enc, QUERIES, epochs=40, lr=1e-3, batch=4, seed=0, progress=False)
+    assert len(losses) == 70  # 7 queries x 40 epochs / batch 4
+    assert sum(losses[-10:]) / 10 < 0.5 * sum(losses[:10]) / 10
+    changed = [k for k, v in enc.backbone.state_dict().items() if v.dtype.is_floating_point
+               and not torch.equal(v, before[k])]
+    assert any(".layer.0." in k for k in changed) and any("embeddings" in k for k in changed)
+    assert not enc.backbone.training  # back in eval mode for the embeddings
+    emb = encode_texts(enc, [q["text"] for q in QUERIES])
+    assert all(abs(float(e.norm()) - 1) < 1e-5 for e in emb.values())
+    again = _encoder(tiny_text_dir)
+    assert ft.finetune(again, QUERIES, epochs=40, lr=1e-3, batch=4, seed=0, progress=False) == losses
+    saved = TextEncoder(TextEncoderConfig(kind="hf", path=str(ft.save_encoder(enc, tmp_path / "ft"))), out_dim=8)
+    again_emb = encode_texts(saved, [q["text"] for q in QUERIES])
+    assert all(torch.allclose(again_emb[t], emb[t], atol=1e-5) for t in emb)  # what text.path would load
+
+
+@pytest.fixture(scope="module")
+def tiny_bench(tmp_path_factory):
+    from compass_perception.benchmark.generate import generate
+
+    data = tmp_path_factory.mktemp("bench") / "tiny"
+    generate("tiny", 0, data, workers=1, progress=False)
+    return data
+
+
+def test_cli_writes_a_loadable_encoder_with_its_record_and_repeats(tiny_bench, tiny_text_dir, tmp_path, capsys):
+    args = ["--data", str(tiny_bench), "--text-path", str(tiny_text_dir), "--epochs", "0.1", "--batch", "8",
+            "--no-progress"]
+    assert ft.main([*args, "--out", str(tmp_path / "a")]) == 0
+    printed = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    record = json.loads((tmp_path / "a" / ft.RECORD_FILE).read_text())
+    assert printed["weights_sha256"] == record["weights_sha256"] == sha256(tmp_path / "a" / "model.safetensors")
+    assert record["base_sha256"] == sha256(tiny_text_dir / "model.safetensors")
+    train, rephrased = ft.training_rows(ft.BenchmarkDir(tiny_bench))
+    assert record["finetune_queries"] == len(train) + len(rephrased) > len(train) > 0
+    assert record["steps"] == int(record["finetune_queries"] * 0.1 / 8)
+    assert record["weights_sha256"] != record["base_sha256"]
+    TextEncoder(TextEncoderConfig(kind="hf", path=str(tmp_path / "a")), out_dim=8)  # what text.path loads
+    assert ft.main([*args, "--out", str(tmp_path / "b")]) == 0  # seeded: the same weights again
+    assert json.loads((tmp_path / "b" / ft.RECORD_FILE).read_text())["weights_sha256"] == record["weights_sha256"]
+    with pytest.raises(SystemExit):
+        ft.main([*args, "--out", str(tmp_path / "a")])  # never overwrites
+    assert "exists" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        ft.main([*args, "--epochs", "0", "--out", str(tmp_path / "c")])
