@@ -76,6 +76,8 @@ MAIN_ROWS: dict[str, MainRow] = {
             "calibration hold-out (train.calibration_holdout)"),
     **_pair("category_level_extra", "CompassNet + category-factorised intent matching, object level from the "
             "match, training-only purposes (train.extra_purposes)"),
+    **_pair("category_level_mpnet_ft", "CompassNet + category-factorised intent matching, object level from the "
+            "match, training-only purposes, all-mpnet-base-v2 fine-tuned on the training intents (mpnet-intents)"),
 }
 
 PAPER_MAIN = [
@@ -445,6 +447,10 @@ SWEEPS = (
      RESULTS / "main" / "category_level_mpnet_long" / "sweep_test_unseen.json"),
     ("all-mpnet-base-v2 text encoder, partial views",
      RESULTS / "camera_views" / "sweep_test_unseen_partial_mpnet.json"),
+    ("fine-tuned all-mpnet-base-v2 (mpnet-intents) + training-only purposes, full views",
+     RESULTS / "main" / "category_level_mpnet_ft_long" / "sweep_test_unseen.json"),
+    ("fine-tuned all-mpnet-base-v2 (mpnet-intents) + training-only purposes, partial views",
+     RESULTS / "camera_views" / "sweep_test_unseen_partial_mpnet_ft.json"),
 )
 
 
@@ -675,6 +681,37 @@ def findings(lines: list[str], main: dict) -> None:
             f"{100 * (unseen[extra]['choice_accuracy'] - unseen[ship]['choice_accuracy']):+.1f} points: as the "
             "text probe measured, more phrasings of the same kind do not carry this encoder to the 90% target.",
         ]
+    ft = "category_level_mpnet_ft_long"
+    if ft in unseen and big in unseen:
+        fbest = _best90(load(RESULTS / "main" / ft, "sweep_test_unseen.json"))
+        bbest = _best90(load(RESULTS / "main" / big, "sweep_test_unseen.json"))
+        fprobe = ((load(RESULTS, "text_ceiling_finetuned_mpnet.json") or {}).get("extra_purposes") or {}).get(
+            "unseen_best_with_abstention_90")
+        lines += [
+            "",
+            "A text encoder fine-tuned on the training intents (rows marked mpnet-intents; the optional checkpoint",
+            "compassnet_small_mpnet_intents): `compass-finetune-text-encoder` trains every layer of",
+            "all-mpnet-base-v2 for half an epoch as an intent classifier (library category or none) on the",
+            "training queries and their training-only rephrasings, and the same recipe as above, with",
+            "train.extra_purposes, then trains on it frozen. No val or test query is read in either step. At",
+            f"budget B it picks the right object on {_p1(unseen[ft]['choice_accuracy'])} of test_unseen against "
+            f"{_p1(unseen[big]['choice_accuracy'])} with the frozen all-mpnet-base-v2, and at its val threshold it "
+            f"reaches {_p1(unseen[ft]['target_instance_accuracy'])} target accuracy at "
+            f"{_p1(unseen[ft]['abstention_accuracy'])} abstention (against "
+            f"{_p1(unseen[big]['target_instance_accuracy'])} at {_p1(unseen[big]['abstention_accuracy'])}); "
+            f"unseen aIoU {100 * unseen[ft]['aiou']:.1f} against "
+            f"{100 * unseen[big]['aiou']:.1f}, test_seen aIoU {100 * seen[ft]['aiou']:.1f} against "
+            f"{100 * seen[big]['aiou']:.1f}."
+            + (f" Its best operating point with at least 90% abstention is {_p1(fbest['target_accuracy'])} at "
+               f"{_p1(fbest['abstention_accuracy'])} (threshold {fbest['threshold']:.2f}, chosen on test_unseen)"
+               + (f", against {_p1(bbest['target_accuracy'])} at {_p1(bbest['abstention_accuracy'])}" if bbest else "")
+               if fbest else "")
+            + (f"; the text probe on an encoder fine-tuned the same way, with perfect recognition, reaches "
+               f"{_p1(fprobe['target_accuracy'])} at {_p1(fprobe['abstention_accuracy'])}." if fprobe else "."),
+            "Target accuracy cannot exceed choice accuracy, so the 90%/90% target needs both a choice above 90% and",
+            "abstention that spares the right choices; here the first holds and the second falls short by a",
+            "few points.",
+        ]
 
 
 def render() -> str:
@@ -742,6 +779,8 @@ def ship(key: str, run: Path, dest: Path, view: str) -> None:
         text["path"] = Path(text["path"]).name
     (dest / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
     hf = f" --set model.text.kind=hf --set model.text.path=DIR/{text['path']}" if text.get("kind") == "hf" else ""
+    if cfg["train"].get("extra_purposes"):
+        hf = " --set train.extra_purposes=true" + hf
     metrics = {"row": key, "run": run.name, "view": view, "train_summary": load(run, "train_summary.json"),
                "trained_by": f"scripts/train_shipped.sh NAME {view} data/small{hf} (this is runs/{run.name})"}
     for key, name in (("val_calibration", "eval_val_calibration.json"), ("test_seen", "eval_test_seen.json"),

@@ -100,15 +100,20 @@ def test_text_path_does_not_apply_to_the_packaged_minilm():
         CompassPredictor.from_checkpoint(text_path="/somewhere")
 
 
-def test_shipped_mpnet_checkpoint_names_its_text_encoder():
-    """compassnet_small_mpnet records its text encoder's name, not a path.
+@pytest.mark.parametrize("name, encoder, howto", [
+    ("compassnet_small_mpnet", "all-mpnet-base-v2", "compass-fetch-text-encoder"),
+    ("compassnet_small_mpnet_intents", "mpnet-intents",
+     "compass-fetch-text-encoder.*compass-finetune-text-encoder .*--out DIR/mpnet-intents"),
+])
+def test_shipped_mpnet_checkpoints_name_their_text_encoder(name, encoder, howto):
+    """The optional checkpoints record their text encoder's name, not a path.
 
     Without the directory the error says which encoder is missing and how to get it (never a download).
     """
     import yaml
 
-    ck = default_checkpoint().parent / "compassnet_small_mpnet"
+    ck = default_checkpoint().parent / name
     text = yaml.safe_load((ck / "config.yaml").read_text())["model"]["text"]
-    assert text["kind"] == "hf" and text["path"] == "all-mpnet-base-v2"
-    with pytest.raises(ValueError, match="all-mpnet-base-v2.*compass-fetch-text-encoder"):
-        CompassPredictor.from_checkpoint("compassnet_small_mpnet")
+    assert text["kind"] == "hf" and text["path"] == encoder
+    with pytest.raises(ValueError, match=f"text encoder {encoder}, not found.*{howto}"):
+        CompassPredictor.from_checkpoint(name)
