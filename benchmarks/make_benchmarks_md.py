@@ -762,6 +762,7 @@ SHIPPED = REPO / "src" / "compass_perception" / "compass_perception" / "checkpoi
 
 SHIPPED_PARTIAL = SHIPPED.parent / "compassnet_small_partial"
 SHIPPED_PARTIAL_MPNET = SHIPPED.parent / "compassnet_small_partial_mpnet"
+SHIPPED_PARTIAL_MPNET_FT = SHIPPED.parent / "compassnet_small_partial_mpnet_intents"
 
 
 def ship(key: str, run: Path, dest: Path, view: str) -> None:
@@ -803,14 +804,16 @@ def camera_views(lines: list[str]) -> None:
         f"`checkpoints/compassnet_small_partial` (config/stack.yaml's model; run `{m['run']}`, the same recipe",
         "as the main table's row of that name but trained and evaluated on the partial views a camera sees)",
         "and, where stored, the optional `compassnet_small_partial_mpnet` (the same with all-mpnet-base-v2 as",
-        "text encoder, docs/compassnet.md):",
+        "text encoder) and `compassnet_small_partial_mpnet_intents` (with train.extra_purposes and that encoder",
+        "fine-tuned on the training intents; docs/compassnet.md):",
         "",
         "| checkpoint | split (partial views) | aIoU | AUC | SIM | MAE | target-instance acc. | choice acc. "
         "| abstention acc. | false activation |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, metrics in (("compassnet_small_partial", m),
-                          ("compassnet_small_partial_mpnet", load(SHIPPED_PARTIAL_MPNET, "metrics.json"))):
+                          ("compassnet_small_partial_mpnet", load(SHIPPED_PARTIAL_MPNET, "metrics.json")),
+                          ("compassnet_small_partial_mpnet_intents", load(SHIPPED_PARTIAL_MPNET_FT, "metrics.json"))):
         for split in ("test_seen", "test_unseen"):
             r = (metrics or {}).get(split)
             if not r:
