@@ -102,8 +102,8 @@ def test_text_path_does_not_apply_to_the_packaged_minilm():
 
 @pytest.mark.parametrize("name, encoder, howto", [
     ("compassnet_small_mpnet", "all-mpnet-base-v2", "compass-fetch-text-encoder"),
-    ("compassnet_small_mpnet_intents", "mpnet-intents",
-     "compass-fetch-text-encoder.*compass-finetune-text-encoder .*--out DIR/mpnet-intents"),
+    *[(name, "mpnet-intents", "compass-fetch-text-encoder.*compass-finetune-text-encoder .*--out DIR/mpnet-intents")
+      for name in ("compassnet_small_mpnet_intents", "compassnet_small_partial_mpnet_intents")],
 ])
 def test_shipped_mpnet_checkpoints_name_their_text_encoder(name, encoder, howto):
     """The optional checkpoints record their text encoder's name, not a path.
