@@ -432,7 +432,7 @@ def finetuned(lines: list[str], probes: list[tuple[str, dict | None, dict | None
         f"accuracy at 90% abstention: best {pct(best['target_accuracy'])}% at {pct(best['abstention_accuracy'])}% "
         f"({name}), with perfect object recognition and a threshold chosen on test_unseen, so a ceiling, not a "
         f"result; at the threshold val picks it is {pct(at['target_accuracy'])}% at "
-        f"{pct(at['abstention_accuracy'])}%. CompassNet has not yet been trained with a fine-tuned encoder.",
+        f"{pct(at['abstention_accuracy'])}%. CompassNet trained on such an encoder: the rows marked mpnet-intents.",
     ]
 
 
@@ -779,11 +779,11 @@ def ship(key: str, run: Path, dest: Path, view: str) -> None:
         # directory (text_path, --text-path, the node's text_encoder_path)
         text["path"] = Path(text["path"]).name
     (dest / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
-    hf = f" --set model.text.kind=hf --set model.text.path=DIR/{text['path']}" if text.get("kind") == "hf" else ""
-    if cfg["train"].get("extra_purposes"):
-        hf = " --set train.extra_purposes=true" + hf
+    sets = " --set train.extra_purposes=true" if cfg["train"].get("extra_purposes") else ""
+    if text.get("kind") == "hf":
+        sets += f" --set model.text.kind=hf --set model.text.path=DIR/{text['path']}"
     metrics = {"row": key, "run": run.name, "view": view, "train_summary": load(run, "train_summary.json"),
-               "trained_by": f"scripts/train_shipped.sh NAME {view} data/small{hf} (this is runs/{run.name})"}
+               "trained_by": f"scripts/train_shipped.sh NAME {view} data/small{sets} (this is runs/{run.name})"}
     for key, name in (("val_calibration", "eval_val_calibration.json"), ("test_seen", "eval_test_seen.json"),
                       ("test_unseen", "eval_test_unseen.json")):
         data = load(run, name)

@@ -17,3 +17,13 @@ torch.set_num_threads(1)
 @pytest.fixture(scope="session")
 def tiny_text_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return make_tiny_bert(tmp_path_factory.mktemp("tiny_bert_training"))
+
+
+@pytest.fixture(scope="session")
+def tiny_bench(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One tiny benchmark for the session (read only: tests write under their own tmp_path)."""
+    from compass_perception.benchmark.generate import generate
+
+    data = tmp_path_factory.mktemp("bench") / "tiny"
+    generate("tiny", 0, data, workers=1, progress=False)
+    return data

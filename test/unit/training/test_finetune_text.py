@@ -47,15 +47,6 @@ def test_finetune_moves_every_layer_lowers_the_loss_and_repeats(tiny_text_dir, t
     assert all(torch.allclose(again_emb[t], emb[t], atol=1e-5) for t in emb)  # what text.path would load
 
 
-@pytest.fixture(scope="module")
-def tiny_bench(tmp_path_factory):
-    from compass_perception.benchmark.generate import generate
-
-    data = tmp_path_factory.mktemp("bench") / "tiny"
-    generate("tiny", 0, data, workers=1, progress=False)
-    return data
-
-
 def test_cli_writes_a_loadable_encoder_with_its_record_and_repeats(tiny_bench, tiny_text_dir, tmp_path, capsys):
     args = ["--data", str(tiny_bench), "--text-path", str(tiny_text_dir), "--epochs", "0.1", "--batch", "8",
             "--no-progress"]

@@ -90,15 +90,6 @@ def test_threshold_rule_takes_the_middle_of_tied_thresholds():
     assert res["balanced_accuracy"] == pytest.approx((2 / 3 + 1) / 2)
 
 
-@pytest.fixture(scope="module")
-def tiny_bench(tmp_path_factory):
-    from compass_perception.benchmark.generate import generate
-
-    data = tmp_path_factory.mktemp("bench") / "tiny"
-    generate("tiny", 0, data, workers=1, progress=False)
-    return data
-
-
 def test_calibration_holdout_trains_without_and_calibrates_on_the_held_out_purposes(
     tiny_text_dir, tiny_bench, tmp_path, capsys
 ):
