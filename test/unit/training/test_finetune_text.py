@@ -67,3 +67,17 @@ def test_cli_writes_a_loadable_encoder_with_its_record_and_repeats(tiny_bench, t
     assert "exists" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         ft.main([*args, "--epochs", "0", "--out", str(tmp_path / "c")])
+
+
+def test_calibration_holdout_leaves_the_calibration_purposes_out(tiny_bench, tiny_text_dir, tmp_path):
+    bench = ft.BenchmarkDir(tiny_bench)
+    held = ft.calibration_purposes(0)
+    train, rephrased = ft.training_rows(bench, held)
+    every_train = [q for q in bench.queries if q["split"] == "train"]
+    assert len(train) == sum(q.get("purpose") not in held for q in every_train) < len(every_train)
+    assert not {q.get("purpose") for q in train + rephrased} & held  # neither read nor drawn by a rephrasing
+    args = ["--data", str(tiny_bench), "--text-path", str(tiny_text_dir), "--epochs", "0.05", "--batch", "8",
+            "--no-progress", "--calibration-holdout", "--out", str(tmp_path / "held")]
+    assert ft.main(args) == 0
+    record = json.loads((tmp_path / "held" / ft.RECORD_FILE).read_text())
+    assert record["calibration_holdout"] is True and record["finetune_queries"] == len(train) + len(rephrased)

@@ -12,7 +12,11 @@ It writes a local model directory (save_pretrained) that CompassNet trains and l
 loss, and the SHA-256 of the base and the fine-tuned weights.
 
     compass-finetune-text-encoder --data data/small --text-path DIR/all-mpnet-base-v2 \
-        --epochs 0.5 --threads 2 --out DIR/mpnet-intents     # about 50 min on 2 cores
+        --epochs 0.5 --threads 2 --out DIR/mpnet-intents     # about 30 min on 2 cores
+
+With --calibration-holdout it also leaves out the purposes of benchmark.dataset.calibration_purposes(seed),
+as compass-train does with train.calibration_holdout, so that val's queries with those purposes stay
+phrasings neither the encoder nor CompassNet has read, for calibrating the abstention threshold.
 
 The run is seeded: the same command with the same --threads repeats its losses step for step.
 """
@@ -30,7 +34,14 @@ import torch
 import torch.nn.functional as F
 from tqdm import tqdm
 
-from ..benchmark.dataset import REPHRASED_VARIANTS, BenchmarkDir, Rephraser, intent_category
+from ..benchmark.dataset import (
+    REPHRASED_VARIANTS,
+    BenchmarkDir,
+    Rephraser,
+    calibration_purposes,
+    intent_category,
+    select_queries,
+)
 from ..benchmark.vocabulary import CATEGORY_INDEX
 from ..model.configuration_compassnet import TextEncoderConfig
 from ..model.fetch_text_encoder import sha256
@@ -42,10 +53,13 @@ TEMPERATURE = 0.05
 RECORD_FILE = "finetune.json"
 
 
-def training_rows(bench: BenchmarkDir) -> tuple[list[dict], list[dict]]:
-    """The training queries and their REPHRASED_VARIANTS rephrasings with the training-only purposes (seed 0)."""
-    train = [q for q in bench.queries if q["split"] == "train"]
-    return train, Rephraser().variants(train, REPHRASED_VARIANTS, seed=0)
+def training_rows(bench: BenchmarkDir, held: frozenset[str] = frozenset()) -> tuple[list[dict], list[dict]]:
+    """The training queries and their REPHRASED_VARIANTS rephrasings with the training-only purposes (seed 0).
+
+    Queries with a purpose in `held` are left out, and no rephrasing draws one (calibration hold-out).
+    """
+    train = select_queries([q for q in bench.queries if q["split"] == "train"], exclude_purposes=held)
+    return train, Rephraser(exclude=held).variants(train, REPHRASED_VARIANTS, seed=0)
 
 
 def finetune(enc: TextEncoder, rows: list[dict], epochs: float, lr: float, batch: int, seed: int,
@@ -108,6 +122,8 @@ def add_finetune_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--batch", type=int, default=64, help="queries per step")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--calibration-holdout", action="store_true",
+                   help="leave out the purposes compass-train's train.calibration_holdout holds out (by --seed)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -125,7 +141,8 @@ def run_finetune(args: argparse.Namespace) -> tuple[TextEncoder, dict, list[dict
         TextEncoderConfig(freeze=False)
     base = resolve_text_path(cfg)
     enc = TextEncoder(cfg, out_dim=8)
-    train, rephrased = training_rows(bench)
+    held = calibration_purposes(args.seed) if args.calibration_holdout else frozenset()
+    train, rephrased = training_rows(bench, held)
     rows = train + rephrased
     start = time.perf_counter()
     losses = finetune(enc, rows, args.epochs, args.lr, args.batch, args.seed, not args.no_progress)
@@ -135,7 +152,8 @@ def run_finetune(args: argparse.Namespace) -> tuple[TextEncoder, dict, list[dict
     record = {"data": str(args.data), "base": name, "base_sha256": sha256(base / "model.safetensors")
               if (base / "model.safetensors").is_file() else None,
               "epochs": args.epochs, "lr": args.lr, "batch": args.batch, "seed": args.seed,
-              "threads": args.threads, "steps": len(losses), "finetune_queries": len(rows),
+              "threads": args.threads, "calibration_holdout": bool(held), "steps": len(losses),
+              "finetune_queries": len(rows),
               "finetune_minutes": round(minutes, 1), "final_loss": sum(tail) / len(tail)}
     print(f"fine-tuned {name} on {len(rows)} queries, {len(losses)} steps in {minutes:.1f} min; "
           f"final loss {record['final_loss']:.3f}", flush=True)
