@@ -58,6 +58,8 @@ def _pair(key: str, label: str, budget_b: bool = True) -> dict[str, MainRow]:
     return rows
 
 
+MPNET_FT = ("CompassNet + category-factorised intent matching, object level from the match, training-only "
+            "purposes, all-mpnet-base-v2 fine-tuned on the training intents (mpnet-intents)")
 MAIN_ROWS: dict[str, MainRow] = {
     "compassnet": MainRow("CompassNet (ICI + BCR), budget A", "global_baseline"),
     "global_baseline": MainRow("Global-fusion baseline (PointRefer-style), budget A", ours=False),
@@ -76,8 +78,9 @@ MAIN_ROWS: dict[str, MainRow] = {
             "calibration hold-out (train.calibration_holdout)"),
     **_pair("category_level_extra", "CompassNet + category-factorised intent matching, object level from the "
             "match, training-only purposes (train.extra_purposes)"),
-    **_pair("category_level_mpnet_ft", "CompassNet + category-factorised intent matching, object level from the "
-            "match, training-only purposes, all-mpnet-base-v2 fine-tuned on the training intents (mpnet-intents)"),
+    **_pair("category_level_mpnet_ft", MPNET_FT),
+    "category_level_mpnet_ft_longer": MainRow(f"{MPNET_FT}, budget C (no baseline at this budget)",
+                                              continues="category_level_mpnet_ft_long"),
 }
 
 PAPER_MAIN = [
@@ -451,6 +454,8 @@ SWEEPS = (
      RESULTS / "main" / "category_level_mpnet_ft_long" / "sweep_test_unseen.json"),
     ("fine-tuned all-mpnet-base-v2 (mpnet-intents) + training-only purposes, partial views",
      RESULTS / "camera_views" / "sweep_test_unseen_partial_mpnet_ft.json"),
+    ("mpnet-intents + training-only purposes, budget C, full views",
+     RESULTS / "main" / "category_level_mpnet_ft_longer" / "sweep_test_unseen.json"),
 )
 
 
@@ -711,6 +716,31 @@ def findings(lines: list[str], main: dict) -> None:
             "Target accuracy cannot exceed choice accuracy, so the 90%/90% target needs both a choice above 90% and",
             "abstention that spares the right choices; here the first holds and the second falls short by a",
             "few points.",
+        ]
+    longer = "category_level_mpnet_ft_longer"
+    if longer in unseen and ft in unseen:
+        cal = load(RESULTS / "main" / longer, "eval_val_calibration.json") or {}
+        lbest = _best90(load(RESULTS / "main" / longer, "sweep_test_unseen.json"))
+        tied = cal.get("tied_thresholds") or []
+        lines += [
+            "",
+            "Budget C (`scripts/train_budget_c.sh`: the mpnet-intents budget-B run resumed for 1600 more multi-query",
+            f"steps, no baseline at this budget) picks the right object on {_p1(unseen[longer]['choice_accuracy'])} "
+            f"of test_unseen (budget B {_p1(unseen[ft]['choice_accuracy'])}); unseen aIoU "
+            f"{100 * unseen[longer]['aiou']:.1f} ({100 * unseen[ft]['aiou']:.1f}), test_seen aIoU "
+            f"{100 * seen[longer]['aiou']:.1f} ({100 * seen[ft]['aiou']:.1f}). Val no longer says where to abstain:",
+            (f"every threshold from {tied[0]:.2f} to {tied[-1]:.2f} scores it alike, " if tied else "")
+            + f"and the middle one, {cal.get('abstain_threshold')}, gives "
+            f"{_p1(unseen[longer]['target_instance_accuracy'])} target accuracy at "
+            f"{_p1(unseen[longer]['abstention_accuracy'])} abstention on held-out phrasings."
+            + (f" Its best operating point with at least 90% abstention is {_p1(lbest['target_accuracy'])} at "
+               f"{_p1(lbest['abstention_accuracy'])} (threshold {lbest['threshold']:.2f}, chosen on test_unseen: an "
+               "oracle, not a result"
+               + (", though it is also the lowest of val's tied thresholds" if tied and lbest["threshold"] == tied[0]
+                  else "") + ")." if lbest else ""),
+            "Choosing that threshold honestly needs held-out phrasings at calibration time: train.calibration_holdout",
+            "with an encoder fine-tuned without the same purposes (`compass-finetune-text-encoder",
+            "--calibration-holdout`).",
         ]
 
 
