@@ -90,6 +90,27 @@ def test_threshold_rule_takes_the_middle_of_tied_thresholds():
     assert res["balanced_accuracy"] == pytest.approx((2 / 3 + 1) / 2)
 
 
+def test_threshold_rule_with_an_abstention_floor():
+    """--min-abstention: the best target accuracy among thresholds abstaining on enough negatives."""
+    from compass_perception.training.evaluate import choose_threshold
+
+    # 10 negatives spread up to 0.35, 4 right positives from 0.15: balanced picks a middle point; a 0.9
+    # floor must abstain on 9 of 10 negatives, so it goes above 0.25 and keeps the positives above it
+    neg = np.array([0.01, 0.03, 0.05, 0.07, 0.09, 0.11, 0.13, 0.17, 0.19, 0.35])
+    pos = np.array([0.15, 0.25, 0.6, 0.8])
+    m, negative = np.concatenate([neg, pos]), np.array([True] * 10 + [False] * 4)
+    right = ~negative
+    balanced = choose_threshold(m, negative, right)
+    floored = choose_threshold(m, negative, right, min_abstention=0.9)
+    assert balanced["rule"] == "balanced" and floored["rule"].endswith(">= 0.9")
+    thr = floored["abstain_threshold"]
+    assert (m[negative] < thr).mean() >= 0.9 and 0.19 < thr <= 0.25
+    assert floored["tied_thresholds"] == [0.2, 0.22, 0.24]
+    # a floor no threshold of the grid reaches (a negative above 0.98) falls back to the balanced rule
+    m[9] = 0.99
+    assert choose_threshold(m, negative, right, min_abstention=0.95)["rule"] == "balanced"
+
+
 def test_calibration_holdout_trains_without_and_calibrates_on_the_held_out_purposes(
     tiny_text_dir, tiny_bench, tmp_path, capsys
 ):
@@ -120,6 +141,17 @@ def test_calibration_holdout_trains_without_and_calibrates_on_the_held_out_purpo
     assert res["calibration_queries"] == "held-out purposes"
     assert res["n_samples"] == len(CompassDataset(data, "val", only_purposes=held)) < len(CompassDataset(data, "val"))
     assert CompassNet.from_pretrained(ck).cfg.head.abstain_threshold == res["abstain_threshold"]
+    assert res["rule"] == "balanced"
+    assert evaluate.main(common + ["--min-abstention", "0.9", "--out", str(tmp_path / "floor.json")]) == 0
+    floor = json.loads((tmp_path / "floor.json").read_text())
+    table = {thr: (pa, na) for thr, pa, na in floor["sweep"]}
+    reachable = any(na >= 0.9 for _, na in table.values())
+    assert (floor["rule"] != "balanced") == reachable
+    if reachable:  # the floor held: the chosen point abstains enough, and none that does answers more
+        assert table[floor["abstain_threshold"]][1] >= 0.9
+        best = max(pa for pa, na in table.values() if na >= 0.9)
+        assert table[floor["abstain_threshold"]][0] == best
+    assert CompassNet.from_pretrained(ck).cfg.head.abstain_threshold == floor["abstain_threshold"]
     cfg.train.calibration_holdout = False
     CompassNet(cfg.model).save_pretrained(tmp_path / "plain", cfg)
     common[1] = str(tmp_path / "plain")
@@ -148,6 +180,8 @@ def test_sweep_reports_every_threshold_and_changes_nothing(checkpoint, tiny_benc
     assert (checkpoint / "config.yaml").read_text() == before
     assert evaluate.main(args + ["--calibrate"]) == 2
     assert "exclusive" in capsys.readouterr().err
+    assert evaluate.main(args + ["--min-abstention", "0.9"]) == 2  # only a calibration takes a floor
+    assert "--min-abstention needs --calibrate" in capsys.readouterr().err
 
 
 def test_infer_text_path_finds_a_moved_text_encoder(tiny_text_dir, tmp_path, capsys):

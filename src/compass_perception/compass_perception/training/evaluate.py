@@ -73,14 +73,18 @@ def summarise(acc: metrics.MetricAccumulator) -> dict:
     return _finite(res)
 
 
-def choose_threshold(max_affordance: np.ndarray, negative: np.ndarray, right: np.ndarray) -> dict:
+def choose_threshold(max_affordance: np.ndarray, negative: np.ndarray, right: np.ndarray,
+                     min_abstention: float | None = None) -> dict:
     """The abstention threshold on max affordance for one split's samples.
 
     It maximises the mean of target-instance accuracy (positives: not abstaining and `right`, the top
-    instance is the target) and abstention accuracy (negatives) over a 0.02-0.98 grid. When several
-    thresholds tie (a split the model separates cleanly, as val usually is: it shares the training
-    phrasings), the middle one is taken: the largest margin to both classes, where the lowest would sit
-    against the negatives and the highest against the positives.
+    instance is the target) and abstention accuracy (negatives) over a 0.02-0.98 grid. With
+    `min_abstention` it instead maximises target-instance accuracy among the thresholds whose abstention
+    accuracy is at least that (an operating point with a floor on abstention, as the issue's targets
+    set one), and falls back to the balanced rule when none reaches it (`rule` says which applied).
+    When several thresholds tie (a split the model separates cleanly, as val usually is: it shares the
+    training phrasings), the middle one is taken: the largest margin to both classes, where the lowest
+    would sit against the negatives and the highest against the positives.
     """
     m, neg, ok = np.asarray(max_affordance, float), np.asarray(negative, bool), np.asarray(right, bool)
     table, scores = [], []
@@ -89,14 +93,20 @@ def choose_threshold(max_affordance: np.ndarray, negative: np.ndarray, right: np
         neg_acc = float((m[neg] < thr).mean()) if neg.any() else float("nan")
         scores.append(float(np.nanmean([pos_acc, neg_acc])))
         table.append((float(thr), pos_acc, neg_acc))
-    best_score = max(scores)
-    tied = [row[0] for row, sc in zip(table, scores, strict=True) if sc >= best_score - 1e-9]
-    return {"abstain_threshold": tied[len(tied) // 2], "balanced_accuracy": best_score, "tied_thresholds": tied,
-            "sweep": table}
+    rule, score = "balanced", scores
+    if min_abstention is not None and any(na >= min_abstention for _, _, na in table):
+        rule = f"best target accuracy with abstention >= {min_abstention:g}"
+        score = [pa if na >= min_abstention else -1.0 for _, pa, na in table]
+    best_score = max(score)
+    tied = [row[0] for row, sc in zip(table, score, strict=True) if sc >= best_score - 1e-9]
+    thr = tied[len(tied) // 2]
+    return {"abstain_threshold": thr, "balanced_accuracy": scores[[r[0] for r in table].index(thr)],
+            "tied_thresholds": tied, "rule": rule, "sweep": table}
 
 
 @torch.no_grad()
-def calibrate_abstention(model: CompassNet, loader: DataLoader, progress: bool = True) -> dict:
+def calibrate_abstention(model: CompassNet, loader: DataLoader, progress: bool = True,
+                         min_abstention: float | None = None) -> dict:
     """Pick head.abstain_threshold on a held-out split (val) with choose_threshold's rule."""
     model.eval()
     max_aff, negative, ranked = [], [], []
@@ -105,7 +115,8 @@ def calibrate_abstention(model: CompassNet, loader: DataLoader, progress: bool =
         max_aff += out.max_affordance.tolist()
         negative += batch[NEGATIVE].tolist()
         ranked += (out.best_instance == batch[TARGET_INSTANCE].to(out.best_instance.device)).tolist()
-    return choose_threshold(np.asarray(max_aff), np.asarray(negative, bool), np.asarray(ranked, bool))
+    return choose_threshold(np.asarray(max_aff), np.asarray(negative, bool), np.asarray(ranked, bool),
+                            min_abstention)
 
 
 @torch.no_grad()
@@ -139,6 +150,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="choose head.abstain_threshold on this split (use val) and write it into the checkpoint's config",
     )
     p.add_argument(
+        "--min-abstention", type=float, metavar="A",
+        help="with --calibrate: the threshold with the best target accuracy among those whose abstention "
+        "accuracy is at least A (e.g. 0.9) instead of the best balanced accuracy",
+    )
+    p.add_argument(
         "--sweep", action="store_true",
         help="print target-instance and abstention accuracy at every threshold of the calibration grid, to "
         "choose an operating point (compassnet node parameter abstain_threshold); changes nothing",
@@ -155,6 +171,9 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.calibrate and args.sweep:
         print("compass-eval: --calibrate and --sweep are exclusive", file=sys.stderr)
+        return 2
+    if args.min_abstention is not None and (not args.calibrate or not 0 < args.min_abstention < 1):
+        print("compass-eval: --min-abstention needs --calibrate and a value between 0 and 1", file=sys.stderr)
         return 2
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -193,7 +212,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.split.startswith("test"):
             print("compass-eval: calibrate on val (or train), never on a test split", file=sys.stderr)
             return 2
-        res = calibrate_abstention(model, loader, progress=not args.no_progress)
+        res = calibrate_abstention(model, loader, progress=not args.no_progress, min_abstention=args.min_abstention)
         exp = model.experiment
         old = exp.model.head.abstain_threshold
         exp.model.head.abstain_threshold = res["abstain_threshold"]
@@ -203,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.out:
             Path(args.out).write_text(json.dumps(res, indent=1))
         print(json.dumps(res) if args.json else f"abstain_threshold {old} -> {res['abstain_threshold']} "
-              f"(balanced accuracy {res['balanced_accuracy']:.3f} on {args.split})")
+              f"({res['rule']}; balanced accuracy {res['balanced_accuracy']:.3f} on {args.split})")
         return 0
     res = evaluate(model, loader, progress=not args.no_progress)
     res.update(
