@@ -81,6 +81,11 @@ MAIN_ROWS: dict[str, MainRow] = {
     **_pair("category_level_mpnet_ft", MPNET_FT),
     "category_level_mpnet_ft_longer": MainRow(f"{MPNET_FT}, budget C (no baseline at this budget)",
                                               continues="category_level_mpnet_ft_long"),
+    # budget A of this run trained but was not evaluated: its train_summary.json alone is stored
+    "category_holdout_mpnet_ft_long": MainRow(
+        "CompassNet + category-factorised intent matching, object level from the match, training-only purposes, "
+        "calibration hold-out, all-mpnet-base-v2 fine-tuned on the training intents without the calibration "
+        "purposes (mpnet-intents-held), budget B", "global_baseline_long", continues="category_holdout_mpnet_ft"),
 }
 
 PAPER_MAIN = [
@@ -456,6 +461,8 @@ SWEEPS = (
      RESULTS / "camera_views" / "sweep_test_unseen_partial_mpnet_ft.json"),
     ("mpnet-intents + training-only purposes, budget C, full views",
      RESULTS / "main" / "category_level_mpnet_ft_longer" / "sweep_test_unseen.json"),
+    ("mpnet-intents-held + training-only purposes + calibration hold-out, full views",
+     RESULTS / "main" / "category_holdout_mpnet_ft_long" / "sweep_test_unseen.json"),
 )
 
 
@@ -741,6 +748,27 @@ def findings(lines: list[str], main: dict) -> None:
             "Choosing that threshold honestly needs held-out phrasings at calibration time: train.calibration_holdout",
             "with an encoder fine-tuned without the same purposes (`compass-finetune-text-encoder",
             "--calibration-holdout`).",
+        ]
+    held = "category_holdout_mpnet_ft_long"
+    if held in unseen and ft in unseen:
+        d = RESULTS / "main" / held
+        sweep, floor = load(d, "sweep_test_unseen.json"), load(d, "eval_val_calibration_floor.json")
+        at = _at(sweep, floor["abstain_threshold"]) if floor else None
+        hbest = _best90(sweep)
+        lines += [
+            "",
+            "Calibrating on held-out phrasings with that encoder (the row marked mpnet-intents-held, budget B):",
+            "`compass-finetune-text-encoder --calibration-holdout` and train.calibration_holdout leave the",
+            "calibration purposes out of both trainings, and compass-eval calibrates on val's queries with them.",
+            f"The balanced rule picks {(load(d, 'eval_val_calibration.json') or {}).get('abstain_threshold')}: "
+            f"{_p1(unseen[held]['target_instance_accuracy'])} target accuracy at "
+            f"{_p1(unseen[held]['abstention_accuracy'])} abstention on test_unseen, choice "
+            f"{_p1(unseen[held]['choice_accuracy'])}, aIoU {100 * unseen[held]['aiou']:.1f}."
+            + (f" `--min-abstention 0.9` (eval_val_calibration_floor.json) picks {floor['abstain_threshold']}: "
+               f"{_p1(at['target_accuracy'])} at {_p1(at['abstention_accuracy'])}, a threshold chosen without "
+               "test data." if at else "")
+            + (f" Its oracle point with at least 90% abstention is {_p1(hbest['target_accuracy'])} at "
+               f"{_p1(hbest['abstention_accuracy'])} (threshold {hbest['threshold']:.2f})." if hbest else ""),
         ]
 
 
