@@ -1,0 +1,28 @@
+# Sourced by scripts/train_shipped.sh and scripts/train_budget_c.sh (not run on its own): their
+# arguments, the compass-train and compass-eval commands every budget shares, and the evaluation.
+#
+#   SCRIPT NAME [full|partial] [DATA] [compass-train args...]
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+name=${1:?usage: $(basename "$0") NAME [full|partial] [DATA] [compass-train args...]}
+view=${2:-full}
+data=${3:-data/small}
+shift $(( $# < 3 ? $# : 3 ))
+extra=("$@")  # more compass-train arguments (--set overrides), for every budget
+export OMP_NUM_THREADS=1
+T=(.venv/bin/compass-train --config config/compassnet.yaml --data "$data" --threads 1 --no-progress
+   --set "train.view=$view" --set train.checkpoint_every_steps=100 --set train.log_every=10 ${extra[@]+"${extra[@]}"})
+# multi-query batches of budgets B and C: 8 compositions x 6 queries
+MULTI_QUERY=(--set train.batch_size=8 --set train.queries_per_composition=6)
+E=(.venv/bin/python -m compass_perception.training.evaluate --data "$data" --threads 1 --no-progress --json
+   --view "$view")
+
+# evaluate_run DIR: calibrate DIR/final on val (400 samples), then test_unseen and test_seen (1000 each).
+evaluate_run() {
+  local d=$1 s
+  "${E[@]}" --checkpoint "$d/final" --split val --calibrate --max-samples 400 \
+    --out "$d/eval_val_calibration.json" > "$d/eval.log" 2>&1
+  for s in test_unseen test_seen; do
+    "${E[@]}" --checkpoint "$d/final" --split "$s" --max-samples 1000 --out "$d/eval_$s.json" >> "$d/eval.log" 2>&1
+  done
+}
