@@ -94,8 +94,8 @@ def test_threshold_rule_with_an_abstention_floor():
     """--min-abstention: the best target accuracy among thresholds abstaining on enough negatives."""
     from compass_perception.training.evaluate import choose_threshold
 
-    # 10 negatives spread up to 0.35, 4 right positives from 0.15: balanced picks a middle point; a 0.9
-    # floor must abstain on 9 of 10 negatives, so it goes above 0.25 and keeps the positives above it
+    # 10 negatives spread up to 0.35, 4 right positives from 0.15: a 0.9 floor must abstain on 9 of 10
+    # negatives, so it goes above 0.19 (losing the positive at 0.15) and stays at or below 0.25 (keeping the rest)
     neg = np.array([0.01, 0.03, 0.05, 0.07, 0.09, 0.11, 0.13, 0.17, 0.19, 0.35])
     pos = np.array([0.15, 0.25, 0.6, 0.8])
     m, negative = np.concatenate([neg, pos]), np.array([True] * 10 + [False] * 4)

@@ -98,10 +98,10 @@ def choose_threshold(max_affordance: np.ndarray, negative: np.ndarray, right: np
         rule = f"best target accuracy with abstention >= {min_abstention:g}"
         score = [pa if na >= min_abstention else -1.0 for _, pa, na in table]
     best_score = max(score)
-    tied = [row[0] for row, sc in zip(table, score, strict=True) if sc >= best_score - 1e-9]
-    thr = tied[len(tied) // 2]
-    return {"abstain_threshold": thr, "balanced_accuracy": scores[[r[0] for r in table].index(thr)],
-            "tied_thresholds": tied, "rule": rule, "sweep": table}
+    tied = [i for i, sc in enumerate(score) if sc >= best_score - 1e-9]
+    pick = tied[len(tied) // 2]
+    return {"abstain_threshold": table[pick][0], "balanced_accuracy": scores[pick],
+            "tied_thresholds": [table[i][0] for i in tied], "rule": rule, "sweep": table}
 
 
 @torch.no_grad()
