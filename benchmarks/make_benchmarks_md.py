@@ -213,6 +213,14 @@ def targets(lines: list[str], main: dict) -> None:
                      pct(u["target_instance_accuracy"]) + "%", (u["target_instance_accuracy"] or 0) >= 0.9))
         rows.append((f"{row.label}: abstention accuracy (unseen negatives) >= 90%",
                      pct(u["abstention_accuracy"]) + "%", (u["abstention_accuracy"] or 0) >= 0.9))
+        # the same run calibrated on val with `--min-abstention 0.9`, read off its test_unseen sweep
+        floor = load(RESULTS / "main" / key, "eval_val_calibration_floor.json")
+        at = _at(load(RESULTS / "main" / key, "sweep_test_unseen.json"), floor["abstain_threshold"]) if floor else None
+        if at:
+            both = at["target_accuracy"] >= 0.9 and at["abstention_accuracy"] >= 0.9
+            rows.append((f"{row.label}, val threshold by `--min-abstention 0.9` ({floor['abstain_threshold']}): "
+                         "target-instance / abstention accuracy (unseen) >= 90% / 90%",
+                         f"{pct(at['target_accuracy'])}% / {pct(at['abstention_accuracy'])}%", both))
     lat = load(RESULTS, "latency.json")
     if lat:
         p50 = lat["latency_ms"]["4x2048"]["with_bcr/cached_intent"]["p50"]
