@@ -10,6 +10,7 @@ data=${3:-data/small}
 shift $(( $# < 3 ? $# : 3 ))
 extra=("$@")  # more compass-train arguments (--set overrides), for every budget
 export OMP_NUM_THREADS=1
+mkdir -p runs  # the scripts log to runs/NAME_*.log before compass-train makes its directory
 T=(.venv/bin/compass-train --config config/compassnet.yaml --data "$data" --threads 1 --no-progress
    --set "train.view=$view" --set train.checkpoint_every_steps=100 --set train.log_every=10 ${extra[@]+"${extra[@]}"})
 # multi-query batches of budgets B and C: 8 compositions x 6 queries
