@@ -86,6 +86,11 @@ MAIN_ROWS: dict[str, MainRow] = {
         "CompassNet + category-factorised intent matching, object level from the match, training-only purposes, "
         "calibration hold-out, all-mpnet-base-v2 fine-tuned on the training intents without the calibration "
         "purposes (mpnet-intents-held), budget B", "global_baseline_long", continues="category_holdout_mpnet_ft"),
+    "category_holdout_mpnet_ft_longer": MainRow(
+        "CompassNet + category-factorised intent matching, object level from the match, training-only purposes, "
+        "calibration hold-out, all-mpnet-base-v2 fine-tuned on the training intents without the calibration "
+        "purposes (mpnet-intents-held), budget C (no baseline at this budget)",
+        continues="category_holdout_mpnet_ft_long"),
 }
 
 PAPER_MAIN = [
@@ -471,6 +476,8 @@ SWEEPS = (
      RESULTS / "main" / "category_level_mpnet_ft_longer" / "sweep_test_unseen.json"),
     ("mpnet-intents-held + training-only purposes + calibration hold-out, full views",
      RESULTS / "main" / "category_holdout_mpnet_ft_long" / "sweep_test_unseen.json"),
+    ("mpnet-intents-held + training-only purposes + calibration hold-out, budget C, full views",
+     RESULTS / "main" / "category_holdout_mpnet_ft_longer" / "sweep_test_unseen.json"),
 )
 
 
@@ -777,6 +784,28 @@ def findings(lines: list[str], main: dict) -> None:
                "test data." if at else "")
             + (f" Its oracle point with at least 90% abstention is {_p1(hbest['target_accuracy'])} at "
                f"{_p1(hbest['abstention_accuracy'])} (threshold {hbest['threshold']:.2f})." if hbest else ""),
+        ]
+    held_c = "category_holdout_mpnet_ft_longer"
+    if held_c in unseen and held in unseen:
+        d = RESULTS / "main" / held_c
+        sweep, floor = load(d, "sweep_test_unseen.json"), load(d, "eval_val_calibration_floor.json")
+        at = _at(sweep, floor["abstain_threshold"]) if floor else None
+        cbest = _best90(sweep)
+        lines += [
+            "",
+            "Budget C of that recipe (`scripts/train_budget_c.sh`, the row marked mpnet-intents-held, budget C) picks",
+            f"the right object on {_p1(unseen[held_c]['choice_accuracy'])} of test_unseen (budget B "
+            f"{_p1(unseen[held]['choice_accuracy'])}); unseen aIoU {100 * unseen[held_c]['aiou']:.1f} "
+            f"({100 * unseen[held]['aiou']:.1f}), test_seen aIoU {100 * seen[held_c]['aiou']:.1f} "
+            f"({100 * seen[held]['aiou']:.1f})."
+            + (f" Calibrated on val's held-out purposes with `--min-abstention 0.9` it abstains above "
+               f"{floor['abstain_threshold']}: {_p1(at['target_accuracy'])} target accuracy at "
+               f"{_p1(at['abstention_accuracy'])} abstention on test_unseen, so it {_reaches(at)} the issue's 90% / "
+               "90% with a threshold chosen without test data." if at else "")
+            + (f" The balanced rule picks {(load(d, 'eval_val_calibration.json') or {}).get('abstain_threshold')}: "
+               f"{_p1(unseen[held_c]['target_instance_accuracy'])} at {_p1(unseen[held_c]['abstention_accuracy'])}.")
+            + (f" Oracle point with at least 90% abstention: {_p1(cbest['target_accuracy'])} at "
+               f"{_p1(cbest['abstention_accuracy'])} (threshold {cbest['threshold']:.2f})." if cbest else ""),
         ]
 
 
