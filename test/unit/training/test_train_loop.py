@@ -36,6 +36,24 @@ def test_tiny_run_writes_model_log_curve_and_resumes(tiny_text_dir, tmp_path):
     assert summary["steps"] == 8
 
 
+def test_resume_reads_the_text_encoder_from_the_resumed_config(tiny_text_dir, tmp_path):
+    """A run resumed with its text encoder in another directory (another machine, a rebuilt encoder) resumes.
+
+    The checkpoint records the old path; the resuming config's path is the one that counts.
+    """
+    import shutil
+
+    old = shutil.copytree(tiny_text_dir, tmp_path / "first_machine" / "tiny_bert")
+    data = SyntheticScenes(12, seed=0)
+    train(tiny_config(old, train={"epochs": 3, "max_steps": 2, "checkpoint_every_steps": 2}), data, None,
+          tmp_path / "run", collate_scenes, progress=False)
+    shutil.rmtree(old)
+    cfg = tiny_config(tiny_text_dir, train={"epochs": 3, "max_steps": 4, "checkpoint_every_steps": 2})
+    train(cfg, data, None, tmp_path / "run", collate_scenes, resume=True, progress=False)
+    rows = [json.loads(x) for x in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
+    assert [r["step"] for r in rows if r["kind"] == "train"] == [1, 2, 3, 4]
+
+
 def test_category_match_run_warm_starts_the_intent_classifier(tiny_text_dir, tmp_path, capsys):
     """With head.match_categories a fresh run fits the intent classifier first (logged).
 
