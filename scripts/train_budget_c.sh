@@ -9,11 +9,13 @@
 #
 # Give the same compass-train arguments as the train_shipped.sh run it continues. Reads runs/NAME_b,
 # writes runs/NAME_c (final/, eval_*.json, sweep_test_unseen.json, metrics.jsonl, curve.png) and
-# runs/NAME_c.log. A finished runs/NAME_c/final is evaluated, not retrained. About 50 min of training
+# runs/NAME_c.log. A finished runs/NAME_c/final is evaluated, not retrained; an interrupted runs/NAME_c/checkpoint
+# is continued (runs/NAME_b is then not needed). About 50 min (80 on a slower day) of training
 # steps on this machine's 2 cores with --threads 2 (mpnet-intents), then about 10 min of evaluation.
 source "$(dirname "$0")/train_common.sh"
 b="runs/${name}_b" c="runs/${name}_c"
-[ -f "$b/checkpoint/trainer_state.pt" ] || { echo "no $b/checkpoint: run scripts/train_shipped.sh $name first" >&2; exit 2; }
+[ -f "$b/checkpoint/trainer_state.pt" ] || [ -f "$c/checkpoint/trainer_state.pt" ] || [ -f "$c/final/model.safetensors" ] ||
+  { echo "no $b/checkpoint: run scripts/train_shipped.sh $name first" >&2; exit 2; }
 if [ ! -f "$c/final/model.safetensors" ]; then
   mkdir -p "$c"
   [ -d "$c/checkpoint" ] || { cp -r "$b/checkpoint" "$c/" && cp "$b/metrics.jsonl" "$c/"; }  # else: continue C
