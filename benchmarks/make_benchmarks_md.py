@@ -219,8 +219,7 @@ def targets(lines: list[str], main: dict) -> None:
         rows.append((f"{row.label}: abstention accuracy (unseen negatives) >= 90%",
                      pct(u["abstention_accuracy"]) + "%", (u["abstention_accuracy"] or 0) >= 0.9))
         # the same run calibrated on val with `--min-abstention 0.9`, read off its test_unseen sweep
-        floor = load(RESULTS / "main" / key, "eval_val_calibration_floor.json")
-        at = _at(load(RESULTS / "main" / key, "sweep_test_unseen.json"), floor["abstain_threshold"]) if floor else None
+        floor, at, _ = _floor_points(RESULTS / "main" / key)
         if at:
             both = at["target_accuracy"] >= 0.9 and at["abstention_accuracy"] >= 0.9
             rows.append((f"{row.label}, val threshold by `--min-abstention 0.9` ({floor['abstain_threshold']}): "
@@ -572,6 +571,16 @@ def _best90(sweep: dict | None) -> dict | None:
     return max(ok, key=lambda r: r["target_accuracy"]) if ok else None
 
 
+def _floor_points(d: Path) -> tuple[dict | None, dict | None, dict | None]:
+    """(floor calibration, sweep row at its threshold, oracle sweep row) of a stored run, None where absent.
+
+    The floor calibration is `compass-eval --calibrate --min-abstention 0.9` on val; the oracle row is the
+    test_unseen sweep's best target accuracy with >= 90% abstention.
+    """
+    sweep, floor = load(d, "sweep_test_unseen.json"), load(d, "eval_val_calibration_floor.json")
+    return floor, (_at(sweep, floor["abstain_threshold"]) if floor else None), _best90(sweep)
+
+
 def _p0(x: float) -> str:
     """Fraction as a whole percentage."""
     return f"{100 * x:.0f}%"
@@ -767,9 +776,7 @@ def findings(lines: list[str], main: dict) -> None:
     held = "category_holdout_mpnet_ft_long"
     if held in unseen and ft in unseen:
         d = RESULTS / "main" / held
-        sweep, floor = load(d, "sweep_test_unseen.json"), load(d, "eval_val_calibration_floor.json")
-        at = _at(sweep, floor["abstain_threshold"]) if floor else None
-        hbest = _best90(sweep)
+        floor, at, hbest = _floor_points(d)
         lines += [
             "",
             "Calibrating on held-out phrasings with that encoder (the row marked mpnet-intents-held, budget B):",
@@ -788,9 +795,7 @@ def findings(lines: list[str], main: dict) -> None:
     held_c = "category_holdout_mpnet_ft_longer"
     if held_c in unseen and held in unseen:
         d = RESULTS / "main" / held_c
-        sweep, floor = load(d, "sweep_test_unseen.json"), load(d, "eval_val_calibration_floor.json")
-        at = _at(sweep, floor["abstain_threshold"]) if floor else None
-        cbest = _best90(sweep)
+        floor, at, cbest = _floor_points(d)
         lines += [
             "",
             "Budget C of that recipe (`scripts/train_budget_c.sh`, the row marked mpnet-intents-held, budget C) picks",
