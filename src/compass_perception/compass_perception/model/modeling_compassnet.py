@@ -614,7 +614,6 @@ class CompassNet(nn.Module):
         `text.kind: hf` (its config records the training machine's path); None keeps the recorded one.
         """
         import yaml
-        from safetensors.torch import load_file
 
         directory = Path(directory)
         wfile, cfile = directory / WEIGHTS_FILE, directory / CONFIG_FILE
@@ -638,17 +637,26 @@ class CompassNet(nn.Module):
                     + TEXT_ENCODER_HOWTO.get(name, TEXT_ENCODER_HOWTO["all-mpnet-base-v2"])
                 ) from exc
         model = cls(exp.model)
-        sd = load_file(str(wfile), device=map_location)
-        missing, unexpected = model.load_state_dict(sd, strict=False)
+        model.load_weights(directory, map_location)
+        model.experiment = exp
+        return model.eval()
+
+    def load_weights(self, directory: str | Path, map_location: str = "cpu") -> None:
+        """Load `save_pretrained`'s weights into this model, built from a matching config.
+
+        Only a frozen text backbone and the training-only modules may be absent from the file.
+        """
+        from safetensors.torch import load_file
+
+        wfile = Path(directory) / WEIGHTS_FILE
+        missing, unexpected = self.load_state_dict(load_file(str(wfile), device=map_location), strict=False)
         missing = [
             k
             for k in missing
-            if not (exp.model.text.freeze and k.startswith("text_encoder.backbone."))
-            and not k.startswith(model._unsaved_prefixes())  # training only, never saved
+            if not (self.cfg.text.freeze and k.startswith("text_encoder.backbone."))
+            and not k.startswith(self._unsaved_prefixes())  # training only, never saved
         ]
         if missing or unexpected:
             raise ValueError(
                 f"checkpoint {wfile} does not match its config: missing {missing}, unexpected {unexpected}"
             )
-        model.experiment = exp
-        return model.eval()

@@ -191,10 +191,8 @@ def train(
     ck = out / "checkpoint"
     if resume and (ck / STATE_FILE).is_file():
         state = torch.load(ck / STATE_FILE, map_location="cpu", weights_only=True)  # no pickled code
-        # the text encoder is where this run's config says, not where the checkpoint's run had it
-        text_path = cfg.model.text.path if cfg.model.text.kind == "hf" else None
-        loaded = CompassNet.from_pretrained(ck, text_path=text_path)
-        model.load_state_dict(loaded.state_dict())
+        # into the model just built from this run's config (its text encoder path, not the checkpoint's)
+        model.load_weights(ck)
         opt.load_state_dict(state["optimizer"])
         sched.load_state_dict(state["scheduler"])
         step, start_epoch = int(state["step"]), int(state["epoch"])
