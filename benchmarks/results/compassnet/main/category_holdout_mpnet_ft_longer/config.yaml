@@ -63,7 +63,7 @@ model:
     hidden: 64
     instance_score: max
     topk_fraction: 0.05
-    abstain_threshold: 0.5
+    abstain_threshold: 0.2
     intent_match: true
     match_dim: 128
     match_dropout: 0.1
