@@ -91,6 +91,11 @@ MAIN_ROWS: dict[str, MainRow] = {
         "calibration hold-out, all-mpnet-base-v2 fine-tuned on the training intents without the calibration "
         "purposes (mpnet-intents-held), budget C (no baseline at this budget)",
         continues="category_holdout_mpnet_ft_long"),
+    "category_holdout_mpnet_ft_longest": MainRow(
+        "CompassNet + category-factorised intent matching, object level from the match, training-only purposes, "
+        "calibration hold-out, all-mpnet-base-v2 fine-tuned on the training intents without the calibration "
+        "purposes (mpnet-intents-held), budget D (no baseline at this budget)",
+        continues="category_holdout_mpnet_ft_longer"),
 }
 
 PAPER_MAIN = [
@@ -477,6 +482,8 @@ SWEEPS = (
      RESULTS / "main" / "category_holdout_mpnet_ft_long" / "sweep_test_unseen.json"),
     ("mpnet-intents-held + training-only purposes + calibration hold-out, budget C, full views",
      RESULTS / "main" / "category_holdout_mpnet_ft_longer" / "sweep_test_unseen.json"),
+    ("mpnet-intents-held + training-only purposes + calibration hold-out, budget D, full views",
+     RESULTS / "main" / "category_holdout_mpnet_ft_longest" / "sweep_test_unseen.json"),
 )
 
 
@@ -792,25 +799,34 @@ def findings(lines: list[str], main: dict) -> None:
             + (f" Its oracle point with at least 90% abstention is {_p1(hbest['target_accuracy'])} at "
                f"{_p1(hbest['abstention_accuracy'])} (threshold {hbest['threshold']:.2f})." if hbest else ""),
         ]
-    held_c = "category_holdout_mpnet_ft_longer"
-    if held_c in unseen and held in unseen:
-        d = RESULTS / "main" / held_c
-        floor, at, cbest = _floor_points(d)
+    # budgets C and D of that recipe, each against the budget it continues
+    for prev, key, budget, script in ((held, "category_holdout_mpnet_ft_longer", "C", "train_budget_c.sh"),
+                                      ("category_holdout_mpnet_ft_longer", "category_holdout_mpnet_ft_longest",
+                                       "D", "train_budget_d.sh")):
+        if key not in unseen or prev not in unseen:
+            continue
+        d = RESULTS / "main" / key
+        floor, at, best = _floor_points(d)
+        whole_sweep = load(d, "sweep_test_unseen_full.json")
+        whole = _at(whole_sweep, floor["abstain_threshold"]) if floor else None
         lines += [
             "",
-            "Budget C of that recipe (`scripts/train_budget_c.sh`, the row marked mpnet-intents-held, budget C) picks",
-            f"the right object on {_p1(unseen[held_c]['choice_accuracy'])} of test_unseen (budget B "
-            f"{_p1(unseen[held]['choice_accuracy'])}); unseen aIoU {100 * unseen[held_c]['aiou']:.1f} "
-            f"({100 * unseen[held]['aiou']:.1f}), test_seen aIoU {100 * seen[held_c]['aiou']:.1f} "
-            f"({100 * seen[held]['aiou']:.1f})."
+            f"Budget {budget} of that recipe (`scripts/{script}`, the row marked mpnet-intents-held, budget {budget})",
+            f"picks the right object on {_p1(unseen[key]['choice_accuracy'])} of test_unseen (budget "
+            f"{chr(ord(budget) - 1)} {_p1(unseen[prev]['choice_accuracy'])}); unseen aIoU "
+            f"{100 * unseen[key]['aiou']:.1f} ({100 * unseen[prev]['aiou']:.1f}), test_seen aIoU "
+            f"{100 * seen[key]['aiou']:.1f} ({100 * seen[prev]['aiou']:.1f})."
             + (f" Calibrated on val's held-out purposes with `--min-abstention 0.9` it abstains above "
                f"{floor['abstain_threshold']}: {_p1(at['target_accuracy'])} target accuracy at "
                f"{_p1(at['abstention_accuracy'])} abstention on test_unseen, so it {_reaches(at)} the issue's 90% / "
                "90% with a threshold chosen without test data." if at else "")
+            + (f" On the whole test_unseen split ({whole_sweep['n_samples']} samples, sweep_test_unseen_full.json) "
+               f"the same threshold gives {_p1(whole['target_accuracy'])} at {_p1(whole['abstention_accuracy'])}."
+               if whole else "")
             + (f" The balanced rule picks {(load(d, 'eval_val_calibration.json') or {}).get('abstain_threshold')}: "
-               f"{_p1(unseen[held_c]['target_instance_accuracy'])} at {_p1(unseen[held_c]['abstention_accuracy'])}.")
-            + (f" Oracle point with at least 90% abstention: {_p1(cbest['target_accuracy'])} at "
-               f"{_p1(cbest['abstention_accuracy'])} (threshold {cbest['threshold']:.2f})." if cbest else ""),
+               f"{_p1(unseen[key]['target_instance_accuracy'])} at {_p1(unseen[key]['abstention_accuracy'])}.")
+            + (f" Oracle point with at least 90% abstention: {_p1(best['target_accuracy'])} at "
+               f"{_p1(best['abstention_accuracy'])} (threshold {best['threshold']:.2f})." if best else ""),
         ]
 
 

@@ -13,14 +13,4 @@
 # is continued (runs/NAME_b is then not needed). About 50 min (80 on a slower day) of training
 # steps on this machine's 2 cores with --threads 2 (mpnet-intents), then about 10 min of evaluation.
 source "$(dirname "$0")/train_common.sh"
-b="runs/${name}_b" c="runs/${name}_c"
-[ -f "$b/checkpoint/trainer_state.pt" ] || [ -f "$c/checkpoint/trainer_state.pt" ] || [ -f "$c/final/model.safetensors" ] ||
-  { echo "no $b/checkpoint: run scripts/train_shipped.sh $name first" >&2; exit 2; }
-if [ ! -f "$c/final/model.safetensors" ]; then
-  mkdir -p "$c"
-  [ -d "$c/checkpoint" ] || { cp -r "$b/checkpoint" "$c/" && cp "$b/metrics.jsonl" "$c/"; }  # else: continue C
-  "${T[@]}" --out "$c" --resume --max-steps 3200 --epochs 20 "${MULTI_QUERY[@]}" > "$c.log" 2>&1
-fi
-evaluate_run "$c"
-"${E[@]}" --checkpoint "$c/final" --split test_unseen --sweep --max-samples 1000 --out "$c/sweep_test_unseen.json" \
-  >> "$c/eval.log" 2>&1
+continue_budget b c 3200 20

@@ -1,4 +1,4 @@
-# Sourced by scripts/train_shipped.sh and scripts/train_budget_c.sh (not run on its own): their
+# Sourced by scripts/train_shipped.sh, train_budget_c.sh and train_budget_d.sh (not run on its own): their
 # arguments, the compass-train and compass-eval commands every budget shares, and the evaluation.
 #
 #   SCRIPT NAME [full|partial] [DATA] [compass-train args...]
@@ -26,4 +26,22 @@ evaluate_run() {
   for s in test_unseen test_seen; do
     "${E[@]}" --checkpoint "$d/final" --split "$s" --max-samples 1000 --out "$d/eval_$s.json" >> "$d/eval.log" 2>&1
   done
+}
+
+# continue_budget FROM TO STEPS EPOCHS: resume runs/NAME_FROM to STEPS multi-query steps as runs/NAME_TO (the
+# cosine schedule restarts warm over the longer total), calibrate, evaluate and sweep test_unseen. A finished
+# runs/NAME_TO/final is evaluated, not retrained; an interrupted runs/NAME_TO/checkpoint is continued (then
+# runs/NAME_FROM is not needed).
+continue_budget() {
+  local from="runs/${name}_$1" to="runs/${name}_$2" steps=$3 epochs=$4
+  [ -f "$from/checkpoint/trainer_state.pt" ] || [ -f "$to/checkpoint/trainer_state.pt" ] ||
+    [ -f "$to/final/model.safetensors" ] || { echo "no $from/checkpoint: train runs/${name}_$1 first" >&2; exit 2; }
+  if [ ! -f "$to/final/model.safetensors" ]; then
+    mkdir -p "$to"
+    [ -d "$to/checkpoint" ] || { cp -r "$from/checkpoint" "$to/" && cp "$from/metrics.jsonl" "$to/"; }
+    "${T[@]}" --out "$to" --resume --max-steps "$steps" --epochs "$epochs" "${MULTI_QUERY[@]}" > "$to.log" 2>&1
+  fi
+  evaluate_run "$to"
+  "${E[@]}" --checkpoint "$to/final" --split test_unseen --sweep --max-samples 1000 --out "$to/sweep_test_unseen.json" \
+    >> "$to/eval.log" 2>&1
 }
