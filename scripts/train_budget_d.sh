@@ -7,7 +7,7 @@
 #
 # Give the same compass-train arguments as the runs it continues. Reads runs/NAME_c, writes runs/NAME_d and
 # runs/NAME_d.log (as train_budget_c.sh: a finished run is evaluated, an interrupted one continued). About
-# 65 min of training steps on this machine's 2 cores with --threads 2 (mpnet-intents-held), then about 10 min
+# 70 min of training steps on this machine's 2 cores with --threads 2 (mpnet-intents-held), then about 10 min
 # of evaluation.
 source "$(dirname "$0")/train_common.sh"
 continue_budget c d 4800 30
