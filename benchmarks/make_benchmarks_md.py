@@ -26,6 +26,8 @@ REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "benchmarks" / "results" / "compassnet"
 FILES = (
     "eval_test_seen.json", "eval_test_unseen.json", "eval_val_calibration.json", "train_summary.json", "row.json",
+    # read by the sweep table, the targets table and the findings where a run has them
+    "sweep_test_unseen.json", "sweep_test_unseen_full.json", "eval_val_calibration_floor.json",
 )
 ROW_LABELS = {
     "full": "CompassNet (ICI + BCR)",
