@@ -38,7 +38,9 @@ continue_budget() {
     [ -f "$to/final/model.safetensors" ] || { echo "no $from/checkpoint: train runs/${name}_$1 first" >&2; exit 2; }
   if [ ! -f "$to/final/model.safetensors" ]; then
     mkdir -p "$to"
-    [ -d "$to/checkpoint" ] || { cp -r "$from/checkpoint" "$to/" && cp "$from/metrics.jsonl" "$to/"; }
+    # the guard's test: a checkpoint/ left without its trainer state (a copy cut short) would resume from step 0
+    [ -f "$to/checkpoint/trainer_state.pt" ] ||
+      { mkdir -p "$to/checkpoint" && cp -r "$from/checkpoint/." "$to/checkpoint/" && cp "$from/metrics.jsonl" "$to/"; }
     "${T[@]}" --out "$to" --resume --max-steps "$steps" --epochs "$epochs" "${MULTI_QUERY[@]}" > "$to.log" 2>&1
   fi
   evaluate_run "$to"
