@@ -28,6 +28,7 @@ FILES = (
     "eval_test_seen.json", "eval_test_unseen.json", "eval_val_calibration.json", "train_summary.json", "row.json",
     # read by the sweep table, the targets table and the findings where a run has them
     "sweep_test_unseen.json", "sweep_test_unseen_full.json", "eval_val_calibration_floor.json",
+    "eval_val_calibration_templates.json",
 )
 ROW_LABELS = {
     "full": "CompassNet (ICI + BCR)",
@@ -231,6 +232,13 @@ def targets(lines: list[str], main: dict) -> None:
             both = at["target_accuracy"] >= 0.9 and at["abstention_accuracy"] >= 0.9
             rows.append((f"{row.label}, val threshold by `--min-abstention 0.9` ({floor['abstain_threshold']}): "
                          "target-instance / abstention accuracy (unseen) >= 90% / 90%",
+                         f"{pct(at['target_accuracy'])}% / {pct(at['abstention_accuracy'])}%", both))
+        # and on val's held-out purposes rewritten in the calibration phrasing partition
+        tpl, at = _calibration_point(RESULTS / "main" / key, "eval_val_calibration_templates.json")
+        if at:
+            both = at["target_accuracy"] >= 0.9 and at["abstention_accuracy"] >= 0.9
+            rows.append((f"{row.label}, val threshold by `--min-abstention 0.9 --calibration-templates` "
+                         f"({tpl['abstain_threshold']}): target-instance / abstention accuracy (unseen) >= 90% / 90%",
                          f"{pct(at['target_accuracy'])}% / {pct(at['abstention_accuracy'])}%", both))
     lat = load(RESULTS, "latency.json")
     if lat:
@@ -590,6 +598,12 @@ def _floor_points(d: Path) -> tuple[dict | None, dict | None, dict | None]:
     return floor, (_at(sweep, floor["abstain_threshold"]) if floor else None), _best90(sweep)
 
 
+def _calibration_point(d: Path, name: str, sweep: str = "sweep_test_unseen.json") -> tuple[dict | None, dict | None]:
+    """(calibration JSON `name`, the row of sweep `sweep` at its threshold) of a stored run, None where absent."""
+    cal = load(d, name)
+    return cal, (_at(load(d, sweep), cal["abstain_threshold"]) if cal else None)
+
+
 def _p0(x: float) -> str:
     """Fraction as a whole percentage."""
     return f"{100 * x:.0f}%"
@@ -830,6 +844,41 @@ def findings(lines: list[str], main: dict) -> None:
             + (f" Oracle point with at least 90% abstention: {_p1(best['target_accuracy'])} at "
                f"{_p1(best['abstention_accuracy'])} (threshold {best['threshold']:.2f})." if best else ""),
         ]
+    template_calibration(lines)
+
+
+def template_calibration(lines: list[str]) -> None:
+    """The hold-out rows calibrated on held-out purposes in new phrasings (eval_val_calibration_templates.json)."""
+    found = []
+    for key, budget in (("category_holdout_mpnet_ft_long", "B"), ("category_holdout_mpnet_ft_longer", "C"),
+                        ("category_holdout_mpnet_ft_longest", "D")):
+        d = RESULTS / "main" / key
+        tpl, at = _calibration_point(d, "eval_val_calibration_templates.json")
+        if at:
+            found.append((budget, tpl, at, _calibration_point(d, "eval_val_calibration_templates.json",
+                                                              "sweep_test_unseen_full.json")[1]))
+    if not found:
+        return
+    lines += [
+        "",
+        "Those thresholds come from val queries whose purposes training never saw but whose templates, prefixes",
+        "and suffixes it did; test_unseen's phrasings are new in both. `compass-eval --calibration-templates`",
+        "rewrites the same val queries (same purposes, scenes and labels) in a third phrasing partition,",
+        "queries.py's calibration templates, which no split uses and which share none with test_unseen's.",
+        f"`scripts/calibrate_floor.sh` runs it with `--min-abstention 0.9` on all {found[0][1]['n_samples']} such",
+        "val queries:",
+        "",
+        "| budget | threshold (val ties) | test_unseen, 1000 samples | whole test_unseen split | 90% / 90% |",
+        "|---|---|---|---|---|",
+    ]
+    for budget, tpl, at, whole in found:
+        ties = tpl.get("tied_thresholds") or [tpl["abstain_threshold"]]
+        points = [p for p in (at, whole) if p]
+        lines.append(
+            f"| {budget} | {tpl['abstain_threshold']} ({min(ties)} to {max(ties)}) | {_p1(at['target_accuracy'])} / "
+            f"{_p1(at['abstention_accuracy'])} | "
+            + (f"{_p1(whole['target_accuracy'])} / {_p1(whole['abstention_accuracy'])}" if whole else "not run")
+            + f" | {'both' if all(_reaches(p) == 'reaches' for p in points) else 'no'} |")
 
 
 def render() -> str:

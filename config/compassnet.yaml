@@ -86,3 +86,4 @@ train:
   checkpoint_every_steps: 500
   calibration_holdout: false  # project addition: true holds phrasings out of training to calibrate on (docs/compassnet.md)
   extra_purposes: false       # project addition: true swaps in training-only phrasings (benchmark/training_purposes.json; docs/compassnet.md)
+  extra_templates: false      # project addition: with extra_purposes, also training-only templates (queries.TRAINING_TEMPLATES)

@@ -2,8 +2,15 @@
 
 import numpy as np
 import pytest
+from compass_perception.benchmark import queries as Q
 from compass_perception.benchmark import vocabulary as V
-from compass_perception.benchmark.dataset import CompassDataset, Rephraser, calibration_purposes, query_intents
+from compass_perception.benchmark.dataset import (
+    CompassDataset,
+    Rephraser,
+    Retemplater,
+    calibration_purposes,
+    query_intents,
+)
 from compass_perception.benchmark.queries import NameLeakFilter
 from compass_perception.training.multiquery import CompositionQueries
 
@@ -82,3 +89,57 @@ def test_datasets_rephrase_training_queries_and_the_warm_start_reads_variants(ti
     assert len(mq.intents()[0]) == 3 * len(CompositionQueries(tiny_dir, "train", 16, 3).intents()[0])
     item = mq[0]
     assert len(item["text"]) == len(item["target_instance"])
+
+
+def test_retemplater_rephrases_in_the_calibration_partition_keeping_purpose_and_labels(tiny_dir):
+    """Every val query gets a calibration template of its own style around its own purpose, reproducibly."""
+    plain = CompassDataset(tiny_dir, "val", points_per_object=16)
+    ds = CompassDataset(tiny_dir, "val", points_per_object=16, rephraser=Retemplater())
+    styles = set()
+    for i in range(len(ds)):
+        q, a, b = plain.queries[i], plain[i], ds[i]
+        assert (a["target_instance"], a["intent_category"], a["negative"]) == (
+            b["target_instance"], b["intent_category"], b["negative"])
+        np.testing.assert_array_equal(a["affordance"], b["affordance"])
+        templates = (Q.HOLD_TEMPLATES if q["style"] == "hold" else Q.ACTION_TEMPLATES)["calibration"]
+        bodies = [t.format(p=q["purpose"]) for t in templates]
+        assert any(body in b["text"] or body[0].lower() + body[1:] in b["text"] for body in bodies), b["text"]
+        assert b["text"] == ds[i]["text"]  # the same text every time the sample is read
+        styles.add(q["style"])
+    assert styles == {"action", "hold"}
+    with pytest.raises(ValueError, match="unknown phrasing partition"):
+        Retemplater("novel")
+
+
+def test_rephraser_with_templates_draws_seen_and_training_templates_only():
+    """train.extra_templates: a seen query gets a seen or training-only template of its style, labels kept."""
+    knife = V.CATEGORIES["knife"].purposes["cut"]
+    q = {"id": "q1", "text": f"I want to {knife.seen[0]}.", "purpose": knife.seen[0], "target_instance": 1,
+         "partition": "seen", "style": "action"}
+    r, rng = Rephraser(templates=True), np.random.default_rng(0)
+    got = [r(q, rng) for _ in range(600)]
+    allowed = set(Q.ACTION_TEMPLATES["seen"]) | set(Q.TRAINING_TEMPLATES["action"])
+    assert {g["template"] for g in got} == allowed  # every one drawn, none from unseen or calibration
+    for g in got:
+        assert g["target_instance"] == 1 and g["template"].format(p=g["purpose"])[1:] in g["text"]
+    hold = {**q, "style": "hold", "text": f"To {knife.seen[0]}, where do I grab it?"}
+    assert {r(hold, rng)["template"] for _ in range(300)} == set(Q.HOLD_TEMPLATES["seen"]) | set(
+        Q.TRAINING_TEMPLATES["hold"])
+    assert r({**q, "partition": "unseen"}, rng).get("template") is None  # not re-rendered
+    assert Rephraser()(q, np.random.default_rng(0)) == Rephraser()(q, np.random.default_rng(0))
+
+
+def test_training_templates_are_new_and_keep_the_unseen_and_calibration_words_out():
+    """No training-only template is a split's or uses an unseen or calibration template word the seen lack."""
+
+    def stems(templates):
+        return {V.word_stem(w) for t in templates for w in V.content_words(t.replace("{p}", ""))}
+
+    every = {t for d in (Q.ACTION_TEMPLATES, Q.HOLD_TEMPLATES) for part in d.values() for t in part}
+    seen = stems(Q.ACTION_TEMPLATES["seen"] + Q.HOLD_TEMPLATES["seen"])
+    held = stems([t for d in (Q.ACTION_TEMPLATES, Q.HOLD_TEMPLATES) for k in ("unseen", "calibration") for t in d[k]])
+    leak = NameLeakFilter()
+    for templates in Q.TRAINING_TEMPLATES.values():
+        for t in templates:
+            assert "{p}" in t and t not in every and not leak.leaks(t), t
+            assert not (stems([t]) & held) - seen, t

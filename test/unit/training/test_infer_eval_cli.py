@@ -152,6 +152,12 @@ def test_calibration_holdout_trains_without_and_calibrates_on_the_held_out_purpo
         best = max(pa for pa, na in table.values() if na >= 0.9)
         assert table[floor["abstain_threshold"]][0] == best
     assert CompassNet.from_pretrained(ck).cfg.head.abstain_threshold == floor["abstain_threshold"]
+    assert floor["calibration_phrasing"] == "stored"
+    tpl_args = ["--min-abstention", "0.9", "--calibration-templates", "--out", str(tmp_path / "tpl.json")]
+    assert evaluate.main(common + tpl_args) == 0
+    tpl = json.loads((tmp_path / "tpl.json").read_text())
+    assert tpl["calibration_phrasing"] == "calibration templates" and tpl["n_samples"] == floor["n_samples"]
+    assert CompassNet.from_pretrained(ck).cfg.head.abstain_threshold == tpl["abstain_threshold"]
     cfg.train.calibration_holdout = False
     CompassNet(cfg.model).save_pretrained(tmp_path / "plain", cfg)
     common[1] = str(tmp_path / "plain")
@@ -182,6 +188,8 @@ def test_sweep_reports_every_threshold_and_changes_nothing(checkpoint, tiny_benc
     assert "exclusive" in capsys.readouterr().err
     assert evaluate.main(args + ["--min-abstention", "0.9"]) == 2  # only a calibration takes a floor
     assert "--min-abstention needs --calibrate" in capsys.readouterr().err
+    assert evaluate.main(args + ["--calibration-templates"]) == 2
+    assert "--calibration-templates needs --calibrate" in capsys.readouterr().err
 
 
 def test_infer_text_path_finds_a_moved_text_encoder(tiny_text_dir, tmp_path, capsys):

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import zlib
 from collections import OrderedDict
 from pathlib import Path
 
@@ -20,7 +21,13 @@ import torch
 from torch.utils.data import Dataset
 
 from compass_perception.benchmark.generate import FORMAT_VERSION, SPLITS
-from compass_perception.benchmark.queries import default_filter
+from compass_perception.benchmark.queries import (
+    ACTION_TEMPLATES,
+    HOLD_TEMPLATES,
+    TRAINING_TEMPLATES,
+    default_filter,
+    render,
+)
 from compass_perception.benchmark.vocabulary import (
     CATEGORIES,
     CATEGORY_INDEX,
@@ -123,9 +130,15 @@ class Rephraser:
     query keeps its template, prefix, suffix, scene and labels; only the purpose words change, drawn
     uniformly from the pool (the stored one included). Queries whose purpose is in no seen list (an
     unseen one) pass unchanged. train.extra_purposes.
+
+    With `templates` (train.extra_templates) a seen query is also re-rendered around its (new) purpose
+    with a template drawn from the seen ones of its style plus queries.TRAINING_TEMPLATES, between a seen
+    prefix and suffix.
     """
 
-    def __init__(self, exclude: frozenset[str] = frozenset()):
+    def __init__(self, exclude: frozenset[str] = frozenset(), templates: bool = False):
+        self.templates = {style: (*seen["seen"], *TRAINING_TEMPLATES[style]) for style, seen in
+                          (("action", ACTION_TEMPLATES), ("hold", HOLD_TEMPLATES))} if templates else None
         self.pool: dict[str, tuple[str, ...]] = {}
         lists = [(pur.seen, EXTRA_PURPOSES.get((c.name, a), ())) for c in CATEGORIES.values()
                  for a, pur in c.purposes.items()]
@@ -142,6 +155,12 @@ class Rephraser:
         if not pool:
             return query
         new = pool[int(rng.integers(len(pool)))]
+        if self.templates is not None and query.get("partition") == "seen":
+            templates = self.templates[query["style"]]
+            template = templates[int(rng.integers(len(templates)))]
+            text = render(rng, template, new, "seen")
+            if not self.filter.leaks(text):
+                return {**query, "purpose": new, "text": text, "template": template}
         if new == query["purpose"]:
             return query
         text = query["text"].replace(query["purpose"], new, 1)
@@ -153,6 +172,35 @@ class Rephraser:
         """`per_query` rephrasings of every query (fixed by `seed`): the intent-classifier warm start's set."""
         rng = np.random.default_rng([seed, 11])
         return [self(q, rng) for q in queries for _ in range(per_query)]
+
+
+class Retemplater:
+    """Rewrites a query in another phrasing partition (by default calibration, which no split uses).
+
+    The new text is a template of the query's style (action or hold) of `partition` filled with the
+    query's own purpose, between that partition's prefix and suffix; scene, purpose and labels are kept.
+    With train.calibration_holdout, val's held-out-purpose queries rewritten so are new to the model in
+    purpose and phrasing both, as test_unseen's are (compass-eval --calibration-templates).
+    """
+
+    def __init__(self, partition: str = "calibration"):
+        if partition not in ACTION_TEMPLATES:
+            raise ValueError(f"unknown phrasing partition {partition!r}; choose one of {tuple(ACTION_TEMPLATES)}")
+        self.partition = partition
+        self.filter = default_filter()
+
+    def __call__(self, query: dict, rng: np.random.Generator | None = None) -> dict:
+        """`query` (a copy) phrased by a template of `partition`.
+
+        The draw depends on the query id only, not on `rng` (left undrawn), so a rewritten sample keeps
+        the points it has as stored and the same phrasing every epoch.
+        """
+        rng = np.random.default_rng([zlib.crc32(query["id"].encode()), 7])
+        templates = (HOLD_TEMPLATES if query["style"] == "hold" else ACTION_TEMPLATES)[self.partition]
+        template = templates[int(rng.integers(len(templates)))]
+        text = render(rng, template, query["purpose"], self.partition)
+        self.filter.check(text)
+        return {**query, "text": text, "template": template, "partition": self.partition}
 
 
 def select_queries(queries: list[dict], exclude_purposes: frozenset[str] = frozenset(),

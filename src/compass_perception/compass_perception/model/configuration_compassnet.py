@@ -272,12 +272,18 @@ class TrainConfig:
     # Rephraser): more phrasings to learn from, with val and the test splits untouched. The intent
     # classifier's warm start also reads 2 rephrasings of every training query.
     extra_purposes: bool = False
+    # With extra_purposes: the Rephraser also re-renders each training query with a template drawn from
+    # the seen ones of its style plus benchmark.queries.TRAINING_TEMPLATES (12 action, 8 hold), so the
+    # model reads more sentence shapes than the 22 seen templates; val and the test splits are untouched.
+    extra_templates: bool = False
 
     def __post_init__(self) -> None:
         _check(self.epochs >= 1, "train.epochs must be >= 1")
         _check(self.intent_warm_start_steps >= 0, "train.intent_warm_start_steps must be >= 0")
         _check(self.max_steps is None or self.max_steps >= 1, "train.max_steps must be >= 1 or null")
         _check(self.batch_size >= 1, "train.batch_size must be >= 1")
+        _check(not self.extra_templates or self.extra_purposes,
+               "train.extra_templates needs train.extra_purposes (both are the Rephraser's)")
         _check(self.queries_per_composition >= 0, "train.queries_per_composition must be >= 0")
         _check(self.points_per_object >= 16, "train.points_per_object must be >= 16")
         _check(self.view in ("full", "partial"), "train.view must be 'full' or 'partial'")

@@ -155,6 +155,12 @@ def build_parser() -> argparse.ArgumentParser:
         "accuracy is at least A (e.g. 0.9) instead of the best balanced accuracy",
     )
     p.add_argument(
+        "--calibration-templates", action="store_true",
+        help="with --calibrate: rewrite the calibration queries in the calibration phrasing partition "
+        "(templates, prefixes and suffixes no split uses), so that with train.calibration_holdout both "
+        "purpose and phrasing are new to the model, as on test_unseen",
+    )
+    p.add_argument(
         "--sweep", action="store_true",
         help="print target-instance and abstention accuracy at every threshold of the calibration grid, to "
         "choose an operating point (compassnet node parameter abstain_threshold); changes nothing",
@@ -175,9 +181,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.min_abstention is not None and (not args.calibrate or not 0 < args.min_abstention < 1):
         print("compass-eval: --min-abstention needs --calibrate and a value between 0 and 1", file=sys.stderr)
         return 2
+    if args.calibration_templates and not args.calibrate:
+        print("compass-eval: --calibration-templates needs --calibrate", file=sys.stderr)
+        return 2
     if args.threads:
         torch.set_num_threads(args.threads)
-    from compass_perception.benchmark.dataset import CompassDataset, calibration_purposes, collate
+    from compass_perception.benchmark.dataset import CompassDataset, Retemplater, calibration_purposes, collate
 
     try:
         model = CompassNet.from_pretrained(args.checkpoint, text_path=args.text_path)
@@ -187,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
         # train.calibration_holdout: calibrate on the purposes training never saw (phrasings new to the model)
         only = calibration_purposes(t.seed) if args.calibrate and t.calibration_holdout else None
         ds = CompassDataset(Path(args.data), args.split, points_per_object=points, view=view, seed=t.seed,
-                            only_purposes=only)
+                            only_purposes=only, rephraser=Retemplater() if args.calibration_templates else None)
     except (ValueError, FileNotFoundError) as exc:
         print(f"compass-eval: {exc}", file=sys.stderr)
         return 2
@@ -218,7 +227,9 @@ def main(argv: list[str] | None = None) -> int:
         exp.model.head.abstain_threshold = res["abstain_threshold"]
         save_config(exp, Path(args.checkpoint) / CONFIG_FILE)
         res.update(previous_threshold=old, checkpoint=str(args.checkpoint), split=args.split,
-                   calibration_queries="held-out purposes" if only is not None else "all", n_samples=len(ds))
+                   calibration_queries="held-out purposes" if only is not None else "all",
+                   calibration_phrasing="calibration templates" if args.calibration_templates else "stored",
+                   n_samples=len(ds))
         if args.out:
             Path(args.out).write_text(json.dumps(res, indent=1))
         print(json.dumps(res) if args.json else f"abstain_threshold {old} -> {res['abstain_threshold']} "
