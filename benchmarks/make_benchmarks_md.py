@@ -864,8 +864,8 @@ def template_calibration(lines: list[str]) -> None:
         "Those thresholds come from val queries whose purposes training never saw but whose templates, prefixes",
         "and suffixes it did; test_unseen's phrasings are new in both. `compass-eval --calibration-templates`",
         "rewrites the same val queries (same purposes, scenes and labels) in a third phrasing partition,",
-        "queries.py's calibration templates, which no split uses and which share none with test_unseen's.",
-        f"`scripts/calibrate_floor.sh` runs it with `--min-abstention 0.9` on all {found[0][1]['n_samples']} such",
+        "queries.py's calibration templates, which no split uses (none is a test_unseen template).",
+        f"`scripts/calibrate_floor.sh` runs it with `--min-abstention 0.9` on all {found[0][1]['n_samples']} such "
         "val queries:",
         "",
         "| budget | threshold (val ties) | test_unseen, 1000 samples | whole test_unseen split | 90% / 90% |",
@@ -874,11 +874,24 @@ def template_calibration(lines: list[str]) -> None:
     for budget, tpl, at, whole in found:
         ties = tpl.get("tied_thresholds") or [tpl["abstain_threshold"]]
         points = [p for p in (at, whole) if p]
+        tied = f" ({min(ties)} to {max(ties)})" if len(ties) > 1 else " (no tie)"
         lines.append(
-            f"| {budget} | {tpl['abstain_threshold']} ({min(ties)} to {max(ties)}) | {_p1(at['target_accuracy'])} / "
+            f"| {budget} | {tpl['abstain_threshold']}{tied} | {_p1(at['target_accuracy'])} / "
             f"{_p1(at['abstention_accuracy'])} | "
             + (f"{_p1(whole['target_accuracy'])} / {_p1(whole['abstention_accuracy'])}" if whole else "not run")
             + f" | {'both' if all(_reaches(p) == 'reaches' for p in points) else 'no'} |")
+    budget, tpl, at, _ = found[-1]
+    val = next(r for r in tpl["sweep"] if abs(r[0] - tpl["abstain_threshold"]) < 1e-9)
+    lines += [
+        "",
+        f"On val the rewritten queries fall the way test_unseen's do (budget {budget}: target accuracy "
+        f"{_p1(tpl['sweep'][0][1])} at threshold {tpl['sweep'][0][0]}, {_p1(val[1])} at {val[0]}),",
+        "so the floor rule now takes the lowest threshold that abstains on 90% of val's negatives",
+        "instead of the middle of a wide tie.",
+        f"But val's rewritten negatives are easier to abstain on ({_p1(val[2])} at {val[0]}) than test_unseen's",
+        f"({_p1(at['abstention_accuracy'])}), so this rule lands below test_unseen's 90% / 90% window where the",
+        "stored phrasings land above it.",
+    ]
 
 
 def render() -> str:
