@@ -99,6 +99,12 @@ MAIN_ROWS: dict[str, MainRow] = {
         "calibration hold-out, all-mpnet-base-v2 fine-tuned on the training intents without the calibration "
         "purposes (mpnet-intents-held), budget D (no baseline at this budget)",
         continues="category_holdout_mpnet_ft_longer"),
+    # budget C of the same recipe plus train.extra_templates, resumed from a rerun of its budget B
+    "category_holdout_mpnet_ft_tpl_longer": MainRow(
+        "CompassNet + category-factorised intent matching, object level from the match, training-only purposes "
+        "and templates, calibration hold-out, all-mpnet-base-v2 fine-tuned on the training intents without the "
+        "calibration purposes (mpnet-intents-held), budget C from a rerun of budget B (no baseline at this budget)",
+        continues="category_holdout_mpnet_ft_long"),
 }
 
 PAPER_MAIN = [
@@ -494,6 +500,8 @@ SWEEPS = (
      RESULTS / "main" / "category_holdout_mpnet_ft_longer" / "sweep_test_unseen.json"),
     ("mpnet-intents-held + training-only purposes + calibration hold-out, budget D, full views",
      RESULTS / "main" / "category_holdout_mpnet_ft_longest" / "sweep_test_unseen.json"),
+    ("mpnet-intents-held + training-only purposes and templates + calibration hold-out, budget C, full views",
+     RESULTS / "main" / "category_holdout_mpnet_ft_tpl_longer" / "sweep_test_unseen.json"),
 )
 
 
