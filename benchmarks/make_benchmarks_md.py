@@ -99,11 +99,11 @@ MAIN_ROWS: dict[str, MainRow] = {
         "calibration hold-out, all-mpnet-base-v2 fine-tuned on the training intents without the calibration "
         "purposes (mpnet-intents-held), budget D (no baseline at this budget)",
         continues="category_holdout_mpnet_ft_longer"),
-    # budget C of the same recipe plus train.extra_templates, resumed from a rerun of its budget B
+    # budget C of the same recipe plus train.extra_templates, resumed from the same step-1600 checkpoint
     "category_holdout_mpnet_ft_tpl_longer": MainRow(
         "CompassNet + category-factorised intent matching, object level from the match, training-only purposes "
         "and templates, calibration hold-out, all-mpnet-base-v2 fine-tuned on the training intents without the "
-        "calibration purposes (mpnet-intents-held), budget C from a rerun of budget B (no baseline at this budget)",
+        "calibration purposes (mpnet-intents-held), budget C (no baseline at this budget)",
         continues="category_holdout_mpnet_ft_long"),
 }
 
@@ -853,6 +853,40 @@ def findings(lines: list[str], main: dict) -> None:
                f"{_p1(best['abstention_accuracy'])} (threshold {best['threshold']:.2f})." if best else ""),
         ]
     template_calibration(lines)
+    template_training(lines, unseen, seen)
+
+
+def template_training(lines: list[str], unseen: dict, seen: dict) -> None:
+    """Budget C with training-only templates against budget C without, both resumed from one checkpoint."""
+    key, prev = "category_holdout_mpnet_ft_tpl_longer", "category_holdout_mpnet_ft_longer"
+    if key not in unseen or prev not in unseen:
+        return
+    d = RESULTS / "main" / key
+    points = []
+    for name, rule in (("eval_val_calibration_floor.json", "`--min-abstention 0.9`"),
+                       ("eval_val_calibration_templates.json", "`--min-abstention 0.9 --calibration-templates`")):
+        cal, at = _calibration_point(d, name)
+        whole = _calibration_point(d, name, "sweep_test_unseen_full.json")[1]
+        if at:
+            points.append(f"{rule} picks {cal['abstain_threshold']}: {_p1(at['target_accuracy'])} target accuracy at "
+                          f"{_p1(at['abstention_accuracy'])} abstention on test_unseen"
+                          + (f" (whole split {_p1(whole['target_accuracy'])} at {_p1(whole['abstention_accuracy'])})"
+                             if whole else ""))
+    best = _best90(load(d, "sweep_test_unseen.json"))
+    lines += [
+        "",
+        "Budget C with training-only templates (the row marked training-only purposes and templates:",
+        "`scripts/train_budget_c.sh` with `--set train.extra_templates=true` added) resumes the same step-1600",
+        "checkpoint as budget C, and its training queries are re-rendered with the seen templates plus 20",
+        f"training-only ones (queries.TRAINING_TEMPLATES). It picks the right object on "
+        f"{_p1(unseen[key]['choice_accuracy'])} of test_unseen (budget C without "
+        f"{_p1(unseen[prev]['choice_accuracy'])});"
+        f" unseen aIoU {100 * unseen[key]['aiou']:.1f} ({100 * unseen[prev]['aiou']:.1f}), test_seen aIoU "
+        f"{100 * seen[key]['aiou']:.1f} ({100 * seen[prev]['aiou']:.1f}). "
+        + "; ".join(points) + "."
+        + (f" Oracle point with at least 90% abstention: {_p1(best['target_accuracy'])} at "
+           f"{_p1(best['abstention_accuracy'])} (threshold {best['threshold']:.2f})." if best else ""),
+    ]
 
 
 def template_calibration(lines: list[str]) -> None:
