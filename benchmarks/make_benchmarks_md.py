@@ -878,7 +878,10 @@ def template_training(lines: list[str], unseen: dict, seen: dict) -> None:
         "Budget C with training-only templates (the row marked training-only purposes and templates:",
         "`scripts/train_budget_c.sh` with `--set train.extra_templates=true` added) resumes the same step-1600",
         "checkpoint as budget C, and its training queries are re-rendered with the seen templates plus 20",
-        f"training-only ones (queries.TRAINING_TEMPLATES). It picks the right object on "
+        "training-only ones (queries.TRAINING_TEMPLATES). That checkpoint is a second training of budget B by",
+        "the same command, not the run whose figures the budget-B row shows (training on this CPU is not",
+        "bit-reproducible), so budgets C and D continue it too.",
+        f"It picks the right object on "
         f"{_p1(unseen[key]['choice_accuracy'])} of test_unseen (budget C without "
         f"{_p1(unseen[prev]['choice_accuracy'])});"
         f" unseen aIoU {100 * unseen[key]['aiou']:.1f} ({100 * unseen[prev]['aiou']:.1f}), test_seen aIoU "
