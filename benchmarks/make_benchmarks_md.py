@@ -873,6 +873,9 @@ def template_training(lines: list[str], unseen: dict, seen: dict) -> None:
                           + (f" (whole split {_p1(whole['target_accuracy'])} at {_p1(whole['abstention_accuracy'])})"
                              if whole else ""))
     best = _best90(load(d, "sweep_test_unseen.json"))
+    ours, theirs = load(d, "sweep_test_unseen.json"), load(RESULTS / "main" / prev, "sweep_test_unseen.json")
+    grid = [0.06 + 0.02 * i for i in range(9)]
+    gap = max(abs(_at(ours, t)["target_accuracy"] - _at(theirs, t)["target_accuracy"]) for t in grid)
     lines += [
         "",
         "Budget C with training-only templates (the row marked training-only purposes and templates:",
@@ -888,7 +891,9 @@ def template_training(lines: list[str], unseen: dict, seen: dict) -> None:
         f"{100 * seen[key]['aiou']:.1f} ({100 * seen[prev]['aiou']:.1f}). "
         + "; ".join(points) + "."
         + (f" Oracle point with at least 90% abstention: {_p1(best['target_accuracy'])} at "
-           f"{_p1(best['abstention_accuracy'])} (threshold {best['threshold']:.2f})." if best else ""),
+           f"{_p1(best['abstention_accuracy'])} (threshold {best['threshold']:.2f})." if best else "")
+        + f" Its test_unseen target accuracy is within {100 * gap:.1f} points of budget C's at every threshold from "
+        f"{grid[0]:.2f} to {grid[-1]:.2f} (the same 1000 samples).",
     ]
 
 
@@ -896,7 +901,8 @@ def template_calibration(lines: list[str]) -> None:
     """The hold-out rows calibrated on held-out purposes in new phrasings (eval_val_calibration_templates.json)."""
     found = []
     for key, budget in (("category_holdout_mpnet_ft_long", "B"), ("category_holdout_mpnet_ft_longer", "C"),
-                        ("category_holdout_mpnet_ft_longest", "D")):
+                        ("category_holdout_mpnet_ft_longest", "D"),
+                        ("category_holdout_mpnet_ft_tpl_longer", "C, training-only templates")):
         d = RESULTS / "main" / key
         tpl, at = _calibration_point(d, "eval_val_calibration_templates.json")
         if at:
