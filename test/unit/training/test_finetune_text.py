@@ -81,3 +81,19 @@ def test_calibration_holdout_leaves_the_calibration_purposes_out(tiny_bench, tin
     assert ft.main(args) == 0
     record = json.loads((tmp_path / "held" / ft.RECORD_FILE).read_text())
     assert record["calibration_holdout"] is True and record["finetune_queries"] == len(train) + len(rephrased)
+
+
+def test_extra_templates_rephrase_with_the_training_only_templates(tiny_bench, tiny_text_dir, tmp_path):
+    """--extra-templates: the rephrasings take seen and training-only templates; the record says so."""
+    from compass_perception.benchmark.queries import TRAINING_TEMPLATES
+
+    bench = ft.BenchmarkDir(tiny_bench)
+    plain, tpl = ft.training_rows(bench)[1], ft.training_rows(bench, templates=True)[1]
+    assert len(plain) == len(tpl)
+    training_only = {t for ts in TRAINING_TEMPLATES.values() for t in ts}
+    assert not {q["template"] for q in plain} & training_only
+    assert {q["template"] for q in tpl} & training_only
+    args = ["--data", str(tiny_bench), "--text-path", str(tiny_text_dir), "--epochs", "0.05", "--batch", "8",
+            "--no-progress", "--extra-templates", "--out", str(tmp_path / "tpl")]
+    assert ft.main(args) == 0
+    assert json.loads((tmp_path / "tpl" / ft.RECORD_FILE).read_text())["extra_templates"] is True

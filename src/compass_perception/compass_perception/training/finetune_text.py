@@ -17,6 +17,8 @@ loss, and the SHA-256 of the base and the fine-tuned weights.
 With --calibration-holdout it also leaves out the purposes of benchmark.dataset.calibration_purposes(seed),
 as compass-train does with train.calibration_holdout, so that val's queries with those purposes stay
 phrasings neither the encoder nor CompassNet has read, for calibrating the abstention threshold.
+With --extra-templates the rephrasings are also re-rendered with queries.TRAINING_TEMPLATES, for a
+CompassNet trained with train.extra_templates.
 
 The run is seeded: the same command with the same --threads repeats its losses step for step.
 """
@@ -53,13 +55,15 @@ TEMPERATURE = 0.05
 RECORD_FILE = "finetune.json"
 
 
-def training_rows(bench: BenchmarkDir, held: frozenset[str] = frozenset()) -> tuple[list[dict], list[dict]]:
+def training_rows(bench: BenchmarkDir, held: frozenset[str] = frozenset(),
+                  templates: bool = False) -> tuple[list[dict], list[dict]]:
     """The training queries and their REPHRASED_VARIANTS rephrasings with the training-only purposes (seed 0).
 
     Queries with a purpose in `held` are left out, and no rephrasing draws one (calibration hold-out).
+    With `templates` the rephrasings also take the training-only templates (as train.extra_templates).
     """
     train = select_queries([q for q in bench.queries if q["split"] == "train"], exclude_purposes=held)
-    return train, Rephraser(exclude=held).variants(train, REPHRASED_VARIANTS, seed=0)
+    return train, Rephraser(exclude=held, templates=templates).variants(train, REPHRASED_VARIANTS, seed=0)
 
 
 def finetune(enc: TextEncoder, rows: list[dict], epochs: float, lr: float, batch: int, seed: int,
@@ -124,6 +128,8 @@ def add_finetune_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--calibration-holdout", action="store_true",
                    help="leave out the purposes compass-train's train.calibration_holdout holds out (by --seed)")
+    p.add_argument("--extra-templates", action="store_true",
+                   help="rephrase with the training-only templates too (as train.extra_templates)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -142,7 +148,7 @@ def run_finetune(args: argparse.Namespace) -> tuple[TextEncoder, dict, list[dict
     base = resolve_text_path(cfg)
     enc = TextEncoder(cfg, out_dim=8)
     held = calibration_purposes(args.seed) if args.calibration_holdout else frozenset()
-    train, rephrased = training_rows(bench, held)
+    train, rephrased = training_rows(bench, held, args.extra_templates)
     rows = train + rephrased
     start = time.perf_counter()
     losses = finetune(enc, rows, args.epochs, args.lr, args.batch, args.seed, not args.no_progress)
@@ -152,7 +158,8 @@ def run_finetune(args: argparse.Namespace) -> tuple[TextEncoder, dict, list[dict
     record = {"data": str(args.data), "base": name, "base_sha256": sha256(base / "model.safetensors")
               if (base / "model.safetensors").is_file() else None,
               "epochs": args.epochs, "lr": args.lr, "batch": args.batch, "seed": args.seed,
-              "threads": args.threads, "calibration_holdout": bool(held), "steps": len(losses),
+              "threads": args.threads, "calibration_holdout": bool(held),
+              "extra_templates": args.extra_templates, "steps": len(losses),
               "finetune_queries": len(rows),
               "finetune_minutes": round(minutes, 1), "final_loss": sum(tail) / len(tail)}
     print(f"fine-tuned {name} on {len(rows)} queries, {len(losses)} steps in {minutes:.1f} min; "
