@@ -9,11 +9,18 @@
 #
 # Writes runs/NAME_a and runs/NAME_b (each: final/, eval_*.json, metrics.jsonl, curve.png) and logs
 # beside them. About 40 min per view on this machine's 2 cores with both views run side by side.
+# A budget whose final/ exists is not retrained, and one whose checkpoint/ holds a trainer state is continued, so
+# a run cut short (or split over sessions) goes on where it stopped.
 source "$(dirname "$0")/train_common.sh"
-"${T[@]}" --out "runs/${name}_a" --max-steps 900 > "runs/${name}_a.log" 2>&1
-mkdir -p "runs/${name}_b"
-cp -r "runs/${name}_a/checkpoint" "runs/${name}_b/" && cp "runs/${name}_a/metrics.jsonl" "runs/${name}_b/"
-"${T[@]}" --out "runs/${name}_b" --resume --max-steps 1600 "${MULTI_QUERY[@]}" > "runs/${name}_b.log" 2>&1
+[ -f "runs/${name}_a/final/model.safetensors" ] ||
+  "${T[@]}" --out "runs/${name}_a" --resume --max-steps 900 > "runs/${name}_a.log" 2>&1
+if [ ! -f "runs/${name}_b/final/model.safetensors" ]; then
+  mkdir -p "runs/${name}_b/checkpoint"
+  # as continue_budget: a checkpoint/ without its trainer state (a copy cut short) would resume from step 0
+  [ -f "runs/${name}_b/checkpoint/trainer_state.pt" ] ||
+    { cp -r "runs/${name}_a/checkpoint/." "runs/${name}_b/checkpoint/" && cp "runs/${name}_a/metrics.jsonl" "runs/${name}_b/"; }
+  "${T[@]}" --out "runs/${name}_b" --resume --max-steps 1600 "${MULTI_QUERY[@]}" > "runs/${name}_b.log" 2>&1
+fi
 for r in b a; do
   evaluate_run "runs/${name}_$r"
 done
