@@ -28,6 +28,14 @@ evaluate_run() {
   done
 }
 
+# seed_checkpoint FROM_DIR TO_DIR: copy FROM_DIR's checkpoint and metrics log into TO_DIR for a --resume there,
+# unless TO_DIR/checkpoint holds a trainer state (its own, to continue). A checkpoint/ without one (a copy cut
+# short) is copied over: --resume would start it from step 0.
+seed_checkpoint() {
+  [ -f "$2/checkpoint/trainer_state.pt" ] ||
+    { mkdir -p "$2/checkpoint" && cp -r "$1/checkpoint/." "$2/checkpoint/" && cp "$1/metrics.jsonl" "$2/"; }
+}
+
 # continue_budget FROM TO STEPS EPOCHS: resume runs/NAME_FROM to STEPS multi-query steps as runs/NAME_TO (the
 # cosine schedule restarts warm over the longer total), calibrate, evaluate and sweep test_unseen. A finished
 # runs/NAME_TO/final is evaluated, not retrained; an interrupted runs/NAME_TO/checkpoint is continued (then
@@ -37,10 +45,7 @@ continue_budget() {
   [ -f "$from/checkpoint/trainer_state.pt" ] || [ -f "$to/checkpoint/trainer_state.pt" ] ||
     [ -f "$to/final/model.safetensors" ] || { echo "no $from/checkpoint: train runs/${name}_$1 first" >&2; exit 2; }
   if [ ! -f "$to/final/model.safetensors" ]; then
-    mkdir -p "$to"
-    # the guard's test: a checkpoint/ left without its trainer state (a copy cut short) would resume from step 0
-    [ -f "$to/checkpoint/trainer_state.pt" ] ||
-      { mkdir -p "$to/checkpoint" && cp -r "$from/checkpoint/." "$to/checkpoint/" && cp "$from/metrics.jsonl" "$to/"; }
+    seed_checkpoint "$from" "$to"
     "${T[@]}" --out "$to" --resume --max-steps "$steps" --epochs "$epochs" "${MULTI_QUERY[@]}" > "$to.log" 2>&1
   fi
   evaluate_run "$to"

@@ -15,10 +15,7 @@ source "$(dirname "$0")/train_common.sh"
 [ -f "runs/${name}_a/final/model.safetensors" ] ||
   "${T[@]}" --out "runs/${name}_a" --resume --max-steps 900 > "runs/${name}_a.log" 2>&1
 if [ ! -f "runs/${name}_b/final/model.safetensors" ]; then
-  mkdir -p "runs/${name}_b/checkpoint"
-  # as continue_budget: a checkpoint/ without its trainer state (a copy cut short) would resume from step 0
-  [ -f "runs/${name}_b/checkpoint/trainer_state.pt" ] ||
-    { cp -r "runs/${name}_a/checkpoint/." "runs/${name}_b/checkpoint/" && cp "runs/${name}_a/metrics.jsonl" "runs/${name}_b/"; }
+  seed_checkpoint "runs/${name}_a" "runs/${name}_b"
   "${T[@]}" --out "runs/${name}_b" --resume --max-steps 1600 "${MULTI_QUERY[@]}" > "runs/${name}_b.log" 2>&1
 fi
 for r in b a; do
