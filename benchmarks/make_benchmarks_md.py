@@ -602,8 +602,7 @@ def _floor_points(d: Path) -> tuple[dict | None, dict | None, dict | None]:
     The floor calibration is `compass-eval --calibrate --min-abstention 0.9` on val; the oracle row is the
     test_unseen sweep's best target accuracy with >= 90% abstention.
     """
-    sweep, floor = load(d, "sweep_test_unseen.json"), load(d, "eval_val_calibration_floor.json")
-    return floor, (_at(sweep, floor["abstain_threshold"]) if floor else None), _best90(sweep)
+    return (*_calibration_point(d, "eval_val_calibration_floor.json"), _best90(load(d, "sweep_test_unseen.json")))
 
 
 def _calibration_point(d: Path, name: str, sweep: str = "sweep_test_unseen.json") -> tuple[dict | None, dict | None]:
