@@ -55,7 +55,7 @@ def test_resume_reads_the_text_encoder_from_the_resumed_config(tiny_text_dir, tm
 
 
 def test_category_match_run_warm_starts_the_intent_classifier(tiny_text_dir, tmp_path, capsys):
-    """With head.match_categories a fresh run fits the intent classifier first (logged).
+    """With head.match_categories a fresh run fits the intent classifier first, logged, with a bar.
 
     A resume does not, and a training set without intents() is refused with a message naming the fix.
     """
@@ -63,10 +63,12 @@ def test_category_match_run_warm_starts_the_intent_classifier(tiny_text_dir, tmp
     cfg = tiny_config(tiny_text_dir, train={"epochs": 1, "max_steps": 2, "intent_warm_start_steps": 50},
                       head=head, loss={"lambda_cat": 0.5})
     data = SyntheticScenes(8, seed=0)
-    train(cfg, data, None, tmp_path / "run", collate_scenes, progress=False)
+    train(cfg, data, None, tmp_path / "run", collate_scenes, progress=True)
     err = capsys.readouterr().err
+    assert re.search(r"intent classifier warm start: encoding \d+ distinct texts of 8 training intents", err)
+    assert "encode intents: 100%" in err
     # (synthetic labels are the random target slot, so one text carries several: accuracy below 1)
-    assert re.search(r"intent classifier warm start: 8 training intents, 50 steps, training accuracy 0\.\d{3}", err)
+    assert re.search(r"intent classifier warm start: 50 steps, training accuracy 0\.\d{3}", err)
     cfg2 = tiny_config(tiny_text_dir, train={"epochs": 2, "max_steps": 3, "intent_warm_start_steps": 50},
                        head=head, loss={"lambda_cat": 0.5})
     train(cfg2, data, None, tmp_path / "run", collate_scenes, resume=True, progress=False)

@@ -557,12 +557,13 @@ class CompassNet(nn.Module):
 
     def warm_start_intent_classifier(
         self, texts: list[str], labels: list[int], steps: int = 300, lr: float = 1e-2, weight_decay: float = 1e-4,
-        batch: int = 256,
+        batch: int = 256, progress: bool = False,
     ) -> float:
         """Fit head.match_categories' intent classifier to (text, intent_category) pairs.
 
         Full-batch Adam on the frozen sentence embeddings (the text probe's recipe); labels < 0 are
-        skipped. Returns the training accuracy.
+        skipped. Returns the training accuracy. `progress` shows a bar over the encoding, the long part
+        (minutes with a base-size encoder on a CPU).
         """
         if self.match is None or not self.cfg.head.match_categories:
             raise ValueError("warm_start_intent_classifier needs head.intent_match and head.match_categories")
@@ -571,9 +572,12 @@ class CompassNet(nn.Module):
             raise ValueError("warm_start_intent_classifier: no labelled intents")
         unique = sorted({t for t, _ in keep})
         dev = self.match.bias.device
+        from tqdm import tqdm
+
         with torch.no_grad():
             rows = [sentence_embedding(*self.text_encoder.raw_features(unique[i : i + batch]))
-                    for i in range(0, len(unique), batch)]
+                    for i in tqdm(range(0, len(unique), batch), disable=not progress, desc="encode intents",
+                                  dynamic_ncols=True)]
         emb = dict(zip(unique, torch.cat(rows).to(dev), strict=True))
         x = torch.stack([emb[t] for t, _ in keep])
         y = torch.tensor([y for _, y in keep], device=dev)

@@ -205,10 +205,14 @@ def train(
             raise ValueError(f"train.intent_warm_start_steps needs a training set with intents(); "
                              f"{type(train_set).__name__} has none (set it to 0)")
         texts, labels = intents()
-        acc = model.warm_start_intent_classifier(texts, labels, steps=t.intent_warm_start_steps)
         if rank == 0:
-            print(f"intent classifier warm start: {len(texts)} training intents, "
-                  f"{t.intent_warm_start_steps} steps, training accuracy {acc:.3f}", file=sys.stderr)
+            print(f"intent classifier warm start: encoding {len(set(texts))} distinct texts of {len(texts)} "
+                  "training intents", file=sys.stderr)
+        acc = model.warm_start_intent_classifier(texts, labels, steps=t.intent_warm_start_steps,
+                                                 progress=progress and rank == 0)
+        if rank == 0:
+            print(f"intent classifier warm start: {t.intent_warm_start_steps} steps, training accuracy {acc:.3f}",
+                  file=sys.stderr)
     ddp = DistributedDataParallel(model, find_unused_parameters=True) if world > 1 else None
     run = ddp if ddp is not None else model
     log_path = out / "metrics.jsonl"
