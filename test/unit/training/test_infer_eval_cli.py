@@ -125,7 +125,9 @@ def test_calibration_holdout_trains_without_and_calibrates_on_the_held_out_purpo
 
     data = tiny_bench
     held = calibration_purposes(0)
-    cfg = tiny_config(tiny_text_dir, train={"calibration_holdout": True, "intent_warm_start_steps": 0})
+    # (extra_purposes: the count of queries left must not include the warm start's rephrasings)
+    cfg = tiny_config(tiny_text_dir, train={"calibration_holdout": True, "extra_purposes": True,
+                                            "intent_warm_start_steps": 0})
     save_config(cfg, tmp_path / "cfg.yaml")
     rc = train_cli.main(["--config", str(tmp_path / "cfg.yaml"), "--data", str(data), "--out", str(tmp_path / "run"),
                          "--max-steps", "1", "--no-progress"])
