@@ -63,6 +63,9 @@ def _pair(key: str, label: str, budget_b: bool = True) -> dict[str, MainRow]:
 
 MPNET_FT = ("CompassNet + category-factorised intent matching, object level from the match, training-only "
             "purposes, all-mpnet-base-v2 fine-tuned on the training intents (mpnet-intents)")
+TPL0 = ("CompassNet + category-factorised intent matching, object level from the match, training-only purposes "
+        "and templates from step 0, calibration hold-out, all-mpnet-base-v2 fine-tuned on the training intents "
+        "with the training-only templates too, without the calibration purposes (mpnet-intents-held-tpl)")
 MAIN_ROWS: dict[str, MainRow] = {
     "compassnet": MainRow("CompassNet (ICI + BCR), budget A", "global_baseline"),
     "global_baseline": MainRow("Global-fusion baseline (PointRefer-style), budget A", ours=False),
@@ -105,6 +108,10 @@ MAIN_ROWS: dict[str, MainRow] = {
         "and templates, calibration hold-out, all-mpnet-base-v2 fine-tuned on the training intents without the "
         "calibration purposes (mpnet-intents-held), budget C (no baseline at this budget)",
         continues="category_holdout_mpnet_ft_long"),
+    # the same recipe with training-only templates from step 0 and in the encoder's fine-tune
+    **_pair("category_holdout_mpnet_ft_tpl0", TPL0),
+    "category_holdout_mpnet_ft_tpl0_longer": MainRow(f"{TPL0}, budget C (no baseline at this budget)",
+                                                     continues="category_holdout_mpnet_ft_tpl0_long"),
 }
 
 PAPER_MAIN = [
@@ -502,6 +509,8 @@ SWEEPS = (
      RESULTS / "main" / "category_holdout_mpnet_ft_longest" / "sweep_test_unseen.json"),
     ("mpnet-intents-held + training-only purposes and templates + calibration hold-out, budget C, full views",
      RESULTS / "main" / "category_holdout_mpnet_ft_tpl_longer" / "sweep_test_unseen.json"),
+    ("mpnet-intents-held-tpl + training-only purposes and templates from step 0 + calibration hold-out, budget C, "
+     "full views", RESULTS / "main" / "category_holdout_mpnet_ft_tpl0_longer" / "sweep_test_unseen.json"),
 )
 
 
@@ -855,11 +864,8 @@ def findings(lines: list[str], main: dict) -> None:
     template_training(lines, unseen, seen)
 
 
-def template_training(lines: list[str], unseen: dict, seen: dict) -> None:
-    """Budget C with training-only templates against budget C without, both resumed from one checkpoint."""
-    key, prev = "category_holdout_mpnet_ft_tpl_longer", "category_holdout_mpnet_ft_longer"
-    if key not in unseen or prev not in unseen:
-        return
+def _operating_summary(key: str, prev: str) -> str:
+    """Row `key`'s val-chosen and oracle operating points on test_unseen, and its curve's gap to row `prev`."""
     d = RESULTS / "main" / key
     points = []
     for name, rule in (("eval_val_calibration_floor.json", "`--min-abstention 0.9`"),
@@ -874,26 +880,53 @@ def template_training(lines: list[str], unseen: dict, seen: dict) -> None:
     best = _best90(load(d, "sweep_test_unseen.json"))
     ours, theirs = load(d, "sweep_test_unseen.json"), load(RESULTS / "main" / prev, "sweep_test_unseen.json")
     grid = [0.06 + 0.02 * i for i in range(9)]
-    gap = max(abs(_at(ours, t)["target_accuracy"] - _at(theirs, t)["target_accuracy"]) for t in grid)
-    lines += [
-        "",
-        "Budget C with training-only templates (the row marked training-only purposes and templates:",
-        "`scripts/train_budget_c.sh` with `--set train.extra_templates=true` added) resumes the same step-1600",
-        "checkpoint as budget C, and its training queries are re-rendered with the seen templates plus 20",
-        "training-only ones (queries.TRAINING_TEMPLATES). That checkpoint is a second training of budget B by",
-        "the same command, not the run whose figures the budget-B row shows (training on this CPU is not",
-        "bit-reproducible), so budgets C and D continue it too.",
-        f"It picks the right object on "
-        f"{_p1(unseen[key]['choice_accuracy'])} of test_unseen (budget C without "
-        f"{_p1(unseen[prev]['choice_accuracy'])});"
-        f" unseen aIoU {100 * unseen[key]['aiou']:.1f} ({100 * unseen[prev]['aiou']:.1f}), test_seen aIoU "
-        f"{100 * seen[key]['aiou']:.1f} ({100 * seen[prev]['aiou']:.1f}). "
-        + "; ".join(points) + "."
-        + (f" Oracle point with at least 90% abstention: {_p1(best['target_accuracy'])} at "
-           f"{_p1(best['abstention_accuracy'])} (threshold {best['threshold']:.2f})." if best else "")
-        + f" Its test_unseen target accuracy is within {100 * gap:.1f} points of budget C's at every threshold from "
-        f"{grid[0]:.2f} to {grid[-1]:.2f} (the same 1000 samples).",
-    ]
+    diff = [100 * (_at(ours, t)["target_accuracy"] - _at(theirs, t)["target_accuracy"]) for t in grid]
+    lo, hi = min(diff), max(diff)
+    if hi < 0 or lo > 0:  # one side at every threshold
+        gap = f"{min(abs(lo), abs(hi)):.1f} to {max(abs(lo), abs(hi)):.1f} points {'below' if hi < 0 else 'above'}"
+    else:
+        gap = f"within {max(-lo, hi):.1f} points of"
+    return ("; ".join(points) + "."
+            + (f" Oracle point with at least 90% abstention: {_p1(best['target_accuracy'])} at "
+               f"{_p1(best['abstention_accuracy'])} (threshold {best['threshold']:.2f})." if best else "")
+            + f" Its test_unseen target accuracy is {gap} budget C's at every threshold "
+            f"from {grid[0]:.2f} to {grid[-1]:.2f} (the same 1000 samples).")
+
+
+def _against(key: str, prev: str, unseen: dict, seen: dict) -> str:
+    """Row `key`'s object choice and aIoU on test_unseen and test_seen, row `prev`'s in brackets."""
+    return (f"It picks the right object on {_p1(unseen[key]['choice_accuracy'])} of test_unseen (budget C without "
+            f"{_p1(unseen[prev]['choice_accuracy'])}); unseen aIoU {100 * unseen[key]['aiou']:.1f} "
+            f"({100 * unseen[prev]['aiou']:.1f}), test_seen aIoU {100 * seen[key]['aiou']:.1f} "
+            f"({100 * seen[prev]['aiou']:.1f}). ")
+
+
+def template_training(lines: list[str], unseen: dict, seen: dict) -> None:
+    """The training-only templates: budget C resumed with them, and the recipe with them from step 0."""
+    prev = "category_holdout_mpnet_ft_longer"
+    key = "category_holdout_mpnet_ft_tpl_longer"
+    if key in unseen and prev in unseen:
+        lines += [
+            "",
+            "Budget C with training-only templates (the row marked training-only purposes and templates:",
+            "`scripts/train_budget_c.sh` with `--set train.extra_templates=true` added) resumes the same step-1600",
+            "checkpoint as budget C, and its training queries are re-rendered with the seen templates plus 20",
+            "training-only ones (queries.TRAINING_TEMPLATES). That checkpoint is a second training of budget B by",
+            "the same command, not the run whose figures the budget-B row shows (training on this CPU is not",
+            "bit-reproducible), so budgets C and D continue it too.",
+            _against(key, prev, unseen, seen) + _operating_summary(key, prev),
+        ]
+    key = "category_holdout_mpnet_ft_tpl0_longer"
+    if key in unseen and prev in unseen:
+        lines += [
+            "",
+            "The same templates from step 0 (the rows marked mpnet-intents-held-tpl): the encoder is fine-tuned",
+            "on rephrasings that use them too (`compass-finetune-text-encoder --calibration-holdout",
+            "--extra-templates`), and budgets A, B and C are trained anew on it (`scripts/train_shipped.sh`, then",
+            "`scripts/train_budget_c.sh`, each with `--set train.extra_templates=true`), so the intent",
+            "classifier's warm start reads them as well.",
+            _against(key, prev, unseen, seen) + _operating_summary(key, prev),
+        ]
 
 
 def template_calibration(lines: list[str]) -> None:
@@ -901,7 +934,8 @@ def template_calibration(lines: list[str]) -> None:
     found = []
     for key, budget in (("category_holdout_mpnet_ft_long", "B"), ("category_holdout_mpnet_ft_longer", "C"),
                         ("category_holdout_mpnet_ft_longest", "D"),
-                        ("category_holdout_mpnet_ft_tpl_longer", "C, training-only templates")):
+                        ("category_holdout_mpnet_ft_tpl_longer", "C, training-only templates"),
+                        ("category_holdout_mpnet_ft_tpl0_longer", "C, training-only templates from step 0")):
         d = RESULTS / "main" / key
         tpl, at = _calibration_point(d, "eval_val_calibration_templates.json")
         if at:
