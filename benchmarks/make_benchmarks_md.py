@@ -264,6 +264,23 @@ def targets(lines: list[str], main: dict) -> None:
                      "(all-mpnet-base-v2 runs)", f"{p50:.1f} ms", p50 <= 100))
     lines += ["| target | measured | met |", "|---|---|---|"]
     lines += [f"| {a} | {b} | {'yes' if c else 'NO'} |" for a, b, c in rows]
+    sampling_error(lines, main)
+
+
+def sampling_error(lines: list[str], main: dict) -> None:
+    """How far a 90% accuracy on the 1000-sample test_unseen evaluation can move by sampling alone."""
+    counts = {(m["unseen"].get("n_positive"), m["unseen"].get("n_negative")) for m in main.values()}
+    if len(counts) != 1 or not all(next(iter(counts))):  # said only of one shared sample
+        return
+    u = dict(zip(("n_positive", "n_negative"), next(iter(counts)), strict=True))
+    se = {k: 100 * (0.9 * 0.1 / u[k]) ** 0.5 for k in ("n_positive", "n_negative")}
+    lines += [
+        "",
+        f"Each 1000-sample test_unseen evaluation holds {u['n_positive']} positives and {u['n_negative']} negatives, "
+        f"so at 90% the standard error is {se['n_positive']:.1f} points for target-instance accuracy and "
+        f"{se['n_negative']:.1f} points for abstention accuracy (binomial, sqrt(0.9 x 0.1 / n)): a row within a",
+        "point of 90% / 90% is not told apart from it by these samples.",
+    ]
 
 
 def paper_ablation(row: str) -> str:
