@@ -87,6 +87,8 @@ def test_datasets_rephrase_training_queries_and_the_warm_start_reads_variants(ti
     assert query_intents(plain.queries) == plain.intents()
     mq = CompositionQueries(tiny_dir, "train", points_per_object=16, queries=3, rephraser=Rephraser())
     assert len(mq.intents()[0]) == 3 * len(CompositionQueries(tiny_dir, "train", 16, 3).intents()[0])
+    # n_queries counts the queries, not the rephrasings intents() adds
+    assert mq.n_queries == len(plain) == ds.n_queries and len(mq.intents()[0]) == 3 * mq.n_queries
     item = mq[0]
     assert len(item["text"]) == len(item["target_instance"])
 

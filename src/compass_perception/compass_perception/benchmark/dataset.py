@@ -262,6 +262,11 @@ class CompassDataset(Dataset):
     def __len__(self) -> int:
         return len(self.queries)
 
+    @property
+    def n_queries(self) -> int:
+        """Queries of the split after the purpose exclusion (rephrasings not counted)."""
+        return len(self.queries)
+
     def intents(self) -> tuple[list[str], list[int]]:
         """Every query's text and intent_category (CompassNet's intent-classifier warm start).
 

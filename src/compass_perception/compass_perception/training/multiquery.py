@@ -62,6 +62,11 @@ class CompositionQueries(Dataset):
         """Fresh point draws and query subsets."""
         self.epoch = int(epoch)
 
+    @property
+    def n_queries(self) -> int:
+        """Queries of the split after the purpose exclusion (rephrasings not counted)."""
+        return sum(len(qs) for qs in self.by_comp.values())
+
     def intents(self) -> tuple[list[str], list[int]]:
         """Every query's text and intent_category (CompassNet's intent-classifier warm start).
 

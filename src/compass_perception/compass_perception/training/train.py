@@ -318,7 +318,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"compass-train: data dir {root} not found (make one with compass-dataset generate)", file=sys.stderr)
         return 2
     t = cfg.train
-    from compass_perception.benchmark.dataset import REPHRASED_VARIANTS, Rephraser, calibration_purposes
+    from compass_perception.benchmark.dataset import Rephraser, calibration_purposes
 
     held = calibration_purposes(t.seed) if t.calibration_holdout else frozenset()
     rephraser = Rephraser(exclude=held, templates=t.extra_templates) if t.extra_purposes else None
@@ -335,10 +335,8 @@ def main(argv: list[str] | None = None) -> int:
                                    exclude_purposes=held, rephraser=rephraser)
         train_collate = collate
     if held and int(os.environ.get("RANK", "0")) == 0:
-        # intents() adds REPHRASED_VARIANTS rephrasings of every query when there is a rephraser
-        left = len(train_set.intents()[0]) // (1 + (REPHRASED_VARIANTS if rephraser is not None else 0))
         print(f"compass-train: train.calibration_holdout: {len(held)} seen purposes held out of training "
-              f"for calibration; {left} training queries left", file=sys.stderr)
+              f"for calibration; {train_set.n_queries} training queries left", file=sys.stderr)
     try:
         val_set = CompassDataset(root, "val", points_per_object=t.points_per_object, view=t.view, seed=t.seed)
     except (FileNotFoundError, ValueError):
