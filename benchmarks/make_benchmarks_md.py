@@ -270,15 +270,17 @@ def targets(lines: list[str], main: dict) -> None:
 def sampling_error(lines: list[str], main: dict) -> None:
     """How far a 90% accuracy on the 1000-sample test_unseen evaluation can move by sampling alone."""
     counts = {(m["unseen"].get("n_positive"), m["unseen"].get("n_negative")) for m in main.values()}
-    if len(counts) != 1 or not all(next(iter(counts))):  # said only of one shared sample
+    if len(counts) != 1:  # said only of one sample shared by every row
         return
-    u = dict(zip(("n_positive", "n_negative"), next(iter(counts)), strict=True))
-    se = {k: 100 * (0.9 * 0.1 / u[k]) ** 0.5 for k in ("n_positive", "n_negative")}
+    (n_pos, n_neg), = counts
+    if not (n_pos and n_neg):
+        return
     lines += [
         "",
-        f"Each 1000-sample test_unseen evaluation holds {u['n_positive']} positives and {u['n_negative']} negatives, "
-        f"so at 90% the standard error is {se['n_positive']:.1f} points for target-instance accuracy and "
-        f"{se['n_negative']:.1f} points for abstention accuracy (binomial, sqrt(0.9 x 0.1 / n)): a row within a",
+        f"Each 1000-sample test_unseen evaluation holds {n_pos} positives and {n_neg} negatives, "
+        f"so at 90% the standard error is {100 * (0.09 / n_pos) ** 0.5:.1f} points for target-instance accuracy and "
+        f"{100 * (0.09 / n_neg) ** 0.5:.1f} points for abstention accuracy (binomial, sqrt(0.9 x 0.1 / n)): "
+        "a row within a",
         "point of 90% / 90% is not told apart from it by these samples.",
     ]
 
@@ -894,8 +896,8 @@ def _operating_summary(key: str, prev: str) -> str:
                           f"{_p1(at['abstention_accuracy'])} abstention on test_unseen"
                           + (f" (whole split {_p1(whole['target_accuracy'])} at {_p1(whole['abstention_accuracy'])})"
                              if whole else ""))
-    best = _best90(load(d, "sweep_test_unseen.json"))
     ours, theirs = load(d, "sweep_test_unseen.json"), load(RESULTS / "main" / prev, "sweep_test_unseen.json")
+    best = _best90(ours)
     grid = [0.06 + 0.02 * i for i in range(9)]
     diff = [100 * (_at(ours, t)["target_accuracy"] - _at(theirs, t)["target_accuracy"]) for t in grid]
     lo, hi = min(diff), max(diff)
