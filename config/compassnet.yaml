@@ -87,3 +87,4 @@ train:
   calibration_holdout: false  # project addition: true holds phrasings out of training to calibrate on (docs/compassnet.md)
   extra_purposes: false       # project addition: true swaps in training-only phrasings (benchmark/training_purposes.json; docs/compassnet.md)
   extra_templates: false      # project addition: with extra_purposes, also training-only templates (queries.TRAINING_TEMPLATES)
+  more_purposes: false        # project addition: with extra_purposes, also the second round (benchmark/training_purposes_2.json)

@@ -1,4 +1,4 @@
-"""Training-only purposes (vocabulary.EXTRA_PURPOSES) and the Rephraser that feeds them to training."""
+"""Training-only purposes (vocabulary.EXTRA_PURPOSES, MORE_PURPOSES) and the Rephraser that feeds them to training."""
 
 import numpy as np
 import pytest
@@ -31,10 +31,26 @@ def test_every_list_has_training_purposes_and_none_names_a_category():
         assert not leak.leaks(p), p
 
 
+def _training_only():
+    rounds = [(V.EXTRA_PURPOSES, V.EXTRA_NEGATIVE_PURPOSES), (V.MORE_PURPOSES, V.MORE_NEGATIVE_PURPOSES)]
+    return [p for extra, negative in rounds for p in [p for v in extra.values() for p in v] + list(negative)]
+
+
+def test_the_second_round_covers_every_list_without_repeating_the_first():
+    """training_purposes_2.json: >= 5 more for every list with purposes, >= 30 negatives, no category name."""
+    keys = {(c.name, a) for c in V.CATEGORIES.values() for a in c.purposes}
+    assert set(V.MORE_PURPOSES) == keys
+    assert min(len(v) for v in V.MORE_PURPOSES.values()) >= 5 and len(V.MORE_NEGATIVE_PURPOSES) >= 30
+    everything = _training_only()
+    assert len(everything) == len(set(everything))  # no repeats within or across the rounds
+    leak = NameLeakFilter()
+    assert not [p for p in everything if leak.leaks(p)]
+
+
 def test_training_purposes_share_no_word_or_stem_with_an_unseen_purpose():
     """test_unseen stays held out: no training-only purpose uses an unseen purpose's words (stems too)."""
     stems = {V.word_stem(w) for p in _unseen() for w in V.content_words(p)}
-    for p in [p for v in V.EXTRA_PURPOSES.values() for p in v] + list(V.EXTRA_NEGATIVE_PURPOSES):
+    for p in _training_only():
         assert not {V.word_stem(w) for w in V.content_words(p)} & stems, p
     assert V.word_stem("slices") == V.word_stem("slice") == V.word_stem("slicing")
 
@@ -49,6 +65,12 @@ def test_validation_refuses_a_training_purpose_with_an_unseen_word(monkeypatch):
         V.validate_vocabulary()
     monkeypatch.setattr(V, "EXTRA_PURPOSES", {("knife", "ride"): ("go fast",)})
     with pytest.raises(ValueError, match="knife:ride is no"):
+        V.validate_vocabulary()
+    monkeypatch.undo()
+    again = dict(V.MORE_PURPOSES)  # the second round may not repeat the first
+    again[("knife", "cut")] = (*again[("knife", "cut")], V.EXTRA_PURPOSES[("knife", "cut")][0])
+    monkeypatch.setattr(V, "MORE_PURPOSES", again)
+    with pytest.raises(ValueError, match=r"training_purposes_2\.json: knife:cut: .* is already a purpose"):
         V.validate_vocabulary()
 
 
@@ -70,6 +92,11 @@ def test_rephraser_swaps_the_purpose_within_its_list_only():
     assert {r(neg, rng)["purpose"] for _ in range(600)} == negatives
     held = calibration_purposes(0)
     assert not {r2 for p in Rephraser(exclude=held).pool.values() for r2 in p} & held
+    more = Rephraser(more=True)  # train.more_purposes: the first round, then the second, in that order
+    first, second = V.EXTRA_PURPOSES[("knife", "cut")], V.MORE_PURPOSES[("knife", "cut")]
+    assert more.pool[knife.seen[0]] == (*knife.seen, *first, *second)
+    assert more.pool[V.NEGATIVE_PURPOSES.seen[0]][-1] == V.MORE_NEGATIVE_PURPOSES[-1]
+    assert r.pool[knife.seen[0]] == (*knife.seen, *V.EXTRA_PURPOSES[("knife", "cut")])
 
 
 def test_datasets_rephrase_training_queries_and_the_warm_start_reads_variants(tiny_dir):

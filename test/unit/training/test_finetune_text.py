@@ -83,17 +83,33 @@ def test_calibration_holdout_leaves_the_calibration_purposes_out(tiny_bench, tin
     assert record["calibration_holdout"] is True and record["finetune_queries"] == len(train) + len(rephrased)
 
 
-def test_extra_templates_rephrase_with_the_training_only_templates(tiny_bench, tiny_text_dir, tmp_path):
-    """--extra-templates: the rephrasings take seen and training-only templates; the record says so."""
+def _training_only_templates(rows):
     from compass_perception.benchmark.queries import TRAINING_TEMPLATES
 
+    return {q["template"] for q in rows} & {t for ts in TRAINING_TEMPLATES.values() for t in ts}
+
+
+def _second_round_purposes(rows):
+    from compass_perception.benchmark.vocabulary import MORE_NEGATIVE_PURPOSES, MORE_PURPOSES
+
+    return {q["purpose"] for q in rows} & ({p for v in MORE_PURPOSES.values() for p in v} | set(MORE_NEGATIVE_PURPOSES))
+
+
+@pytest.mark.parametrize(("flag", "option", "new_in"), [
+    ("--extra-templates", "templates", _training_only_templates),
+    ("--more-purposes", "more", _second_round_purposes),
+])
+def test_rephrasing_options_draw_their_training_only_phrasings(tiny_bench, tiny_text_dir, tmp_path, flag, option,
+                                                                new_in):
+    """Each rephrasing option's additions appear in some rephrasings, in none without it, and in the record.
+
+    --extra-templates adds the training-only templates, --more-purposes the second round of purposes.
+    """
     bench = ft.BenchmarkDir(tiny_bench)
-    plain, tpl = ft.training_rows(bench)[1], ft.training_rows(bench, templates=True)[1]
-    assert len(plain) == len(tpl)
-    training_only = {t for ts in TRAINING_TEMPLATES.values() for t in ts}
-    assert not {q["template"] for q in plain} & training_only
-    assert {q["template"] for q in tpl} & training_only
+    plain, rows = ft.training_rows(bench)[1], ft.training_rows(bench, **{option: True})[1]
+    assert len(plain) == len(rows)
+    assert not new_in(plain) and new_in(rows)
     args = ["--data", str(tiny_bench), "--text-path", str(tiny_text_dir), "--epochs", "0.05", "--batch", "8",
-            "--no-progress", "--extra-templates", "--out", str(tmp_path / "tpl")]
+            "--no-progress", flag, "--out", str(tmp_path / "out")]
     assert ft.main(args) == 0
-    assert json.loads((tmp_path / "tpl" / ft.RECORD_FILE).read_text())["extra_templates"] is True
+    assert json.loads((tmp_path / "out" / ft.RECORD_FILE).read_text())[flag[2:].replace("-", "_")] is True

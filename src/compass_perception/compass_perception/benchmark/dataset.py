@@ -33,6 +33,8 @@ from compass_perception.benchmark.vocabulary import (
     CATEGORY_INDEX,
     EXTRA_NEGATIVE_PURPOSES,
     EXTRA_PURPOSES,
+    MORE_NEGATIVE_PURPOSES,
+    MORE_PURPOSES,
     NEGATIVE_PURPOSES,
 )
 
@@ -133,16 +135,17 @@ class Rephraser:
 
     With `templates` (train.extra_templates) a seen query is also re-rendered around its (new) purpose
     with a template drawn from the seen ones of its style plus queries.TRAINING_TEMPLATES, between a seen
-    prefix and suffix.
+    prefix and suffix. With `more` (train.more_purposes) the pools also take the second round of
+    training-only purposes (vocabulary.MORE_PURPOSES, MORE_NEGATIVE_PURPOSES), after the first.
     """
 
-    def __init__(self, exclude: frozenset[str] = frozenset(), templates: bool = False):
+    def __init__(self, exclude: frozenset[str] = frozenset(), templates: bool = False, more: bool = False):
         self.templates = {style: (*seen["seen"], *TRAINING_TEMPLATES[style]) for style, seen in
                           (("action", ACTION_TEMPLATES), ("hold", HOLD_TEMPLATES))} if templates else None
         self.pool: dict[str, tuple[str, ...]] = {}
-        lists = [(pur.seen, EXTRA_PURPOSES.get((c.name, a), ())) for c in CATEGORIES.values()
-                 for a, pur in c.purposes.items()]
-        lists.append((NEGATIVE_PURPOSES.seen, EXTRA_NEGATIVE_PURPOSES))
+        lists = [(pur.seen, EXTRA_PURPOSES.get((c.name, a), ()) + (MORE_PURPOSES.get((c.name, a), ()) if more else ()))
+                 for c in CATEGORIES.values() for a, pur in c.purposes.items()]
+        lists.append((NEGATIVE_PURPOSES.seen, EXTRA_NEGATIVE_PURPOSES + (MORE_NEGATIVE_PURPOSES if more else ())))
         for seen, extra in lists:
             pool = tuple(p for p in (*seen, *extra) if p not in exclude)
             for p in seen:

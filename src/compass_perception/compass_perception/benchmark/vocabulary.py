@@ -589,15 +589,19 @@ NEGATIVE_PURPOSES = Purposes(
 #: list's (benchmark.dataset.Rephraser), so val and both test splits read exactly as generated. They
 #: share no word with an unseen purpose (validate_vocabulary checks, stems included).
 TRAINING_PURPOSES_FILE = Path(__file__).with_name("training_purposes.json")
+#: A second round of training-only purposes (train.more_purposes), written the same way by other writers
+#: blind to the unseen purposes and filtered by the same rules: 6 to 19 more per list, 53 negative ones.
+MORE_TRAINING_PURPOSES_FILE = Path(__file__).with_name("training_purposes_2.json")
 
 
-def _load_training_purposes() -> tuple[dict[tuple[str, str], tuple[str, ...]], tuple[str, ...]]:
-    raw = json.loads(TRAINING_PURPOSES_FILE.read_text())
+def _load_training_purposes(path: Path) -> tuple[dict[tuple[str, str], tuple[str, ...]], tuple[str, ...]]:
+    raw = json.loads(path.read_text())
     extra = {(c, a): tuple(v) for c, affs in raw["categories"].items() for a, v in affs.items()}
     return extra, tuple(raw["negative"])
 
 
-EXTRA_PURPOSES, EXTRA_NEGATIVE_PURPOSES = _load_training_purposes()
+EXTRA_PURPOSES, EXTRA_NEGATIVE_PURPOSES = _load_training_purposes(TRAINING_PURPOSES_FILE)
+MORE_PURPOSES, MORE_NEGATIVE_PURPOSES = _load_training_purposes(MORE_TRAINING_PURPOSES_FILE)
 
 #: Words of no content (shared by the unseen-partition disjointness checks).
 STOP_WORDS = frozenset(
@@ -656,26 +660,25 @@ def validate_vocabulary() -> None:
 
 
 def _validate_training_purposes() -> None:
-    """Training-only purposes: for known lists, new strings, and no word (or stem) of an unseen purpose."""
+    """Training-only purposes (both rounds): known lists, new strings, no word (or stem) of an unseen purpose."""
     unseen = [p for c in CATEGORIES.values() for pur in c.purposes.values() for p in pur.unseen]
     unseen += NEGATIVE_PURPOSES.unseen
     unseen_stems = {word_stem(w) for p in unseen for w in content_words(p)}
     known = {p for c in CATEGORIES.values() for pur in c.purposes.values() for p in pur.seen + pur.unseen}
     known |= set(NEGATIVE_PURPOSES.seen + NEGATIVE_PURPOSES.unseen)
-    lists = [(f"{c}:{a}", v) for (c, a), v in EXTRA_PURPOSES.items()] + [("negative", EXTRA_NEGATIVE_PURPOSES)]
-    for (cname, aff) in EXTRA_PURPOSES:
-        if cname not in CATEGORIES or aff not in CATEGORIES[cname].purposes:
-            raise ValueError(f"{TRAINING_PURPOSES_FILE.name}: {cname}:{aff} is no (category, affordance) "
-                             "with purposes")
-    for where, purposes in lists:
-        for p in purposes:
-            if p in known:
-                raise ValueError(f"{TRAINING_PURPOSES_FILE.name}: {where}: {p!r} is already a purpose")
-            known.add(p)
-            shared = {w for w in content_words(p) if word_stem(w) in unseen_stems}
-            if shared:
-                raise ValueError(f"{TRAINING_PURPOSES_FILE.name}: {where}: {p!r} shares {sorted(shared)} "
-                                 "with an unseen purpose")
+    for file, extra, negative in ((TRAINING_PURPOSES_FILE, EXTRA_PURPOSES, EXTRA_NEGATIVE_PURPOSES),
+                                  (MORE_TRAINING_PURPOSES_FILE, MORE_PURPOSES, MORE_NEGATIVE_PURPOSES)):
+        for (cname, aff) in extra:
+            if cname not in CATEGORIES or aff not in CATEGORIES[cname].purposes:
+                raise ValueError(f"{file.name}: {cname}:{aff} is no (category, affordance) with purposes")
+        for where, purposes in [(f"{c}:{a}", v) for (c, a), v in extra.items()] + [("negative", negative)]:
+            for p in purposes:
+                if p in known:
+                    raise ValueError(f"{file.name}: {where}: {p!r} is already a purpose")
+                known.add(p)
+                shared = {w for w in content_words(p) if word_stem(w) in unseen_stems}
+                if shared:
+                    raise ValueError(f"{file.name}: {where}: {p!r} shares {sorted(shared)} with an unseen purpose")
 
 
 validate_vocabulary()

@@ -276,6 +276,9 @@ class TrainConfig:
     # the seen ones of its style plus benchmark.queries.TRAINING_TEMPLATES (12 action, 8 hold), so the
     # model reads more sentence shapes than the 22 seen templates; val and the test splits are untouched.
     extra_templates: bool = False
+    # With extra_purposes: the pools also take the second round of training-only purposes
+    # (benchmark/training_purposes_2.json: 799 more category purposes, 6 to 19 a list, and 53 negative ones).
+    more_purposes: bool = False
 
     def __post_init__(self) -> None:
         _check(self.epochs >= 1, "train.epochs must be >= 1")
@@ -284,6 +287,8 @@ class TrainConfig:
         _check(self.batch_size >= 1, "train.batch_size must be >= 1")
         _check(not self.extra_templates or self.extra_purposes,
                "train.extra_templates needs train.extra_purposes (both are the Rephraser's)")
+        _check(not self.more_purposes or self.extra_purposes,
+               "train.more_purposes needs train.extra_purposes (both are the Rephraser's)")
         _check(self.queries_per_composition >= 0, "train.queries_per_composition must be >= 0")
         _check(self.points_per_object >= 16, "train.points_per_object must be >= 16")
         _check(self.view in ("full", "partial"), "train.view must be 'full' or 'partial'")

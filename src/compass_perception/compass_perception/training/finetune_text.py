@@ -18,7 +18,8 @@ With --calibration-holdout it also leaves out the purposes of benchmark.dataset.
 as compass-train does with train.calibration_holdout, so that val's queries with those purposes stay
 phrasings neither the encoder nor CompassNet has read, for calibrating the abstention threshold.
 With --extra-templates the rephrasings are also re-rendered with queries.TRAINING_TEMPLATES, for a
-CompassNet trained with train.extra_templates.
+CompassNet trained with train.extra_templates; with --more-purposes they also draw the second round of
+training-only purposes, for one trained with train.more_purposes.
 
 The run is seeded: the same command with the same --threads repeats its losses step for step.
 """
@@ -55,15 +56,16 @@ TEMPERATURE = 0.05
 RECORD_FILE = "finetune.json"
 
 
-def training_rows(bench: BenchmarkDir, held: frozenset[str] = frozenset(),
-                  templates: bool = False) -> tuple[list[dict], list[dict]]:
+def training_rows(bench: BenchmarkDir, held: frozenset[str] = frozenset(), templates: bool = False,
+                  more: bool = False) -> tuple[list[dict], list[dict]]:
     """The training queries and their REPHRASED_VARIANTS rephrasings with the training-only purposes (seed 0).
 
     Queries with a purpose in `held` are left out, and no rephrasing draws one (calibration hold-out).
-    With `templates` the rephrasings also take the training-only templates (as train.extra_templates).
+    With `templates` the rephrasings also take the training-only templates (as train.extra_templates),
+    with `more` the second round of training-only purposes (as train.more_purposes).
     """
     train = select_queries([q for q in bench.queries if q["split"] == "train"], exclude_purposes=held)
-    return train, Rephraser(exclude=held, templates=templates).variants(train, REPHRASED_VARIANTS, seed=0)
+    return train, Rephraser(exclude=held, templates=templates, more=more).variants(train, REPHRASED_VARIANTS, seed=0)
 
 
 def finetune(enc: TextEncoder, rows: list[dict], epochs: float, lr: float, batch: int, seed: int,
@@ -130,6 +132,8 @@ def add_finetune_arguments(p: argparse.ArgumentParser) -> None:
                    help="leave out the purposes compass-train's train.calibration_holdout holds out (by --seed)")
     p.add_argument("--extra-templates", action="store_true",
                    help="rephrase with the training-only templates too (as train.extra_templates)")
+    p.add_argument("--more-purposes", action="store_true",
+                   help="rephrase with the second round of training-only purposes too (as train.more_purposes)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -148,7 +152,7 @@ def run_finetune(args: argparse.Namespace) -> tuple[TextEncoder, dict, list[dict
     base = resolve_text_path(cfg)
     enc = TextEncoder(cfg, out_dim=8)
     held = calibration_purposes(args.seed) if args.calibration_holdout else frozenset()
-    train, rephrased = training_rows(bench, held, args.extra_templates)
+    train, rephrased = training_rows(bench, held, args.extra_templates, args.more_purposes)
     rows = train + rephrased
     start = time.perf_counter()
     losses = finetune(enc, rows, args.epochs, args.lr, args.batch, args.seed, not args.no_progress)
@@ -159,7 +163,7 @@ def run_finetune(args: argparse.Namespace) -> tuple[TextEncoder, dict, list[dict
               if (base / "model.safetensors").is_file() else None,
               "epochs": args.epochs, "lr": args.lr, "batch": args.batch, "seed": args.seed,
               "threads": args.threads, "calibration_holdout": bool(held),
-              "extra_templates": args.extra_templates, "steps": len(losses),
+              "extra_templates": args.extra_templates, "more_purposes": args.more_purposes, "steps": len(losses),
               "finetune_queries": len(rows),
               "finetune_minutes": round(minutes, 1), "final_loss": sum(tail) / len(tail)}
     print(f"fine-tuned {name} on {len(rows)} queries, {len(losses)} steps in {minutes:.1f} min; "

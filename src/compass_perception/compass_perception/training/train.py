@@ -321,7 +321,7 @@ def main(argv: list[str] | None = None) -> int:
     from compass_perception.benchmark.dataset import Rephraser, calibration_purposes
 
     held = calibration_purposes(t.seed) if t.calibration_holdout else frozenset()
-    rephraser = Rephraser(exclude=held, templates=t.extra_templates) if t.extra_purposes else None
+    rephraser = Rephraser(exclude=held, templates=t.extra_templates, more=t.more_purposes) if t.extra_purposes else None
     if t.queries_per_composition > 0:
         from compass_perception.training.multiquery import CompositionQueries, collate_multi
 
