@@ -112,6 +112,12 @@ MAIN_ROWS: dict[str, MainRow] = {
     **_pair("category_holdout_mpnet_ft_tpl0", TPL0),
     "category_holdout_mpnet_ft_tpl0_longer": MainRow(f"{TPL0}, budget C (no baseline at this budget)",
                                                      continues="category_holdout_mpnet_ft_tpl0_long"),
+    # budget C of the budget-C recipe plus train.more_purposes, resumed from the same step-1600 checkpoint
+    "category_holdout_mpnet_ft_more_longer": MainRow(
+        "CompassNet + category-factorised intent matching, object level from the match, training-only purposes "
+        "of both rounds, calibration hold-out, all-mpnet-base-v2 fine-tuned on the training intents without the "
+        "calibration purposes (mpnet-intents-held), budget C (no baseline at this budget)",
+        continues="category_holdout_mpnet_ft_long"),
 }
 
 PAPER_MAIN = [
@@ -530,6 +536,8 @@ SWEEPS = (
      RESULTS / "main" / "category_holdout_mpnet_ft_tpl_longer" / "sweep_test_unseen.json"),
     ("mpnet-intents-held-tpl + training-only purposes and templates from step 0 + calibration hold-out, budget C, "
      "full views", RESULTS / "main" / "category_holdout_mpnet_ft_tpl0_longer" / "sweep_test_unseen.json"),
+    ("mpnet-intents-held + training-only purposes of both rounds + calibration hold-out, budget C, full views",
+     RESULTS / "main" / "category_holdout_mpnet_ft_more_longer" / "sweep_test_unseen.json"),
 )
 
 
@@ -921,7 +929,7 @@ def _against(key: str, prev: str, unseen: dict, seen: dict) -> str:
 
 
 def template_training(lines: list[str], unseen: dict, seen: dict) -> None:
-    """The training-only templates: budget C resumed with them, and the recipe with them from step 0."""
+    """Budget C resumed with the training-only templates or the second round of purposes; the templates from step 0."""
     prev = "category_holdout_mpnet_ft_longer"
     key = "category_holdout_mpnet_ft_tpl_longer"
     if key in unseen and prev in unseen:
@@ -946,6 +954,37 @@ def template_training(lines: list[str], unseen: dict, seen: dict) -> None:
             "classifier's warm start reads them as well.",
             _against(key, prev, unseen, seen) + _operating_summary(key, prev),
         ]
+    key = "category_holdout_mpnet_ft_more_longer"
+    if key in unseen and prev in unseen:
+        lines += [
+            "",
+            "Budget C with the second round of training-only purposes (the row marked both rounds:",
+            "`scripts/train_budget_c.sh` with `--set train.more_purposes=true` added) resumes the same step-1600",
+            "checkpoint, and its training queries draw their purposes from about 30 a list instead of about 16",
+            "(benchmark/training_purposes_2.json). The encoder is mpnet-intents-held, fine-tuned on the first",
+            "round only, and frozen, so the new purposes reach the model through its intent classifier and",
+            "its point side.",
+            _against(key, prev, unseen, seen) + _operating_summary(key, prev) + " " + _window(key),
+        ]
+
+
+def _window(key: str) -> str:
+    """Where row `key`'s test_unseen sweeps reach 90% / 90%, and which side of that the val floor threshold is."""
+    d = RESULTS / "main" / key
+    floor = load(d, "eval_val_calibration_floor.json")["abstain_threshold"]
+    spans = []
+    for name, what in (("sweep_test_unseen.json", "the 1000 samples"),
+                       ("sweep_test_unseen_full.json", "the whole split")):
+        sweep = load(d, name)
+        if sweep:
+            spans.append((what, [r["threshold"] for r in sweep["sweep"]
+                                 if r["target_accuracy"] >= 0.9 and r["abstention_accuracy"] >= 0.9]))
+    text = " and ".join((f"at {' and '.join(f'{t:.2f}' for t in ok)}" if ok else "at no threshold") + f" on {what}"
+                        for what, ok in spans)
+    every = sorted({t for _, ok in spans for t in ok})
+    side = ("inside" if floor in every else "below" if every and floor < every[0] else
+            "above" if every and floor > every[-1] else "outside")
+    return f"On test_unseen, 90% / 90% is reached {text}; the val floor threshold ({floor}) is {side} them."
 
 
 def template_calibration(lines: list[str]) -> None:
@@ -954,7 +993,8 @@ def template_calibration(lines: list[str]) -> None:
     for key, budget in (("category_holdout_mpnet_ft_long", "B"), ("category_holdout_mpnet_ft_longer", "C"),
                         ("category_holdout_mpnet_ft_longest", "D"),
                         ("category_holdout_mpnet_ft_tpl_longer", "C, training-only templates"),
-                        ("category_holdout_mpnet_ft_tpl0_longer", "C, training-only templates from step 0")):
+                        ("category_holdout_mpnet_ft_tpl0_longer", "C, training-only templates from step 0"),
+                        ("category_holdout_mpnet_ft_more_longer", "C, both rounds of training-only purposes")):
         d = RESULTS / "main" / key
         tpl, at = _calibration_point(d, "eval_val_calibration_templates.json")
         if at:
@@ -983,7 +1023,7 @@ def template_calibration(lines: list[str]) -> None:
             f"{_p1(at['abstention_accuracy'])} | "
             + (f"{_p1(whole['target_accuracy'])} / {_p1(whole['abstention_accuracy'])}" if whole else "not run")
             + f" | {'both' if all(_reaches(p) == 'reaches' for p in points) else 'no'} |")
-    budget, tpl, at, _ = found[-1]
+    budget, tpl, at, _ = next(f for f in found if f[0] == "C")  # the budget the other rows are held against
     val = next(r for r in tpl["sweep"] if abs(r[0] - tpl["abstain_threshold"]) < 1e-9)
     lines += [
         "",
