@@ -32,8 +32,8 @@ def test_every_list_has_training_purposes_and_none_names_a_category():
 
 
 def _training_only():
-    rounds = [(V.EXTRA_PURPOSES, V.EXTRA_NEGATIVE_PURPOSES), (V.MORE_PURPOSES, V.MORE_NEGATIVE_PURPOSES)]
-    return [p for extra, negative in rounds for p in [p for v in extra.values() for p in v] + list(negative)]
+    return [p for _, extra, negative in V.training_purpose_rounds() for p in [*(p for v in extra.values() for p in v),
+                                                                             *negative]]
 
 
 def test_the_second_round_covers_every_list_without_repeating_the_first():

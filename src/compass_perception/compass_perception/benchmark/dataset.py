@@ -31,11 +31,8 @@ from compass_perception.benchmark.queries import (
 from compass_perception.benchmark.vocabulary import (
     CATEGORIES,
     CATEGORY_INDEX,
-    EXTRA_NEGATIVE_PURPOSES,
-    EXTRA_PURPOSES,
-    MORE_NEGATIVE_PURPOSES,
-    MORE_PURPOSES,
     NEGATIVE_PURPOSES,
+    training_purpose_rounds,
 )
 
 VIEWS = ("full", "partial")
@@ -143,9 +140,10 @@ class Rephraser:
         self.templates = {style: (*seen["seen"], *TRAINING_TEMPLATES[style]) for style, seen in
                           (("action", ACTION_TEMPLATES), ("hold", HOLD_TEMPLATES))} if templates else None
         self.pool: dict[str, tuple[str, ...]] = {}
-        lists = [(pur.seen, EXTRA_PURPOSES.get((c.name, a), ()) + (MORE_PURPOSES.get((c.name, a), ()) if more else ()))
+        rounds = training_purpose_rounds(more)
+        lists = [(pur.seen, tuple(p for _, extra, _ in rounds for p in extra.get((c.name, a), ())))
                  for c in CATEGORIES.values() for a, pur in c.purposes.items()]
-        lists.append((NEGATIVE_PURPOSES.seen, EXTRA_NEGATIVE_PURPOSES + (MORE_NEGATIVE_PURPOSES if more else ())))
+        lists.append((NEGATIVE_PURPOSES.seen, tuple(p for _, _, negative in rounds for p in negative)))
         for seen, extra in lists:
             pool = tuple(p for p in (*seen, *extra) if p not in exclude)
             for p in seen:

@@ -603,6 +603,18 @@ def _load_training_purposes(path: Path) -> tuple[dict[tuple[str, str], tuple[str
 EXTRA_PURPOSES, EXTRA_NEGATIVE_PURPOSES = _load_training_purposes(TRAINING_PURPOSES_FILE)
 MORE_PURPOSES, MORE_NEGATIVE_PURPOSES = _load_training_purposes(MORE_TRAINING_PURPOSES_FILE)
 
+
+def training_purpose_rounds(
+    more: bool = True,
+) -> tuple[tuple[Path, dict[tuple[str, str], tuple[str, ...]], tuple[str, ...]], ...]:
+    """The rounds of training-only purposes in order: (file, category purposes, negative purposes) each.
+
+    The first round alone, or with `more` (train.more_purposes) both; read from the module at call time.
+    """
+    rounds = ((TRAINING_PURPOSES_FILE, EXTRA_PURPOSES, EXTRA_NEGATIVE_PURPOSES),
+              (MORE_TRAINING_PURPOSES_FILE, MORE_PURPOSES, MORE_NEGATIVE_PURPOSES))
+    return rounds if more else rounds[:1]
+
 #: Words of no content (shared by the unseen-partition disjointness checks).
 STOP_WORDS = frozenset(
     "a an the to of my in on for at with and from into onto off up out down over by i me some all is it its "
@@ -666,8 +678,7 @@ def _validate_training_purposes() -> None:
     unseen_stems = {word_stem(w) for p in unseen for w in content_words(p)}
     known = {p for c in CATEGORIES.values() for pur in c.purposes.values() for p in pur.seen + pur.unseen}
     known |= set(NEGATIVE_PURPOSES.seen + NEGATIVE_PURPOSES.unseen)
-    for file, extra, negative in ((TRAINING_PURPOSES_FILE, EXTRA_PURPOSES, EXTRA_NEGATIVE_PURPOSES),
-                                  (MORE_TRAINING_PURPOSES_FILE, MORE_PURPOSES, MORE_NEGATIVE_PURPOSES)):
+    for file, extra, negative in training_purpose_rounds():
         for (cname, aff) in extra:
             if cname not in CATEGORIES or aff not in CATEGORIES[cname].purposes:
                 raise ValueError(f"{file.name}: {cname}:{aff} is no (category, affordance) with purposes")
