@@ -928,44 +928,41 @@ def _against(key: str, prev: str, unseen: dict, seen: dict) -> str:
             f"({100 * seen[prev]['aiou']:.1f}). ")
 
 
+#: The phrasing runs held against budget C: row, the paragraph's prose, whether it ends with _window's sentence.
+PHRASING_RUNS = (
+    ("category_holdout_mpnet_ft_tpl_longer", (
+        "Budget C with training-only templates (the row marked training-only purposes and templates:",
+        "`scripts/train_budget_c.sh` with `--set train.extra_templates=true` added) resumes the same step-1600",
+        "checkpoint as budget C, and its training queries are re-rendered with the seen templates plus 20",
+        "training-only ones (queries.TRAINING_TEMPLATES). That checkpoint is a second training of budget B by",
+        "the same command, not the run whose figures the budget-B row shows (training on this CPU is not",
+        "bit-reproducible), so budgets C and D continue it too."), False),
+    ("category_holdout_mpnet_ft_tpl0_longer", (
+        "The same templates from step 0 (the rows marked mpnet-intents-held-tpl): the encoder is fine-tuned",
+        "on rephrasings that use them too (`compass-finetune-text-encoder --calibration-holdout",
+        "--extra-templates`), and budgets A, B and C are trained anew on it (`scripts/train_shipped.sh`, then",
+        "`scripts/train_budget_c.sh`, each with `--set train.extra_templates=true`), so the intent",
+        "classifier's warm start reads them as well."), False),
+    ("category_holdout_mpnet_ft_more_longer", (
+        "Budget C with the second round of training-only purposes (the row marked both rounds:",
+        "`scripts/train_budget_c.sh` with `--set train.more_purposes=true` added) resumes the same step-1600",
+        "checkpoint, and its training queries draw their purposes from about 30 a list instead of about 16",
+        "(benchmark/training_purposes_2.json). The encoder is mpnet-intents-held, fine-tuned on the first",
+        "round only, and frozen, so the new purposes reach the model through its intent classifier and",
+        "its point side."), True),
+)
+
+
 def template_training(lines: list[str], unseen: dict, seen: dict) -> None:
-    """Budget C resumed with the training-only templates or the second round of purposes; the templates from step 0."""
+    """The PHRASING_RUNS paragraphs, each run held against budget C.
+
+    Budget C resumed with the training-only templates or the second round of purposes; the templates from step 0.
+    """
     prev = "category_holdout_mpnet_ft_longer"
-    key = "category_holdout_mpnet_ft_tpl_longer"
-    if key in unseen and prev in unseen:
-        lines += [
-            "",
-            "Budget C with training-only templates (the row marked training-only purposes and templates:",
-            "`scripts/train_budget_c.sh` with `--set train.extra_templates=true` added) resumes the same step-1600",
-            "checkpoint as budget C, and its training queries are re-rendered with the seen templates plus 20",
-            "training-only ones (queries.TRAINING_TEMPLATES). That checkpoint is a second training of budget B by",
-            "the same command, not the run whose figures the budget-B row shows (training on this CPU is not",
-            "bit-reproducible), so budgets C and D continue it too.",
-            _against(key, prev, unseen, seen) + _operating_summary(key, prev),
-        ]
-    key = "category_holdout_mpnet_ft_tpl0_longer"
-    if key in unseen and prev in unseen:
-        lines += [
-            "",
-            "The same templates from step 0 (the rows marked mpnet-intents-held-tpl): the encoder is fine-tuned",
-            "on rephrasings that use them too (`compass-finetune-text-encoder --calibration-holdout",
-            "--extra-templates`), and budgets A, B and C are trained anew on it (`scripts/train_shipped.sh`, then",
-            "`scripts/train_budget_c.sh`, each with `--set train.extra_templates=true`), so the intent",
-            "classifier's warm start reads them as well.",
-            _against(key, prev, unseen, seen) + _operating_summary(key, prev),
-        ]
-    key = "category_holdout_mpnet_ft_more_longer"
-    if key in unseen and prev in unseen:
-        lines += [
-            "",
-            "Budget C with the second round of training-only purposes (the row marked both rounds:",
-            "`scripts/train_budget_c.sh` with `--set train.more_purposes=true` added) resumes the same step-1600",
-            "checkpoint, and its training queries draw their purposes from about 30 a list instead of about 16",
-            "(benchmark/training_purposes_2.json). The encoder is mpnet-intents-held, fine-tuned on the first",
-            "round only, and frozen, so the new purposes reach the model through its intent classifier and",
-            "its point side.",
-            _against(key, prev, unseen, seen) + _operating_summary(key, prev) + " " + _window(key),
-        ]
+    for key, prose, window in PHRASING_RUNS:
+        if key in unseen and prev in unseen:
+            lines += ["", *prose, _against(key, prev, unseen, seen) + _operating_summary(key, prev)
+                      + (" " + _window(key) if window else "")]
 
 
 def _window(key: str) -> str:
