@@ -66,6 +66,9 @@ MPNET_FT = ("CompassNet + category-factorised intent matching, object level from
 TPL0 = ("CompassNet + category-factorised intent matching, object level from the match, training-only purposes "
         "and templates from step 0, calibration hold-out, all-mpnet-base-v2 fine-tuned on the training intents "
         "with the training-only templates too, without the calibration purposes (mpnet-intents-held-tpl)")
+MORE0 = ("CompassNet + category-factorised intent matching, object level from the match, training-only purposes "
+         "of both rounds from step 0, calibration hold-out, all-mpnet-base-v2 fine-tuned on the training intents "
+         "with both rounds too, without the calibration purposes (mpnet-intents-held-more)")
 MAIN_ROWS: dict[str, MainRow] = {
     "compassnet": MainRow("CompassNet (ICI + BCR), budget A", "global_baseline"),
     "global_baseline": MainRow("Global-fusion baseline (PointRefer-style), budget A", ours=False),
@@ -118,6 +121,10 @@ MAIN_ROWS: dict[str, MainRow] = {
         "of both rounds, calibration hold-out, all-mpnet-base-v2 fine-tuned on the training intents without the "
         "calibration purposes (mpnet-intents-held), budget C (no baseline at this budget)",
         continues="category_holdout_mpnet_ft_long"),
+    # the same recipe with both rounds of training-only purposes from step 0 and in the encoder's fine-tune
+    **_pair("category_holdout_mpnet_ft_more0", MORE0),
+    "category_holdout_mpnet_ft_more0_longer": MainRow(f"{MORE0}, budget C (no baseline at this budget)",
+                                                      continues="category_holdout_mpnet_ft_more0_long"),
 }
 
 PAPER_MAIN = [
@@ -245,20 +252,21 @@ def targets(lines: list[str], main: dict) -> None:
                      pct(u["target_instance_accuracy"]) + "%", (u["target_instance_accuracy"] or 0) >= 0.9))
         rows.append((f"{row.label}: abstention accuracy (unseen negatives) >= 90%",
                      pct(u["abstention_accuracy"]) + "%", (u["abstention_accuracy"] or 0) >= 0.9))
-        # the same run calibrated on val with `--min-abstention 0.9`, read off its test_unseen sweep
-        floor, at, _ = _floor_points(RESULTS / "main" / key)
-        if at:
-            both = at["target_accuracy"] >= 0.9 and at["abstention_accuracy"] >= 0.9
-            rows.append((f"{row.label}, val threshold by `--min-abstention 0.9` ({floor['abstain_threshold']}): "
-                         "target-instance / abstention accuracy (unseen) >= 90% / 90%",
-                         f"{pct(at['target_accuracy'])}% / {pct(at['abstention_accuracy'])}%", both))
-        # and on val's held-out purposes rewritten in the calibration phrasing partition
-        tpl, at = _calibration_point(RESULTS / "main" / key, "eval_val_calibration_templates.json")
-        if at:
-            both = at["target_accuracy"] >= 0.9 and at["abstention_accuracy"] >= 0.9
-            rows.append((f"{row.label}, val threshold by `--min-abstention 0.9 --calibration-templates` "
-                         f"({tpl['abstain_threshold']}): target-instance / abstention accuracy (unseen) >= 90% / 90%",
-                         f"{pct(at['target_accuracy'])}% / {pct(at['abstention_accuracy'])}%", both))
+        # the same run's val thresholds read off its test_unseen sweeps: the 1000 samples (the balanced rule's
+        # point is the two rows above) and, where swept, the whole split
+        d = RESULTS / "main" / key
+        for name, rule in (("eval_val_calibration.json", "the balanced rule (`--calibrate`)"),
+                           ("eval_val_calibration_floor.json", "`--min-abstention 0.9`"),
+                           ("eval_val_calibration_templates.json", "`--min-abstention 0.9 --calibration-templates`")):
+            for sweep, where in (("sweep_test_unseen.json", ""), ("sweep_test_unseen_full.json", ", whole split")):
+                if sweep == "sweep_test_unseen.json" and name == "eval_val_calibration.json":
+                    continue
+                cal, at = _calibration_point(d, name, sweep)
+                if at:
+                    rows.append((f"{row.label}, val threshold by {rule} ({cal['abstain_threshold']}){where}: "
+                                 "target-instance / abstention accuracy (unseen) >= 90% / 90%",
+                                 f"{pct(at['target_accuracy'])}% / {pct(at['abstention_accuracy'])}%",
+                                 at["target_accuracy"] >= 0.9 and at["abstention_accuracy"] >= 0.9))
     lat = load(RESULTS, "latency.json")
     if lat:
         p50 = lat["latency_ms"]["4x2048"]["with_bcr/cached_intent"]["p50"]
@@ -287,7 +295,8 @@ def sampling_error(lines: list[str], main: dict) -> None:
         f"so at 90% the standard error is {100 * (0.09 / n_pos) ** 0.5:.1f} points for target-instance accuracy and "
         f"{100 * (0.09 / n_neg) ** 0.5:.1f} points for abstention accuracy (binomial, sqrt(0.9 x 0.1 / n)): "
         "a row within a",
-        "point of 90% / 90% is not told apart from it by these samples.",
+        "point of 90% / 90% is not told apart from it by these samples. So where a run was also swept on the whole",
+        "split (the rows marked whole split), a val threshold meets the 90% / 90% target only if it passes on both.",
     ]
 
 
@@ -538,6 +547,8 @@ SWEEPS = (
      "full views", RESULTS / "main" / "category_holdout_mpnet_ft_tpl0_longer" / "sweep_test_unseen.json"),
     ("mpnet-intents-held + training-only purposes of both rounds + calibration hold-out, budget C, full views",
      RESULTS / "main" / "category_holdout_mpnet_ft_more_longer" / "sweep_test_unseen.json"),
+    ("mpnet-intents-held-more + training-only purposes of both rounds from step 0 + calibration hold-out, "
+     "budget C, full views", RESULTS / "main" / "category_holdout_mpnet_ft_more0_longer" / "sweep_test_unseen.json"),
 )
 
 
@@ -950,6 +961,11 @@ PHRASING_RUNS = (
         "(benchmark/training_purposes_2.json). The encoder is mpnet-intents-held, fine-tuned on the first",
         "round only, and frozen, so the new purposes reach the model through its intent classifier and",
         "its point side."), True),
+    ("category_holdout_mpnet_ft_more0_longer", (
+        "Both rounds from step 0 (the rows marked mpnet-intents-held-more): the encoder is fine-tuned on them",
+        "too (`compass-finetune-text-encoder --calibration-holdout --more-purposes`), and budgets A, B and C",
+        "are trained anew on it (`scripts/train_shipped.sh`, then `scripts/train_budget_c.sh`, each with",
+        "`--set train.extra_purposes=true --set train.more_purposes=true`)."), True),
 )
 
 
@@ -991,7 +1007,9 @@ def template_calibration(lines: list[str]) -> None:
                         ("category_holdout_mpnet_ft_longest", "D"),
                         ("category_holdout_mpnet_ft_tpl_longer", "C, training-only templates"),
                         ("category_holdout_mpnet_ft_tpl0_longer", "C, training-only templates from step 0"),
-                        ("category_holdout_mpnet_ft_more_longer", "C, both rounds of training-only purposes")):
+                        ("category_holdout_mpnet_ft_more_longer", "C, both rounds of training-only purposes"),
+                        ("category_holdout_mpnet_ft_more0_longer",
+                         "C, both rounds of training-only purposes from step 0")):
         d = RESULTS / "main" / key
         tpl, at = _calibration_point(d, "eval_val_calibration_templates.json")
         if at:

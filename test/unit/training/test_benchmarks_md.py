@@ -30,3 +30,27 @@ def test_operating_point_helpers_read_the_sweep():
     assert mod._at(sweep, 0.4) is None and mod._best90({"sweep": []}) is None
     assert mod._reaches(mod._best90(sweep)) == "stays below"
     assert mod._reaches({"target_accuracy": 0.9, "abstention_accuracy": 0.95}) == "reaches"
+
+
+def test_targets_hold_each_val_threshold_against_the_whole_split_too(tmp_path, monkeypatch):
+    # a threshold that passes 90% / 90% on the 1000 samples but not on the whole split is not marked met there
+    import json
+    mod = _module()
+    d = tmp_path / "main" / "compassnet"
+    d.mkdir(parents=True)
+    unseen = {"aiou": 0.2, "target_instance_accuracy": 0.91, "abstention_accuracy": 0.902, "n_positive": 775,
+              "n_negative": 225}
+    files = {"eval_val_calibration.json": {"abstain_threshold": 0.1},
+             "sweep_test_unseen_full.json": {"sweep": [{"threshold": 0.1, "target_accuracy": 0.912,
+                                                        "abstention_accuracy": 0.889}]}}
+    for name, body in files.items():
+        (d / name).write_text(json.dumps(body))
+    monkeypatch.setattr(mod, "RESULTS", tmp_path)
+    monkeypatch.setattr(mod, "MAIN_ROWS", {"compassnet": mod.MainRow("X")})
+    lines: list[str] = []
+    mod.targets(lines, {"compassnet": {"unseen": unseen, "seen": unseen}})
+    rows = [line for line in lines if line.startswith("| X")]
+    assert rows[0].endswith("| 91.00% | yes |") and rows[1].endswith("| 90.20% | yes |")
+    assert rows[2] == ("| X, val threshold by the balanced rule (`--calibrate`) (0.1), whole split: target-instance"
+                       " / abstention accuracy (unseen) >= 90% / 90% | 91.20% / 88.90% | NO |")
+    assert len(rows) == 3  # no floor or templates calibration stored: no rows for them
