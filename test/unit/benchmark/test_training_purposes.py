@@ -1,4 +1,7 @@
-"""Training-only purposes (vocabulary.EXTRA_PURPOSES, MORE_PURPOSES) and the Rephraser that feeds them to training."""
+"""Training-only and calibration-only purposes, and the Rephraser and Retemplater that feed them on.
+
+vocabulary.EXTRA_PURPOSES and MORE_PURPOSES (training), CALIBRATION_PURPOSES (compass-eval --calibration-purposes).
+"""
 
 import numpy as np
 import pytest
@@ -72,6 +75,24 @@ def test_validation_refuses_a_training_purpose_with_an_unseen_word(monkeypatch):
     monkeypatch.setattr(V, "MORE_PURPOSES", again)
     with pytest.raises(ValueError, match=r"training_purposes_2\.json: knife:cut: .* is already a purpose"):
         V.validate_vocabulary()
+    monkeypatch.undo()
+    trained = dict(V.CALIBRATION_PURPOSES)  # a calibration purpose may not be one training reads
+    trained[("knife", "cut")] = (V.MORE_PURPOSES[("knife", "cut")][0],)
+    monkeypatch.setattr(V, "CALIBRATION_PURPOSES", trained)
+    with pytest.raises(ValueError, match=r"calibration_purposes\.json: knife:cut: .* is already a purpose"):
+        V.validate_vocabulary()
+
+
+def test_calibration_purposes_are_new_and_name_no_category():
+    """calibration_purposes.json: nearly every list, >= 30 negatives, none trained on, named, or unseen-stemmed."""
+    keys = {(c.name, a) for c in V.CATEGORIES.values() for a in c.purposes}
+    assert set(V.CALIBRATION_PURPOSES) <= keys and len(V.CALIBRATION_PURPOSES) >= len(keys) - 2
+    assert len(V.CALIBRATION_NEGATIVE_PURPOSES) >= 30
+    cal = [p for v in V.CALIBRATION_PURPOSES.values() for p in v] + list(V.CALIBRATION_NEGATIVE_PURPOSES)
+    assert len(cal) == len(set(cal)) and not set(cal) & set(_training_only())
+    leak = NameLeakFilter()
+    stems = {V.word_stem(w) for p in _unseen() for w in V.content_words(p)}
+    assert not [p for p in cal if leak.leaks(p) or {V.word_stem(w) for w in V.content_words(p)} & stems]
 
 
 def test_rephraser_swaps_the_purpose_within_its_list_only():
@@ -138,6 +159,31 @@ def test_retemplater_rephrases_in_the_calibration_partition_keeping_purpose_and_
     assert styles == {"action", "hold"}
     with pytest.raises(ValueError, match="unknown phrasing partition"):
         Retemplater("novel")
+
+
+def test_retemplater_with_purposes_swaps_in_a_calibration_purpose_of_the_same_list(tiny_dir):
+    """--calibration-purposes: a seen purpose becomes a calibration-only one of its list; labels kept."""
+    plain = CompassDataset(tiny_dir, "val", points_per_object=16)
+    ds = CompassDataset(tiny_dir, "val", points_per_object=16, rephraser=Retemplater(purposes=True))
+    lists = {p: V.CALIBRATION_PURPOSES.get((c.name, a), ()) for c in V.CATEGORIES.values()
+             for a, pur in c.purposes.items() for p in pur.seen}
+    lists.update(dict.fromkeys(V.NEGATIVE_PURPOSES.seen, V.CALIBRATION_NEGATIVE_PURPOSES))
+    swapped = 0
+    for i in range(len(ds)):
+        q, a, b = plain.queries[i], plain[i], ds[i]
+        assert (a["target_instance"], a["intent_category"], a["negative"]) == (
+            b["target_instance"], b["intent_category"], b["negative"])
+        new = [p for p in lists.get(q["purpose"], ()) if p in b["text"]]
+        swapped += bool(new)
+        assert new or not lists.get(q["purpose"]) or q["purpose"] in b["text"], b["text"]
+        assert b["text"] == ds[i]["text"]
+    assert swapped > len(ds) // 2
+    # without purposes the rewrite is the one --calibration-templates always made
+    assert [Retemplater()(q)["text"] for q in plain.queries] == [
+        Retemplater(purposes=False)(q)["text"] for q in plain.queries]
+    knife = V.CATEGORIES["knife"].purposes["cut"].seen[0]
+    got = Retemplater(purposes=True)({"id": "q1", "style": "action", "purpose": knife, "text": ""})
+    assert got["purpose"] in V.CALIBRATION_PURPOSES[("knife", "cut")] and got["purpose"] in got["text"]
 
 
 def test_rephraser_with_templates_draws_seen_and_training_templates_only():

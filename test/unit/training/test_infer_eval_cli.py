@@ -160,6 +160,10 @@ def test_calibration_holdout_trains_without_and_calibrates_on_the_held_out_purpo
     tpl = json.loads((tmp_path / "tpl.json").read_text())
     assert tpl["calibration_phrasing"] == "calibration templates" and tpl["n_samples"] == floor["n_samples"]
     assert CompassNet.from_pretrained(ck).cfg.head.abstain_threshold == tpl["abstain_threshold"]
+    pur_args = [*tpl_args[:-1], str(tmp_path / "pur.json"), "--calibration-purposes"]
+    assert evaluate.main(common + pur_args) == 0
+    pur = json.loads((tmp_path / "pur.json").read_text())
+    assert pur["calibration_phrasing"] == "calibration templates and purposes" and pur["n_samples"] == tpl["n_samples"]
     cfg.train.calibration_holdout = False
     CompassNet(cfg.model).save_pretrained(tmp_path / "plain", cfg)
     common[1] = str(tmp_path / "plain")
@@ -192,6 +196,8 @@ def test_sweep_reports_every_threshold_and_changes_nothing(checkpoint, tiny_benc
     assert "--min-abstention needs --calibrate" in capsys.readouterr().err
     assert evaluate.main(args + ["--calibration-templates"]) == 2
     assert "--calibration-templates needs --calibrate" in capsys.readouterr().err
+    assert evaluate.main(args[:-1] + ["--calibrate", "--calibration-purposes"]) == 2
+    assert "--calibration-purposes needs --calibration-templates" in capsys.readouterr().err
 
 
 def test_infer_text_path_finds_a_moved_text_encoder(tiny_text_dir, tmp_path, capsys):

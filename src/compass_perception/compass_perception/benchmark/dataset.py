@@ -29,6 +29,8 @@ from compass_perception.benchmark.queries import (
     render,
 )
 from compass_perception.benchmark.vocabulary import (
+    CALIBRATION_NEGATIVE_PURPOSES,
+    CALIBRATION_PURPOSES,
     CATEGORIES,
     CATEGORY_INDEX,
     NEGATIVE_PURPOSES,
@@ -182,13 +184,25 @@ class Retemplater:
     query's own purpose, between that partition's prefix and suffix; scene, purpose and labels are kept.
     With train.calibration_holdout, val's held-out-purpose queries rewritten so are new to the model in
     purpose and phrasing both, as test_unseen's are (compass-eval --calibration-templates).
+
+    With `purposes` (compass-eval --calibration-purposes) the purpose is swapped too, for one of its list's
+    calibration-only purposes (vocabulary.CALIBRATION_PURPOSES, CALIBRATION_NEGATIVE_PURPOSES), which no
+    training reads and other writers wrote: val's held-out purposes come from the seen partition's writer,
+    and their negatives abstain more easily than test_unseen's. A query keeps its purpose where its list
+    has no calibration purpose, or where the new text would name a category.
     """
 
-    def __init__(self, partition: str = "calibration"):
+    def __init__(self, partition: str = "calibration", purposes: bool = False):
         if partition not in ACTION_TEMPLATES:
             raise ValueError(f"unknown phrasing partition {partition!r}; choose one of {tuple(ACTION_TEMPLATES)}")
         self.partition = partition
         self.filter = default_filter()
+        self.pool: dict[str, tuple[str, ...]] = {}
+        if purposes:
+            for c in CATEGORIES.values():
+                for a, pur in c.purposes.items():
+                    self.pool.update(dict.fromkeys(pur.seen, CALIBRATION_PURPOSES.get((c.name, a), ())))
+            self.pool.update(dict.fromkeys(NEGATIVE_PURPOSES.seen, CALIBRATION_NEGATIVE_PURPOSES))
 
     def __call__(self, query: dict, rng: np.random.Generator | None = None) -> dict:
         """`query` (a copy) phrased by a template of `partition`.
@@ -199,6 +213,12 @@ class Retemplater:
         rng = np.random.default_rng([zlib.crc32(query["id"].encode()), 7])
         templates = (HOLD_TEMPLATES if query["style"] == "hold" else ACTION_TEMPLATES)[self.partition]
         template = templates[int(rng.integers(len(templates)))]
+        pool = self.pool.get(query["purpose"], ())
+        if pool:
+            purpose = pool[int(rng.integers(len(pool)))]
+            text = render(rng, template, purpose, self.partition)
+            if not self.filter.leaks(text):
+                return {**query, "text": text, "template": template, "partition": self.partition, "purpose": purpose}
         text = render(rng, template, query["purpose"], self.partition)
         self.filter.check(text)
         return {**query, "text": text, "template": template, "partition": self.partition}

@@ -592,6 +592,10 @@ TRAINING_PURPOSES_FILE = Path(__file__).with_name("training_purposes.json")
 #: A second round of training-only purposes (train.more_purposes), written the same way by other writers
 #: blind to the unseen purposes and filtered by the same rules: 6 to 19 more per list, 53 negative ones.
 MORE_TRAINING_PURPOSES_FILE = Path(__file__).with_name("training_purposes_2.json")
+#: Calibration-only purposes, never trained on (compass-eval --calibration-purposes): written by three more
+#: writers shown what the second round's were shown (both rounds as existing purposes, 10 asked for each
+#: list, 20 negative each), filtered by the same rules; 0 to 10 a list, 43 negative ones.
+CALIBRATION_PURPOSES_FILE = Path(__file__).with_name("calibration_purposes.json")
 
 
 def _load_training_purposes(path: Path) -> tuple[dict[tuple[str, str], tuple[str, ...]], tuple[str, ...]]:
@@ -602,6 +606,7 @@ def _load_training_purposes(path: Path) -> tuple[dict[tuple[str, str], tuple[str
 
 EXTRA_PURPOSES, EXTRA_NEGATIVE_PURPOSES = _load_training_purposes(TRAINING_PURPOSES_FILE)
 MORE_PURPOSES, MORE_NEGATIVE_PURPOSES = _load_training_purposes(MORE_TRAINING_PURPOSES_FILE)
+CALIBRATION_PURPOSES, CALIBRATION_NEGATIVE_PURPOSES = _load_training_purposes(CALIBRATION_PURPOSES_FILE)
 
 
 def training_purpose_rounds(
@@ -672,13 +677,14 @@ def validate_vocabulary() -> None:
 
 
 def _validate_training_purposes() -> None:
-    """Training-only purposes (both rounds): known lists, new strings, no word (or stem) of an unseen purpose."""
+    """Training-only (both rounds) and calibration-only purposes: known lists, new strings, no unseen stems."""
     unseen = [p for c in CATEGORIES.values() for pur in c.purposes.values() for p in pur.unseen]
     unseen += NEGATIVE_PURPOSES.unseen
     unseen_stems = {word_stem(w) for p in unseen for w in content_words(p)}
     known = {p for c in CATEGORIES.values() for pur in c.purposes.values() for p in pur.seen + pur.unseen}
     known |= set(NEGATIVE_PURPOSES.seen + NEGATIVE_PURPOSES.unseen)
-    for file, extra, negative in training_purpose_rounds():
+    calibration = (CALIBRATION_PURPOSES_FILE, CALIBRATION_PURPOSES, CALIBRATION_NEGATIVE_PURPOSES)
+    for file, extra, negative in (*training_purpose_rounds(), calibration):
         for (cname, aff) in extra:
             if cname not in CATEGORIES or aff not in CATEGORIES[cname].purposes:
                 raise ValueError(f"{file.name}: {cname}:{aff} is no (category, affordance) with purposes")

@@ -161,6 +161,11 @@ def build_parser() -> argparse.ArgumentParser:
         "purpose and phrasing are new to the model, as on test_unseen",
     )
     p.add_argument(
+        "--calibration-purposes", action="store_true",
+        help="with --calibration-templates: also swap each calibration query's purpose for a calibration-only "
+        "one of its list (benchmark/calibration_purposes.json, written by other writers, never trained on)",
+    )
+    p.add_argument(
         "--sweep", action="store_true",
         help="print target-instance and abstention accuracy at every threshold of the calibration grid, to "
         "choose an operating point (compassnet node parameter abstain_threshold); changes nothing",
@@ -184,6 +189,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.calibration_templates and not args.calibrate:
         print("compass-eval: --calibration-templates needs --calibrate", file=sys.stderr)
         return 2
+    if args.calibration_purposes and not args.calibration_templates:
+        print("compass-eval: --calibration-purposes needs --calibration-templates", file=sys.stderr)
+        return 2
     if args.threads:
         torch.set_num_threads(args.threads)
     from compass_perception.benchmark.dataset import CompassDataset, Retemplater, calibration_purposes, collate
@@ -195,8 +203,9 @@ def main(argv: list[str] | None = None) -> int:
         view = args.view or t.view
         # train.calibration_holdout: calibrate on the purposes training never saw (phrasings new to the model)
         only = calibration_purposes(t.seed) if args.calibrate and t.calibration_holdout else None
+        rewrite = Retemplater(purposes=args.calibration_purposes) if args.calibration_templates else None
         ds = CompassDataset(Path(args.data), args.split, points_per_object=points, view=view, seed=t.seed,
-                            only_purposes=only, rephraser=Retemplater() if args.calibration_templates else None)
+                            only_purposes=only, rephraser=rewrite)
     except (ValueError, FileNotFoundError) as exc:
         print(f"compass-eval: {exc}", file=sys.stderr)
         return 2
@@ -228,7 +237,8 @@ def main(argv: list[str] | None = None) -> int:
         save_config(exp, Path(args.checkpoint) / CONFIG_FILE)
         res.update(previous_threshold=old, checkpoint=str(args.checkpoint), split=args.split,
                    calibration_queries="held-out purposes" if only is not None else "all",
-                   calibration_phrasing="calibration templates" if args.calibration_templates else "stored",
+                   calibration_phrasing=("calibration templates and purposes" if args.calibration_purposes else
+                                         "calibration templates" if args.calibration_templates else "stored"),
                    n_samples=len(ds))
         if args.out:
             Path(args.out).write_text(json.dumps(res, indent=1))
