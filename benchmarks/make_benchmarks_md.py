@@ -28,7 +28,7 @@ FILES = (
     "eval_test_seen.json", "eval_test_unseen.json", "eval_val_calibration.json", "train_summary.json", "row.json",
     # read by the sweep table, the targets table and the findings where a run has them
     "sweep_test_unseen.json", "sweep_test_unseen_full.json", "eval_val_calibration_floor.json",
-    "eval_val_calibration_templates.json",
+    "eval_val_calibration_templates.json", "eval_val_calibration_purposes.json",
 )
 ROW_LABELS = {
     "full": "CompassNet (ICI + BCR)",
@@ -257,7 +257,9 @@ def targets(lines: list[str], main: dict) -> None:
         d = RESULTS / "main" / key
         for name, rule in (("eval_val_calibration.json", "the balanced rule (`--calibrate`)"),
                            ("eval_val_calibration_floor.json", "`--min-abstention 0.9`"),
-                           ("eval_val_calibration_templates.json", "`--min-abstention 0.9 --calibration-templates`")):
+                           ("eval_val_calibration_templates.json", "`--min-abstention 0.9 --calibration-templates`"),
+                           ("eval_val_calibration_purposes.json", "`--min-abstention 0.9 --calibration-templates "
+                            "--calibration-purposes` (post hoc)")):
             for sweep, where in (("sweep_test_unseen.json", ""), ("sweep_test_unseen_full.json", ", whole split")):
                 if sweep == "sweep_test_unseen.json" and name == "eval_val_calibration.json":
                     continue
@@ -900,6 +902,7 @@ def findings(lines: list[str], main: dict) -> None:
         ]
     template_calibration(lines)
     template_training(lines, unseen, seen)
+    purpose_calibration(lines)
 
 
 def _operating_summary(key: str, prev: str) -> str:
@@ -1000,16 +1003,21 @@ def _window(key: str) -> str:
     return f"On test_unseen, 90% / 90% is reached {text}; the val floor threshold ({floor}) is {side} them."
 
 
+#: The calibration hold-out rows calibrated on val beyond its stored phrasings: (row, its budget as the tables say it)
+HOLDOUT_RUNS = (
+    ("category_holdout_mpnet_ft_long", "B"), ("category_holdout_mpnet_ft_longer", "C"),
+    ("category_holdout_mpnet_ft_longest", "D"),
+    ("category_holdout_mpnet_ft_tpl_longer", "C, training-only templates"),
+    ("category_holdout_mpnet_ft_tpl0_longer", "C, training-only templates from step 0"),
+    ("category_holdout_mpnet_ft_more_longer", "C, both rounds of training-only purposes"),
+    ("category_holdout_mpnet_ft_more0_longer", "C, both rounds of training-only purposes from step 0"),
+)
+
+
 def template_calibration(lines: list[str]) -> None:
     """The hold-out rows calibrated on held-out purposes in new phrasings (eval_val_calibration_templates.json)."""
     found = []
-    for key, budget in (("category_holdout_mpnet_ft_long", "B"), ("category_holdout_mpnet_ft_longer", "C"),
-                        ("category_holdout_mpnet_ft_longest", "D"),
-                        ("category_holdout_mpnet_ft_tpl_longer", "C, training-only templates"),
-                        ("category_holdout_mpnet_ft_tpl0_longer", "C, training-only templates from step 0"),
-                        ("category_holdout_mpnet_ft_more_longer", "C, both rounds of training-only purposes"),
-                        ("category_holdout_mpnet_ft_more0_longer",
-                         "C, both rounds of training-only purposes from step 0")):
+    for key, budget in HOLDOUT_RUNS:
         d = RESULTS / "main" / key
         tpl, at = _calibration_point(d, "eval_val_calibration_templates.json")
         if at:
@@ -1050,6 +1058,51 @@ def template_calibration(lines: list[str]) -> None:
         f"({_p1(at['abstention_accuracy'])}), so this rule lands below test_unseen's 90% / 90% window where the",
         "stored phrasings land above it.",
     ]
+
+
+def _abstention_gap(cal: dict, whole: dict) -> tuple[float, float]:
+    """(least, most) points by which a val calibration's abstention exceeds the whole test_unseen split's, 0.06-0.24."""
+    gaps = [100 * (na - _at(whole, t)["abstention_accuracy"]) for t, _, na in cal["sweep"]
+            if 0.05 < t < 0.25 and _at(whole, t)]
+    return min(gaps), max(gaps)
+
+
+def purpose_calibration(lines: list[str]) -> None:
+    """The budget-C runs calibrated on calibration-only purposes (eval_val_calibration_purposes.json)."""
+    found = []
+    for key, budget in HOLDOUT_RUNS:
+        d = RESULTS / "main" / key
+        cal, at = _calibration_point(d, "eval_val_calibration_purposes.json")
+        whole = load(d, "sweep_test_unseen_full.json")
+        if at and whole:
+            found.append((budget, cal, at, _calibration_point(d, "eval_val_calibration_purposes.json",
+                                                           "sweep_test_unseen_full.json")[1],
+                          _abstention_gap(load(d, "eval_val_calibration_floor.json"), whole),
+                          _abstention_gap(cal, whole)))
+    if not found:
+        return
+    lines += [
+        "",
+        "Calibration-only purposes (`compass-eval --calibration-templates --calibration-purposes`, the third",
+        "calibration of `scripts/calibrate_floor.sh`): the same val queries, with each held-out purpose swapped",
+        "for one of its list's in benchmark/calibration_purposes.json, which other writers wrote for it and no",
+        "training reads. This rule was made after the test figures of these runs were read, so its rows below",
+        "and in the targets table are post hoc, not a test of it. Abstention gap: how many points more often",
+        "val's negatives abstain than the whole test_unseen split's, at thresholds 0.06 to 0.24.",
+        "",
+        "| budget | threshold (val ties) | test_unseen, 1000 samples | whole test_unseen split | 90% / 90% "
+        "| abstention gap, stored phrasings (400 samples) | abstention gap, calibration-only purposes |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for budget, cal, at, whole, stored, new in found:
+        ties = cal.get("tied_thresholds") or [cal["abstain_threshold"]]
+        tied = f" ({min(ties)} to {max(ties)})" if len(ties) > 1 else " (no tie)"
+        lines.append(
+            f"| {budget} | "
+            f"{cal['abstain_threshold']}{tied} | {pct(at['target_accuracy'])}% / {pct(at['abstention_accuracy'])}% | "
+            f"{pct(whole['target_accuracy'])}% / {pct(whole['abstention_accuracy'])}% | "
+            f"{'both' if _reaches(at) == 'reaches' and _reaches(whole) == 'reaches' else 'no'} | "
+            f"{stored[0]:.1f} to {stored[1]:.1f} | {new[0]:.1f} to {new[1]:.1f} |")
 
 
 def render() -> str:
