@@ -178,9 +178,12 @@ def test_retemplater_with_purposes_swaps_in_a_calibration_purpose_of_the_same_li
         assert new or not lists.get(q["purpose"]) or q["purpose"] in b["text"], b["text"]
         assert b["text"] == ds[i]["text"]
     assert swapped > len(ds) // 2
-    # without purposes the rewrite is the one --calibration-templates always made
-    assert [Retemplater()(q)["text"] for q in plain.queries] == [
-        Retemplater(purposes=False)(q)["text"] for q in plain.queries]
+    # without purposes the purpose stays (--calibration-templates), and the template draw comes first either
+    # way, so both rewrites of a query share its calibration template
+    for q in plain.queries:
+        kept, swapped_q = Retemplater()(q), Retemplater(purposes=True)(q)
+        assert kept["purpose"] == q["purpose"] and q["purpose"] in kept["text"], kept["text"]
+        assert kept["template"] == swapped_q["template"] and kept["partition"] == "calibration"
     knife = V.CATEGORIES["knife"].purposes["cut"].seen[0]
     got = Retemplater(purposes=True)({"id": "q1", "style": "action", "purpose": knife, "text": ""})
     assert got["purpose"] in V.CALIBRATION_PURPOSES[("knife", "cut")] and got["purpose"] in got["text"]

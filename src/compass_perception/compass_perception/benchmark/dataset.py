@@ -34,6 +34,7 @@ from compass_perception.benchmark.vocabulary import (
     CATEGORIES,
     CATEGORY_INDEX,
     NEGATIVE_PURPOSES,
+    seen_purpose_lists,
     training_purpose_rounds,
 )
 
@@ -143,10 +144,11 @@ class Rephraser:
                           (("action", ACTION_TEMPLATES), ("hold", HOLD_TEMPLATES))} if templates else None
         self.pool: dict[str, tuple[str, ...]] = {}
         rounds = training_purpose_rounds(more)
-        lists = [(pur.seen, tuple(p for _, extra, _ in rounds for p in extra.get((c.name, a), ())))
-                 for c in CATEGORIES.values() for a, pur in c.purposes.items()]
-        lists.append((NEGATIVE_PURPOSES.seen, tuple(p for _, _, negative in rounds for p in negative)))
-        for seen, extra in lists:
+        category: dict[tuple[str, str], tuple[str, ...]] = {}
+        for _, extra, _ in rounds:
+            for key, purposes in extra.items():
+                category[key] = category.get(key, ()) + purposes
+        for seen, extra in seen_purpose_lists(category, tuple(p for _, _, negative in rounds for p in negative)):
             pool = tuple(p for p in (*seen, *extra) if p not in exclude)
             for p in seen:
                 self.pool[p] = pool
@@ -199,10 +201,8 @@ class Retemplater:
         self.filter = default_filter()
         self.pool: dict[str, tuple[str, ...]] = {}
         if purposes:
-            for c in CATEGORIES.values():
-                for a, pur in c.purposes.items():
-                    self.pool.update(dict.fromkeys(pur.seen, CALIBRATION_PURPOSES.get((c.name, a), ())))
-            self.pool.update(dict.fromkeys(NEGATIVE_PURPOSES.seen, CALIBRATION_NEGATIVE_PURPOSES))
+            for seen, calibration in seen_purpose_lists(CALIBRATION_PURPOSES, CALIBRATION_NEGATIVE_PURPOSES):
+                self.pool.update(dict.fromkeys(seen, calibration))
 
     def __call__(self, query: dict, rng: np.random.Generator | None = None) -> dict:
         """`query` (a copy) phrased by a template of `partition`.

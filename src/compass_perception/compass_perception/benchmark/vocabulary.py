@@ -598,15 +598,15 @@ MORE_TRAINING_PURPOSES_FILE = Path(__file__).with_name("training_purposes_2.json
 CALIBRATION_PURPOSES_FILE = Path(__file__).with_name("calibration_purposes.json")
 
 
-def _load_training_purposes(path: Path) -> tuple[dict[tuple[str, str], tuple[str, ...]], tuple[str, ...]]:
+def _load_purpose_file(path: Path) -> tuple[dict[tuple[str, str], tuple[str, ...]], tuple[str, ...]]:
     raw = json.loads(path.read_text())
     extra = {(c, a): tuple(v) for c, affs in raw["categories"].items() for a, v in affs.items()}
     return extra, tuple(raw["negative"])
 
 
-EXTRA_PURPOSES, EXTRA_NEGATIVE_PURPOSES = _load_training_purposes(TRAINING_PURPOSES_FILE)
-MORE_PURPOSES, MORE_NEGATIVE_PURPOSES = _load_training_purposes(MORE_TRAINING_PURPOSES_FILE)
-CALIBRATION_PURPOSES, CALIBRATION_NEGATIVE_PURPOSES = _load_training_purposes(CALIBRATION_PURPOSES_FILE)
+EXTRA_PURPOSES, EXTRA_NEGATIVE_PURPOSES = _load_purpose_file(TRAINING_PURPOSES_FILE)
+MORE_PURPOSES, MORE_NEGATIVE_PURPOSES = _load_purpose_file(MORE_TRAINING_PURPOSES_FILE)
+CALIBRATION_PURPOSES, CALIBRATION_NEGATIVE_PURPOSES = _load_purpose_file(CALIBRATION_PURPOSES_FILE)
 
 
 def training_purpose_rounds(
@@ -619,6 +619,19 @@ def training_purpose_rounds(
     rounds = ((TRAINING_PURPOSES_FILE, EXTRA_PURPOSES, EXTRA_NEGATIVE_PURPOSES),
               (MORE_TRAINING_PURPOSES_FILE, MORE_PURPOSES, MORE_NEGATIVE_PURPOSES))
     return rounds if more else rounds[:1]
+
+
+def seen_purpose_lists(
+    category: dict[tuple[str, str], tuple[str, ...]], negative: tuple[str, ...],
+) -> list[tuple[tuple[str, ...], tuple[str, ...]]]:
+    """(seen purposes, their list's purposes in `category` or `negative`) for every purpose list.
+
+    A list is a (category, affordance) in CATEGORIES order, then the negatives; `category` and `negative`
+    are a purpose file's two parts (training_purpose_rounds, CALIBRATION_PURPOSES).
+    """
+    lists = [(pur.seen, category.get((c.name, a), ())) for c in CATEGORIES.values() for a, pur in c.purposes.items()]
+    lists.append((NEGATIVE_PURPOSES.seen, negative))
+    return lists
 
 #: Words of no content (shared by the unseen-partition disjointness checks).
 STOP_WORDS = frozenset(
