@@ -121,6 +121,12 @@ MAIN_ROWS: dict[str, MainRow] = {
         "of both rounds, calibration hold-out, all-mpnet-base-v2 fine-tuned on the training intents without the "
         "calibration purposes (mpnet-intents-held), budget C (no baseline at this budget)",
         continues="category_holdout_mpnet_ft_long"),
+    # a second training of that recipe by the same command: the pre-registered test of --calibration-purposes
+    "category_holdout_mpnet_ft_more_longer_2": MainRow(
+        "CompassNet + category-factorised intent matching, object level from the match, training-only purposes "
+        "of both rounds, calibration hold-out, all-mpnet-base-v2 fine-tuned on the training intents without the "
+        "calibration purposes (mpnet-intents-held), second training, budget C (no baseline at this budget)",
+        continues="category_holdout_mpnet_ft_long"),
     # the same recipe with both rounds of training-only purposes from step 0 and in the encoder's fine-tune
     **_pair("category_holdout_mpnet_ft_more0", MORE0),
     "category_holdout_mpnet_ft_more0_longer": MainRow(f"{MORE0}, budget C (no baseline at this budget)",
@@ -259,7 +265,8 @@ def targets(lines: list[str], main: dict) -> None:
                            ("eval_val_calibration_floor.json", "`--min-abstention 0.9`"),
                            ("eval_val_calibration_templates.json", "`--min-abstention 0.9 --calibration-templates`"),
                            ("eval_val_calibration_purposes.json", "`--min-abstention 0.9 --calibration-templates "
-                            "--calibration-purposes` (post hoc)")):
+                            "--calibration-purposes` " + ("(pre-registered)" if key in PREREGISTERED
+                                                          else "(post hoc)"))):
             for sweep, where in (("sweep_test_unseen.json", ""), ("sweep_test_unseen_full.json", ", whole split")):
                 if sweep == "sweep_test_unseen.json" and name == "eval_val_calibration.json":
                     continue
@@ -551,6 +558,8 @@ SWEEPS = (
      RESULTS / "main" / "category_holdout_mpnet_ft_more_longer" / "sweep_test_unseen.json"),
     ("mpnet-intents-held-more + training-only purposes of both rounds from step 0 + calibration hold-out, "
      "budget C, full views", RESULTS / "main" / "category_holdout_mpnet_ft_more0_longer" / "sweep_test_unseen.json"),
+    ("mpnet-intents-held + training-only purposes of both rounds + calibration hold-out, budget C, second training, "
+     "full views", RESULTS / "main" / "category_holdout_mpnet_ft_more_longer_2" / "sweep_test_unseen.json"),
 )
 
 
@@ -1011,7 +1020,14 @@ HOLDOUT_RUNS = (
     ("category_holdout_mpnet_ft_tpl0_longer", "C, training-only templates from step 0"),
     ("category_holdout_mpnet_ft_more_longer", "C, both rounds of training-only purposes"),
     ("category_holdout_mpnet_ft_more0_longer", "C, both rounds of training-only purposes from step 0"),
+    ("category_holdout_mpnet_ft_more_longer_2", "C, both rounds of training-only purposes, second training"),
 )
+#: Rows on which the calibration-only purposes rule was written down before the run trained, with what decides it.
+PREREGISTERED = {
+    "category_holdout_mpnet_ft_more_longer_2": (
+        "written down on 2026-12-15 before this run's budget C started, with benchmark/calibration_purposes.json "
+        "as of commit 6da353b, unchanged since"),
+}
 
 
 def template_calibration(lines: list[str]) -> None:
@@ -1075,7 +1091,7 @@ def purpose_calibration(lines: list[str]) -> None:
         cal, at = _calibration_point(d, "eval_val_calibration_purposes.json")
         whole = load(d, "sweep_test_unseen_full.json")
         if at and whole:
-            found.append((budget, cal, at, _calibration_point(d, "eval_val_calibration_purposes.json",
+            found.append((key, budget, cal, at, _calibration_point(d, "eval_val_calibration_purposes.json",
                                                            "sweep_test_unseen_full.json")[1],
                           _abstention_gap(load(d, "eval_val_calibration_floor.json"), whole),
                           _abstention_gap(cal, whole)))
@@ -1086,15 +1102,17 @@ def purpose_calibration(lines: list[str]) -> None:
         "Calibration-only purposes (`compass-eval --calibration-templates --calibration-purposes`, the third",
         "calibration of `scripts/calibrate_floor.sh`): the same val queries, with each held-out purpose swapped",
         "for one of its list's in benchmark/calibration_purposes.json, which other writers wrote for it and no",
-        "training reads. This rule was made after the test figures of these runs were read, so its rows below",
-        "and in the targets table are post hoc, not a test of it. Abstention gap: how many points more often",
-        "val's negatives abstain than the whole test_unseen split's, at thresholds 0.06 to 0.24.",
+        "training reads. This rule was made after the test figures of the first three runs below were read, so",
+        "their rows here and in the targets table are post hoc, not a test of it; a row marked pre-registered is",
+        "its test. Abstention gap: how many points more often val's negatives abstain than the whole test_unseen",
+        "split's, at thresholds 0.06 to 0.24.",
         "",
         "| budget | threshold (val ties) | test_unseen, 1000 samples | whole test_unseen split | 90% / 90% "
         "| abstention gap, stored phrasings (400 samples) | abstention gap, calibration-only purposes |",
         "|---|---|---|---|---|---|---|",
     ]
-    for budget, cal, at, whole, stored, new in found:
+    for key, budget, cal, at, whole, stored, new in found:
+        budget += " (pre-registered)" if key in PREREGISTERED else ""
         ties = cal.get("tied_thresholds") or [cal["abstain_threshold"]]
         tied = f" ({min(ties)} to {max(ties)})" if len(ties) > 1 else " (no tie)"
         lines.append(
@@ -1103,6 +1121,19 @@ def purpose_calibration(lines: list[str]) -> None:
             f"{pct(whole['target_accuracy'])}% / {pct(whole['abstention_accuracy'])}% | "
             f"{'both' if _reaches(at) == 'reaches' and _reaches(whole) == 'reaches' else 'no'} | "
             f"{stored[0]:.1f} to {stored[1]:.1f} | {new[0]:.1f} to {new[1]:.1f} |")
+    for key, budget, cal, at, whole, _, _ in found:
+        if key in PREREGISTERED:
+            passed = _reaches(at) == "reaches" and _reaches(whole) == "reaches"
+            lines += [
+                "",
+                f"The pre-registered test (budget {budget}; {PREREGISTERED[key]}): the threshold is the one "
+                "`scripts/calibrate_floor.sh` stores in eval_val_calibration_purposes.json, and the run passes only "
+                "if test_unseen reaches 90% target-instance accuracy and 90% abstention at it on both the 1000 "
+                "samples and the whole split; nothing else decides it. "
+                f"Threshold {cal['abstain_threshold']}: {pct(at['target_accuracy'])}% / "
+                f"{pct(at['abstention_accuracy'])}% on the 1000 samples, {pct(whole['target_accuracy'])}% / "
+                f"{pct(whole['abstention_accuracy'])}% on the whole split: **{'PASS' if passed else 'FAIL'}**.",
+            ]
 
 
 def render() -> str:

@@ -54,3 +54,33 @@ def test_targets_hold_each_val_threshold_against_the_whole_split_too(tmp_path, m
     assert rows[2] == ("| X, val threshold by the balanced rule (`--calibrate`) (0.1), whole split: target-instance"
                        " / abstention accuracy (unseen) >= 90% / 90% | 91.20% / 88.90% | NO |")
     assert len(rows) == 3  # no floor or templates calibration stored: no rows for them
+
+
+def test_a_preregistered_row_is_labelled_so_and_decided_on_both_sample_sets(tmp_path, monkeypatch):
+    # the calibration-only purposes rule is post hoc on the runs it was built from; on a PREREGISTERED row the
+    # table says so and prints PASS only where the 1000 samples and the whole split both reach 90% / 90%
+    import json
+    mod = _module()
+    cal_sweep = [[0.1, 0.0, 0.93], [0.12, 0.0, 0.95]]  # (threshold, target, abstention) rows of a calibration
+    for key, whole_abstention in (("post", 0.905), ("pre", 0.899)):
+        d = tmp_path / "main" / key
+        d.mkdir(parents=True)
+        files = {"eval_val_calibration_floor.json": {"abstain_threshold": 0.1, "sweep": cal_sweep},
+                 "eval_val_calibration_purposes.json": {"abstain_threshold": 0.12, "sweep": cal_sweep},
+                 "sweep_test_unseen.json": {"sweep": [{"threshold": 0.12, "target_accuracy": 0.91,
+                                                       "abstention_accuracy": 0.92}]},
+                 "sweep_test_unseen_full.json": {"sweep": [
+                     {"threshold": t, "target_accuracy": 0.91, "abstention_accuracy": whole_abstention}
+                     for t in (0.1, 0.12)]}}
+        for name, body in files.items():
+            (d / name).write_text(json.dumps(body))
+    monkeypatch.setattr(mod, "RESULTS", tmp_path)
+    monkeypatch.setattr(mod, "HOLDOUT_RUNS", (("post", "C"), ("pre", "C, again")))
+    monkeypatch.setattr(mod, "PREREGISTERED", {"pre": "written down first"})
+    lines: list[str] = []
+    mod.purpose_calibration(lines)
+    rows = [line for line in lines if line.startswith("| C")]
+    assert rows[0].startswith("| C | 0.12 (no tie) | 91.00% / 92.00% | 91.00% / 90.50% | both |")
+    assert rows[1].startswith("| C, again (pre-registered) | 0.12 (no tie) | 91.00% / 92.00% | 91.00% / 89.90% | no |")
+    verdicts = [line for line in lines if line.startswith("The pre-registered test")]
+    assert len(verdicts) == 1 and "written down first" in verdicts[0] and verdicts[0].endswith("**FAIL**.")
