@@ -265,8 +265,7 @@ def targets(lines: list[str], main: dict) -> None:
                            ("eval_val_calibration_floor.json", "`--min-abstention 0.9`"),
                            ("eval_val_calibration_templates.json", "`--min-abstention 0.9 --calibration-templates`"),
                            ("eval_val_calibration_purposes.json", "`--min-abstention 0.9 --calibration-templates "
-                            "--calibration-purposes` " + ("(pre-registered)" if key in PREREGISTERED
-                                                          else "(post hoc)"))):
+                            "--calibration-purposes` " + _rule_status(key))):
             for sweep, where in (("sweep_test_unseen.json", ""), ("sweep_test_unseen_full.json", ", whole split")):
                 if sweep == "sweep_test_unseen.json" and name == "eval_val_calibration.json":
                     continue
@@ -1022,11 +1021,12 @@ HOLDOUT_RUNS = (
     ("category_holdout_mpnet_ft_more0_longer", "C, both rounds of training-only purposes from step 0"),
     ("category_holdout_mpnet_ft_more_longer_2", "C, both rounds of training-only purposes, second training"),
 )
-#: Rows on which the calibration-only purposes rule was written down before the run trained, with what decides it.
+#: Rows on which the calibration-only purposes rule was written down before the run trained: (when, the already
+#: read row the run repeats or continues, or None).
 PREREGISTERED = {
     "category_holdout_mpnet_ft_more_longer_2": (
         "written down on 2026-12-15 before this run's budget C started, with benchmark/calibration_purposes.json "
-        "as of commit 6da353b, unchanged since"),
+        "as of commit 6da353b, unchanged since", "category_holdout_mpnet_ft_more_longer"),
 }
 
 
@@ -1123,17 +1123,45 @@ def purpose_calibration(lines: list[str]) -> None:
             f"{stored[0]:.1f} to {stored[1]:.1f} | {new[0]:.1f} to {new[1]:.1f} |")
     for key, budget, cal, at, whole, _, _ in found:
         if key in PREREGISTERED:
+            when, same_as = PREREGISTERED[key]
             passed = _reaches(at) == "reaches" and _reaches(whole) == "reaches"
             lines += [
                 "",
-                f"The pre-registered test (budget {budget}; {PREREGISTERED[key]}): the threshold is the one "
+                f"The pre-registered test (budget {budget}; {when}): the threshold is the one "
                 "`scripts/calibrate_floor.sh` stores in eval_val_calibration_purposes.json, and the run passes only "
                 "if test_unseen reaches 90% target-instance accuracy and 90% abstention at it on both the 1000 "
                 "samples and the whole split; nothing else decides it. "
                 f"Threshold {cal['abstain_threshold']}: {pct(at['target_accuracy'])}% / "
                 f"{pct(at['abstention_accuracy'])}% on the 1000 samples, {pct(whole['target_accuracy'])}% / "
-                f"{pct(whole['abstention_accuracy'])}% on the whole split: **{'PASS' if passed else 'FAIL'}**.",
+                f"{pct(whole['abstention_accuracy'])}% on the whole split: **{'PASS' if passed else 'FAIL'}**."
+                + (" " + _repeats(key, same_as) if same_as else ""),
             ]
+
+
+def _rule_status(key: str) -> str:
+    """How the calibration-only purposes rule stands on row `key`: post hoc, pre-registered, or a repeat."""
+    if key not in PREREGISTERED:
+        return "(post hoc)"
+    same_as = PREREGISTERED[key][1]
+    return "(pre-registered, a repeat of a read run)" if same_as and _repeats(key, same_as).endswith(
+        "evidence for it.") else "(pre-registered)"
+
+
+def _repeats(key: str, other: str) -> str:
+    """How closely row `key`'s test_unseen sweep (1000 samples) repeats row `other`'s, read before `key` trained."""
+    a, b = (load(RESULTS / "main" / k, "sweep_test_unseen.json") for k in (key, other))
+    pairs = [(r, _at(a, r["threshold"])) for r in (b or {}).get("sweep", []) if 0.05 < r["threshold"] < 0.25]
+    pairs = [(r, q) for r, q in pairs if q]
+    if not pairs:
+        return ""
+    same = sum(r["target_accuracy"] == q["target_accuracy"] and r["abstention_accuracy"] == q["abstention_accuracy"]
+               for r, q in pairs)
+    text = (f"Its 1000-sample sweep equals that of the row it repeats ({MAIN_ROWS[other].label}) at {same} of the "
+            f"{len(pairs)} thresholds from 0.06 to 0.24")
+    if same == len(pairs):
+        text += (": the same command on this CPU trained the same model up to float rounding, so this pass repeats"
+                 " figures read before the rule was made and is not independent evidence for it.")
+    return text + ("" if same == len(pairs) else ".")
 
 
 def render() -> str:

@@ -76,11 +76,21 @@ def test_a_preregistered_row_is_labelled_so_and_decided_on_both_sample_sets(tmp_
             (d / name).write_text(json.dumps(body))
     monkeypatch.setattr(mod, "RESULTS", tmp_path)
     monkeypatch.setattr(mod, "HOLDOUT_RUNS", (("post", "C"), ("pre", "C, again")))
-    monkeypatch.setattr(mod, "PREREGISTERED", {"pre": "written down first"})
+    monkeypatch.setattr(mod, "PREREGISTERED", {"pre": ("written down first", "post")})
+    monkeypatch.setattr(mod, "MAIN_ROWS", {"post": mod.MainRow("P"), "pre": mod.MainRow("Q")})
     lines: list[str] = []
     mod.purpose_calibration(lines)
     rows = [line for line in lines if line.startswith("| C")]
     assert rows[0].startswith("| C | 0.12 (no tie) | 91.00% / 92.00% | 91.00% / 90.50% | both |")
     assert rows[1].startswith("| C, again (pre-registered) | 0.12 (no tie) | 91.00% / 92.00% | 91.00% / 89.90% | no |")
     verdicts = [line for line in lines if line.startswith("The pre-registered test")]
-    assert len(verdicts) == 1 and "written down first" in verdicts[0] and verdicts[0].endswith("**FAIL**.")
+    assert len(verdicts) == 1 and "written down first" in verdicts[0] and "**FAIL**." in verdicts[0]
+    # its sweep is the repeated row's at every threshold: said so, and not called independent evidence
+    assert "row it repeats (P) at 1 of the 1 thresholds" in verdicts[0]
+    assert verdicts[0].endswith("is not independent evidence for it.")
+    (tmp_path / "main" / "pre" / "sweep_test_unseen.json").write_text(json.dumps(
+        {"sweep": [{"threshold": 0.12, "target_accuracy": 0.905, "abstention_accuracy": 0.92}]}))
+    lines = []
+    mod.purpose_calibration(lines)
+    verdict = next(line for line in lines if line.startswith("The pre-registered test"))
+    assert verdict.endswith("at 0 of the 1 thresholds from 0.06 to 0.24.")  # no claim of a repeat
