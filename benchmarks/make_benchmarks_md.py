@@ -127,6 +127,11 @@ MAIN_ROWS: dict[str, MainRow] = {
         "of both rounds, calibration hold-out, all-mpnet-base-v2 fine-tuned on the training intents without the "
         "calibration purposes (mpnet-intents-held), second training, budget C (no baseline at this budget)",
         continues="category_holdout_mpnet_ft_long"),
+    "category_holdout_mpnet_ft_more_longest_2": MainRow(
+        "CompassNet + category-factorised intent matching, object level from the match, training-only purposes "
+        "of both rounds, calibration hold-out, all-mpnet-base-v2 fine-tuned on the training intents without the "
+        "calibration purposes (mpnet-intents-held), second training, budget D (no baseline at this budget)",
+        continues="category_holdout_mpnet_ft_more_longer_2"),
     # the same recipe with both rounds of training-only purposes from step 0 and in the encoder's fine-tune
     **_pair("category_holdout_mpnet_ft_more0", MORE0),
     "category_holdout_mpnet_ft_more0_longer": MainRow(f"{MORE0}, budget C (no baseline at this budget)",
@@ -559,6 +564,8 @@ SWEEPS = (
      "budget C, full views", RESULTS / "main" / "category_holdout_mpnet_ft_more0_longer" / "sweep_test_unseen.json"),
     ("mpnet-intents-held + training-only purposes of both rounds + calibration hold-out, budget C, second training, "
      "full views", RESULTS / "main" / "category_holdout_mpnet_ft_more_longer_2" / "sweep_test_unseen.json"),
+    ("mpnet-intents-held + training-only purposes of both rounds + calibration hold-out, budget D, second training, "
+     "full views", RESULTS / "main" / "category_holdout_mpnet_ft_more_longest_2" / "sweep_test_unseen.json"),
 )
 
 
@@ -1020,6 +1027,7 @@ HOLDOUT_RUNS = (
     ("category_holdout_mpnet_ft_more_longer", "C, both rounds of training-only purposes"),
     ("category_holdout_mpnet_ft_more0_longer", "C, both rounds of training-only purposes from step 0"),
     ("category_holdout_mpnet_ft_more_longer_2", "C, both rounds of training-only purposes, second training"),
+    ("category_holdout_mpnet_ft_more_longest_2", "D, both rounds of training-only purposes, second training"),
 )
 #: Rows on which the calibration-only purposes rule was written down before the run trained: (when, the already
 #: read row the run repeats or continues, or None).
@@ -1027,6 +1035,11 @@ PREREGISTERED = {
     "category_holdout_mpnet_ft_more_longer_2": (
         "written down on 2026-12-15 before this run's budget C started, with benchmark/calibration_purposes.json "
         "as of commit 6da353b, unchanged since", "category_holdout_mpnet_ft_more_longer"),
+    # a model nobody had read: budget D continues the run above, and no run of this recipe had reached budget D
+    "category_holdout_mpnet_ft_more_longest_2": (
+        "written down on 2026-12-15 before this run's budget D started, after the budget-C row above turned out "
+        "to repeat a read run; no run of this recipe had been trained to budget D; benchmark/calibration_purposes"
+        ".json as of commit 6da353b, unchanged since", None),
 }
 
 
@@ -1143,25 +1156,30 @@ def _rule_status(key: str) -> str:
     if key not in PREREGISTERED:
         return "(post hoc)"
     same_as = PREREGISTERED[key][1]
-    return "(pre-registered, a repeat of a read run)" if same_as and _repeats(key, same_as).endswith(
-        "evidence for it.") else "(pre-registered)"
+    same, n = _sweep_match(key, same_as) if same_as else (0, 0)
+    return "(pre-registered, a repeat of a read run)" if n and same == n else "(pre-registered)"
+
+
+def _sweep_match(key: str, other: str) -> tuple[int, int]:
+    """(how many thresholds from 0.06 to 0.24 rows `key` and `other` sweep alike on 1000 samples, how many compared)."""
+    a, b = (load(RESULTS / "main" / k, "sweep_test_unseen.json") for k in (key, other))
+    pairs = [(r, _at(a, r["threshold"])) for r in (b or {}).get("sweep", []) if 0.05 < r["threshold"] < 0.25]
+    pairs = [(r, q) for r, q in pairs if q]
+    return sum(r["target_accuracy"] == q["target_accuracy"] and r["abstention_accuracy"] == q["abstention_accuracy"]
+               for r, q in pairs), len(pairs)
 
 
 def _repeats(key: str, other: str) -> str:
     """How closely row `key`'s test_unseen sweep (1000 samples) repeats row `other`'s, read before `key` trained."""
-    a, b = (load(RESULTS / "main" / k, "sweep_test_unseen.json") for k in (key, other))
-    pairs = [(r, _at(a, r["threshold"])) for r in (b or {}).get("sweep", []) if 0.05 < r["threshold"] < 0.25]
-    pairs = [(r, q) for r, q in pairs if q]
-    if not pairs:
+    same, n = _sweep_match(key, other)
+    if not n:
         return ""
-    same = sum(r["target_accuracy"] == q["target_accuracy"] and r["abstention_accuracy"] == q["abstention_accuracy"]
-               for r, q in pairs)
     text = (f"Its 1000-sample sweep equals that of the row it repeats ({MAIN_ROWS[other].label}) at {same} of the "
-            f"{len(pairs)} thresholds from 0.06 to 0.24")
-    if same == len(pairs):
-        text += (": the same command on this CPU trained the same model up to float rounding, so this pass repeats"
-                 " figures read before the rule was made and is not independent evidence for it.")
-    return text + ("" if same == len(pairs) else ".")
+            f"{n} thresholds from 0.06 to 0.24")
+    if same == n:
+        return text + (": the same command on this CPU trained the same model up to float rounding, so this result "
+                       "repeats figures read before the rule was made and is not independent evidence for it.")
+    return text + "."
 
 
 def render() -> str:
@@ -1215,9 +1233,13 @@ SHIPPED_PARTIAL_MPNET = SHIPPED.parent / "compassnet_small_partial_mpnet"
 SHIPPED_PARTIAL_MPNET_FT = SHIPPED.parent / "compassnet_small_partial_mpnet_intents"
 
 
-def ship(key: str, run: Path, dest: Path, view: str) -> None:
-    """Copy a run's final model + config into the package and write metrics.json from its eval JSONs."""
-    final = run / "final"
+def ship(key: str, run: Path, dest: Path, view: str, final: str = "final", trained_by: str | None = None) -> None:
+    """Copy a run's final model + config into the package and write metrics.json from its eval JSONs.
+
+    `final`: the run's directory to copy (final_purposes: the same weights with that calibration's threshold);
+    `trained_by`: the commands, where they are not scripts/train_shipped.sh alone.
+    """
+    final = run / final
     if not (final / "model.safetensors").is_file():
         raise SystemExit(f"{final} has no model.safetensors")
     dest.mkdir(parents=True, exist_ok=True)
@@ -1233,13 +1255,23 @@ def ship(key: str, run: Path, dest: Path, view: str) -> None:
     if text.get("kind") == "hf":
         sets += f" --set model.text.kind=hf --set model.text.path=DIR/{text['path']}"
     metrics = {"row": key, "run": run.name, "view": view, "train_summary": load(run, "train_summary.json"),
-               "trained_by": f"scripts/train_shipped.sh NAME {view} data/small{sets} (this is runs/{run.name})"}
-    for key, name in (("val_calibration", "eval_val_calibration.json"), ("test_seen", "eval_test_seen.json"),
+               "trained_by": trained_by or f"scripts/train_shipped.sh NAME {view} data/small{sets} (this is "
+               f"runs/{run.name})"}
+    calibration = {"final": "eval_val_calibration.json", "final_floor": "eval_val_calibration_floor.json",
+                   "final_templates": "eval_val_calibration_templates.json",
+                   "final_purposes": "eval_val_calibration_purposes.json"}[final.name]
+    for key, name in (("val_calibration", calibration), ("test_seen", "eval_test_seen.json"),
                       ("test_unseen", "eval_test_unseen.json")):
         data = load(run, name)
         if data is not None:
             data.pop("sweep", None)
         metrics[key] = data
+    if final.name != "final":
+        # test_seen / test_unseen above were evaluated at final/'s threshold; the sweeps give the shipped one's
+        threshold = metrics["val_calibration"]["abstain_threshold"]
+        metrics["test_evaluated_at_threshold"] = load(run, "eval_val_calibration.json")["abstain_threshold"]
+        metrics["test_unseen_at_shipped_threshold"] = {
+            name: _at(load(run, name), threshold) for name in ("sweep_test_unseen.json", "sweep_test_unseen_full.json")}
     (dest / "metrics.json").write_text(json.dumps(metrics, indent=1))
     print(f"shipped {final} -> {dest}")
 
@@ -1285,13 +1317,19 @@ def main() -> None:
                    help="copy a run's final into the package as checkpoints/NAME (view full or partial), with a "
                    "metrics.json naming main-table row KEY, e.g. compassnet_small_partial "
                    "category_level_long=runs/catwipv_b partial (repeatable)")
+    p.add_argument("--ship-final", default="final", choices=("final", "final_floor", "final_templates",
+                                                              "final_purposes"),
+                   help="which of the run's calibrated copies --ship copies (scripts/calibrate_floor.sh writes the "
+                   "final_* ones)")
+    p.add_argument("--ship-trained-by", default=None, metavar="TEXT",
+                   help="the commands that trained it, for metrics.json (default: scripts/train_shipped.sh)")
     p.add_argument("--out", default=str(REPO / "BENCHMARKS.md"))
     args = p.parse_args()
     for name, item, view in args.ship:
         if view not in ("full", "partial"):
             raise SystemExit(f"--ship VIEW must be full or partial, got {view!r}")
         key, path = item.split("=", 1)
-        ship(key, Path(path), SHIPPED.parent / name, view=view)
+        ship(key, Path(path), SHIPPED.parent / name, view=view, final=args.ship_final, trained_by=args.ship_trained_by)
     for item in args.collect_main:
         key, path = item.split("=", 1)
         if key not in MAIN_ROWS:
