@@ -104,6 +104,8 @@ def test_text_path_does_not_apply_to_the_packaged_minilm():
     ("compassnet_small_mpnet", "all-mpnet-base-v2", "compass-fetch-text-encoder"),
     *[(name, "mpnet-intents", "compass-fetch-text-encoder.*compass-finetune-text-encoder .*--out DIR/mpnet-intents")
       for name in ("compassnet_small_mpnet_intents", "compassnet_small_partial_mpnet_intents")],
+    ("compassnet_small_mpnet_intents_held", "mpnet-intents-held",
+     "compass-finetune-text-encoder .*--calibration-holdout --out DIR/mpnet-intents-held"),
 ])
 def test_shipped_mpnet_checkpoints_name_their_text_encoder(name, encoder, howto):
     """The optional checkpoints record their text encoder's name, not a path.

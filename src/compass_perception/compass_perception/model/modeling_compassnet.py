@@ -261,6 +261,10 @@ TEXT_ENCODER_HOWTO = {
     "mpnet-intents": "mpnet-intents (all-mpnet-base-v2 fine-tuned on the benchmark's training intents): "
     "`compass-fetch-text-encoder --out DIR`, then `compass-finetune-text-encoder --data data/small --text-path "
     "DIR/all-mpnet-base-v2 --epochs 0.5 --threads 2 --out DIR/mpnet-intents` builds it (about 30 min on 2 cores)",
+    "mpnet-intents-held": "mpnet-intents-held (all-mpnet-base-v2 fine-tuned on the benchmark's training intents "
+    "without val's calibration purposes): `compass-fetch-text-encoder --out DIR`, then `compass-finetune-text-encoder "
+    "--data data/small --text-path DIR/all-mpnet-base-v2 --epochs 0.5 --threads 2 --calibration-holdout --out "
+    "DIR/mpnet-intents-held` builds it (about 30 min on 2 cores)",
 }
 
 
