@@ -1233,13 +1233,19 @@ SHIPPED_PARTIAL_MPNET = SHIPPED.parent / "compassnet_small_partial_mpnet"
 SHIPPED_PARTIAL_MPNET_FT = SHIPPED.parent / "compassnet_small_partial_mpnet_intents"
 
 
-def ship(key: str, run: Path, dest: Path, view: str, final: str = "final", trained_by: str | None = None) -> None:
+#: The val calibration that set the threshold of each directory ship() may copy.
+CALIBRATION_OF = {"final": "eval_val_calibration.json", "final_floor": "eval_val_calibration_floor.json",
+                  "final_templates": "eval_val_calibration_templates.json",
+                  "final_purposes": "eval_val_calibration_purposes.json"}
+
+
+def ship(key: str, run: Path, dest: Path, view: str, copy: str = "final", trained_by: str | None = None) -> None:
     """Copy a run's final model + config into the package and write metrics.json from its eval JSONs.
 
-    `final`: the run's directory to copy (final_purposes: the same weights with that calibration's threshold);
-    `trained_by`: the commands, where they are not scripts/train_shipped.sh alone.
+    `copy`: the run's directory to copy, one of CALIBRATION_OF (final_purposes: the same weights with that
+    calibration's threshold); `trained_by`: the commands, where they are not scripts/train_shipped.sh alone.
     """
-    final = run / final
+    final = run / copy
     if not (final / "model.safetensors").is_file():
         raise SystemExit(f"{final} has no model.safetensors")
     dest.mkdir(parents=True, exist_ok=True)
@@ -1257,16 +1263,13 @@ def ship(key: str, run: Path, dest: Path, view: str, final: str = "final", train
     metrics = {"row": key, "run": run.name, "view": view, "train_summary": load(run, "train_summary.json"),
                "trained_by": trained_by or f"scripts/train_shipped.sh NAME {view} data/small{sets} (this is "
                f"runs/{run.name})"}
-    calibration = {"final": "eval_val_calibration.json", "final_floor": "eval_val_calibration_floor.json",
-                   "final_templates": "eval_val_calibration_templates.json",
-                   "final_purposes": "eval_val_calibration_purposes.json"}[final.name]
-    for key, name in (("val_calibration", calibration), ("test_seen", "eval_test_seen.json"),
+    for key, name in (("val_calibration", CALIBRATION_OF[copy]), ("test_seen", "eval_test_seen.json"),
                       ("test_unseen", "eval_test_unseen.json")):
         data = load(run, name)
         if data is not None:
             data.pop("sweep", None)
         metrics[key] = data
-    if final.name != "final":
+    if copy != "final":
         # test_seen / test_unseen above were evaluated at final/'s threshold; the sweeps give the shipped one's
         threshold = metrics["val_calibration"]["abstain_threshold"]
         metrics["test_evaluated_at_threshold"] = load(run, "eval_val_calibration.json")["abstain_threshold"]
@@ -1317,8 +1320,7 @@ def main() -> None:
                    help="copy a run's final into the package as checkpoints/NAME (view full or partial), with a "
                    "metrics.json naming main-table row KEY, e.g. compassnet_small_partial "
                    "category_level_long=runs/catwipv_b partial (repeatable)")
-    p.add_argument("--ship-final", default="final", choices=("final", "final_floor", "final_templates",
-                                                              "final_purposes"),
+    p.add_argument("--ship-final", default="final", choices=tuple(CALIBRATION_OF),
                    help="which of the run's calibrated copies --ship copies (scripts/calibrate_floor.sh writes the "
                    "final_* ones)")
     p.add_argument("--ship-trained-by", default=None, metavar="TEXT",
@@ -1329,7 +1331,7 @@ def main() -> None:
         if view not in ("full", "partial"):
             raise SystemExit(f"--ship VIEW must be full or partial, got {view!r}")
         key, path = item.split("=", 1)
-        ship(key, Path(path), SHIPPED.parent / name, view=view, final=args.ship_final, trained_by=args.ship_trained_by)
+        ship(key, Path(path), SHIPPED.parent / name, view=view, copy=args.ship_final, trained_by=args.ship_trained_by)
     for item in args.collect_main:
         key, path = item.split("=", 1)
         if key not in MAIN_ROWS:
