@@ -279,7 +279,7 @@ def targets(lines: list[str], main: dict) -> None:
                     rows.append((f"{row.label}, val threshold by {rule} ({cal['abstain_threshold']}){where}: "
                                  "target-instance / abstention accuracy (unseen) >= 90% / 90%",
                                  f"{pct(at['target_accuracy'])}% / {pct(at['abstention_accuracy'])}%",
-                                 at["target_accuracy"] >= 0.9 and at["abstention_accuracy"] >= 0.9))
+                                 _meets90(at)))
     lat = load(RESULTS, "latency.json")
     if lat:
         p50 = lat["latency_ms"]["4x2048"]["with_bcr/cached_intent"]["p50"]
@@ -345,10 +345,14 @@ def ablation_table(lines: list[str]) -> None:
         lines.append(f"- Not run in the time available: {', '.join(missing)}.")
 
 
+def _meets90(point: dict | None) -> bool:
+    """Whether an operating point (a sweep row) reaches the issue's 90% target-instance and 90% abstention."""
+    return bool(point) and point["target_accuracy"] >= 0.9 and point["abstention_accuracy"] >= 0.9
+
+
 def _reaches(best: dict | None) -> str:
     """'reaches' or 'stays below', for an operating point against the issue's 90% / 90%."""
-    ok = best and best["target_accuracy"] >= 0.9 and best["abstention_accuracy"] >= 0.9
-    return "reaches" if ok else "stays below"
+    return "reaches" if _meets90(best) else "stays below"
 
 
 def text_ceiling(lines: list[str]) -> None:
@@ -1008,8 +1012,7 @@ def _window(key: str) -> str:
                        ("sweep_test_unseen_full.json", "the whole split")):
         sweep = load(d, name)
         if sweep:
-            spans.append((what, [r["threshold"] for r in sweep["sweep"]
-                                 if r["target_accuracy"] >= 0.9 and r["abstention_accuracy"] >= 0.9]))
+            spans.append((what, [r["threshold"] for r in sweep["sweep"] if _meets90(r)]))
     text = " and ".join((f"at {' and '.join(f'{t:.2f}' for t in ok)}" if ok else "at no threshold") + f" on {what}"
                         for what, ok in spans)
     every = sorted({t for _, ok in spans for t in ok})
@@ -1074,7 +1077,7 @@ def template_calibration(lines: list[str]) -> None:
             f"| {budget} | {tpl['abstain_threshold']}{tied} | {_p1(at['target_accuracy'])} / "
             f"{_p1(at['abstention_accuracy'])} | "
             + (f"{_p1(whole['target_accuracy'])} / {_p1(whole['abstention_accuracy'])}" if whole else "not run")
-            + f" | {'both' if all(_reaches(p) == 'reaches' for p in points) else 'no'} |")
+            + f" | {'both' if all(map(_meets90, points)) else 'no'} |")
     budget, tpl, at, _ = next(f for f in found if f[0] == "C")  # the budget the other rows are held against
     val = next(r for r in tpl["sweep"] if abs(r[0] - tpl["abstain_threshold"]) < 1e-9)
     lines += [
@@ -1104,8 +1107,8 @@ def purpose_calibration(lines: list[str]) -> None:
         cal, at = _calibration_point(d, "eval_val_calibration_purposes.json")
         whole = load(d, "sweep_test_unseen_full.json")
         if at and whole:
-            found.append((key, budget, cal, at, _calibration_point(d, "eval_val_calibration_purposes.json",
-                                                           "sweep_test_unseen_full.json")[1],
+            whole_at = _at(whole, cal["abstain_threshold"])
+            found.append((key, budget, cal, at, whole_at, _meets90(at) and _meets90(whole_at),
                           _abstention_gap(load(d, "eval_val_calibration_floor.json"), whole),
                           _abstention_gap(cal, whole)))
     if not found:
@@ -1124,7 +1127,7 @@ def purpose_calibration(lines: list[str]) -> None:
         "| abstention gap, stored phrasings (400 samples) | abstention gap, calibration-only purposes |",
         "|---|---|---|---|---|---|---|",
     ]
-    for key, budget, cal, at, whole, stored, new in found:
+    for key, budget, cal, at, whole, passed, stored, new in found:
         budget += " (pre-registered)" if key in PREREGISTERED else ""
         ties = cal.get("tied_thresholds") or [cal["abstain_threshold"]]
         tied = f" ({min(ties)} to {max(ties)})" if len(ties) > 1 else " (no tie)"
@@ -1132,12 +1135,11 @@ def purpose_calibration(lines: list[str]) -> None:
             f"| {budget} | "
             f"{cal['abstain_threshold']}{tied} | {pct(at['target_accuracy'])}% / {pct(at['abstention_accuracy'])}% | "
             f"{pct(whole['target_accuracy'])}% / {pct(whole['abstention_accuracy'])}% | "
-            f"{'both' if _reaches(at) == 'reaches' and _reaches(whole) == 'reaches' else 'no'} | "
+            f"{'both' if passed else 'no'} | "
             f"{stored[0]:.1f} to {stored[1]:.1f} | {new[0]:.1f} to {new[1]:.1f} |")
-    for key, budget, cal, at, whole, _, _ in found:
+    for key, budget, cal, at, whole, passed, _, _ in found:
         if key in PREREGISTERED:
             when, same_as = PREREGISTERED[key]
-            passed = _reaches(at) == "reaches" and _reaches(whole) == "reaches"
             lines += [
                 "",
                 f"The pre-registered test (budget {budget}; {when}): the threshold is the one "
