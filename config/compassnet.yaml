@@ -84,7 +84,3 @@ train:
   val_every_epochs: 1
   val_max_samples: 200
   checkpoint_every_steps: 500
-  calibration_holdout: false  # project addition: true holds phrasings out of training to calibrate on (docs/compassnet.md)
-  extra_purposes: false       # project addition: true swaps in training-only phrasings (benchmark/training_purposes.json; docs/compassnet.md)
-  extra_templates: false      # project addition: with extra_purposes, also training-only templates (queries.TRAINING_TEMPLATES)
-  more_purposes: false        # project addition: with extra_purposes, also the second round (benchmark/training_purposes_2.json)

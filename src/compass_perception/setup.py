@@ -8,7 +8,7 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*"]),
-    package_data={PACKAGE: ["checkpoints/*/*", "data/*", "benchmark/*.json"]},
+    package_data={PACKAGE: ["checkpoints/*/*", "data/*"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
@@ -30,8 +30,6 @@ setup(
             "compass-train = compass_perception.training.train:main",
             "compass-eval = compass_perception.training.evaluate:main",
             "compass-infer = compass_perception.training.infer:main",
-            "compass-fetch-text-encoder = compass_perception.model.fetch_text_encoder:main",
-            "compass-finetune-text-encoder = compass_perception.training.finetune_text:main",
             "compass-perceive = compass_perception.perceive_cli:main",
             "compass-render-scene = compass_perception.render_scene:main",
         ],

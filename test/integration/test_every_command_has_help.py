@@ -20,7 +20,7 @@ def _commands() -> list[str]:
 
 def test_the_packages_declare_their_commands():
     names = _commands()
-    assert {"compass-train", "compass-eval", "compass-infer", "compass-fetch-text-encoder", "compassnet_node",
+    assert {"compass-train", "compass-eval", "compass-infer", "compassnet_node",
             "perception_node", "grasp_node", "compass-stack", "compass-demo"} <= set(names)
 
 

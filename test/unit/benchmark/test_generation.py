@@ -5,10 +5,10 @@ import json
 import numpy as np
 import pytest
 from compass_perception.benchmark.cli import main, stats
-from compass_perception.benchmark.dataset import CompassDataset, calibration_purposes, collate, read_jsonl
+from compass_perception.benchmark.dataset import CompassDataset, collate, read_jsonl
 from compass_perception.benchmark.generate import SIZES, SPLITS, Plan, build_composition, generate
 from compass_perception.benchmark.queries import NameLeakFilter
-from compass_perception.benchmark.vocabulary import CATEGORIES, NEGATIVE_PURPOSES, PAIRS_BY_NAME
+from compass_perception.benchmark.vocabulary import CATEGORIES, PAIRS_BY_NAME
 
 
 def test_on_disk_contract(tiny_dir):
@@ -185,33 +185,6 @@ def test_dataset_samples_and_collate(tiny_dir):
     texts, labels = ds.intents()
     assert len(texts) == len(ds) and texts[pos] == ds.queries[pos]["text"] and labels[pos] == ds[pos]["intent_category"]
     assert len(names) in labels or all(q["purpose_category"] for q in ds.queries if q["kind"] == "negative")
-
-
-def test_calibration_purposes_hold_out_one_seen_purpose_per_group(tiny_dir):
-    """One seen purpose of every (category, affordance) and a quarter of the seen negative purposes.
-
-    Never an unseen one (test_unseen is untouched); the datasets drop them from training and keep only
-    them for calibration; the pick follows the seed.
-    """
-    from compass_perception.training.multiquery import CompositionQueries
-
-    held = calibration_purposes(0)
-    groups = [set(p.seen) for c in CATEGORIES.values() for p in c.purposes.values()]
-    unseen = {u for c in CATEGORIES.values() for p in c.purposes.values() for u in p.unseen}
-    assert all(len(held & g) == 1 for g in groups)
-    assert len(held & set(NEGATIVE_PURPOSES.seen)) == len(NEGATIVE_PURPOSES.seen) // 4
-    assert held <= set().union(*groups, NEGATIVE_PURPOSES.seen) and not held & (unseen | set(NEGATIVE_PURPOSES.unseen))
-    assert calibration_purposes(0) == held and calibration_purposes(1) != held
-    every = CompassDataset(tiny_dir, "train")
-    kept = CompassDataset(tiny_dir, "train", exclude_purposes=held)
-    only = CompassDataset(tiny_dir, "train", only_purposes=held)
-    assert len(kept) + len(only) == len(every) and len(kept) > 0 and len(only) > 0
-    assert not {q["purpose"] for q in kept.queries} & held and {q["purpose"] for q in only.queries} <= held
-    assert not {t for t in kept.intents()[0]} & {q["text"] for q in only.queries}
-    multi = CompositionQueries(tiny_dir, "train", exclude_purposes=held)
-    assert sorted(multi.intents()[0]) == sorted(kept.intents()[0])
-    with pytest.raises(ValueError, match="with the selected purposes"):
-        CompassDataset(tiny_dir, "val", only_purposes=frozenset({"no such purpose"}))
 
 
 def test_dataset_bad_args(tiny_dir, tmp_path):

@@ -48,7 +48,7 @@ def test_no_purpose_or_template_names_a_category():
     for text in _purposes("seen") + _purposes("unseen"):
         assert not f.leaks(text), text
     for d in (Q.ACTION_TEMPLATES, Q.HOLD_TEMPLATES, Q.PREFIXES, Q.SUFFIXES):
-        assert set(d) == {"seen", "unseen", "calibration"}
+        assert set(d) == {"seen", "unseen"}
         for part in d:
             for t in d[part]:
                 assert not f.leaks(t), t
@@ -65,15 +65,6 @@ def test_unseen_partition_disjoint_from_seen():
         assert set(d["seen"]).isdisjoint(d["unseen"])
     assert set(Q.PREFIXES["seen"]) & set(Q.PREFIXES["unseen"]) <= {""}
     assert set(Q.SUFFIXES["seen"]) & set(Q.SUFFIXES["unseen"]) <= {""}
-
-
-def test_calibration_phrasings_are_new_to_every_split():
-    """The calibration partition's templates, prefixes and suffixes occur in neither generated partition."""
-    for d in (Q.ACTION_TEMPLATES, Q.HOLD_TEMPLATES):
-        assert all("{p}" in t for t in d["calibration"])
-        assert set(d["calibration"]).isdisjoint(set(d["seen"]) | set(d["unseen"]))
-    for d in (Q.PREFIXES, Q.SUFFIXES):
-        assert set(d["calibration"]) & (set(d["seen"]) | set(d["unseen"])) <= {""}
 
 
 @pytest.mark.parametrize("text,leak", [

@@ -45,7 +45,6 @@ def test_overrides_and_round_trip(tmp_path):
         ({"model": {"encoder": {"dim": 30}, "ici": {"num_heads": 4}}}, "divisible"),
         ({"train": {"batch_size": 0}}, "batch_size"),
         ({"model": {"text": {"kind": "hf"}}}, "needs text.path"),
-        ({"train": {"more_purposes": True}}, "more_purposes needs train.extra_purposes"),
     ],
 )
 def test_invalid_configs_name_the_problem(data, match):

@@ -88,7 +88,7 @@ def test_text_encoder_path_given_at_load_time(tiny_bert_dir, tmp_path):
     CompassNet(cfg.model).save_pretrained(tmp_path / "ck", cfg)
     reference = CompassPredictor.from_checkpoint(tmp_path / "ck").predict(*_scene(), "I want to cut paper")
     shutil.rmtree(recorded)
-    with pytest.raises(ValueError, match=r"not found at .*training_machine.*--text-path.*compass-fetch-text-encoder"):
+    with pytest.raises(ValueError, match=r"not found at .*training_machine.*--text-path"):
         CompassPredictor.from_checkpoint(tmp_path / "ck")
     moved = CompassPredictor.from_checkpoint(tmp_path / "ck", text_path=here).predict(*_scene(), "I want to cut paper")
     np.testing.assert_allclose(moved.affordance, reference.affordance, atol=1e-6)
@@ -98,24 +98,3 @@ def test_text_encoder_path_given_at_load_time(tiny_bert_dir, tmp_path):
 def test_text_path_does_not_apply_to_the_packaged_minilm():
     with pytest.raises(ValueError, match="does not apply"):
         CompassPredictor.from_checkpoint(text_path="/somewhere")
-
-
-@pytest.mark.parametrize("name, encoder, howto", [
-    ("compassnet_small_mpnet", "all-mpnet-base-v2", "compass-fetch-text-encoder"),
-    *[(name, "mpnet-intents", "compass-fetch-text-encoder.*compass-finetune-text-encoder .*--out DIR/mpnet-intents")
-      for name in ("compassnet_small_mpnet_intents", "compassnet_small_partial_mpnet_intents")],
-    ("compassnet_small_mpnet_intents_held", "mpnet-intents-held",
-     "compass-finetune-text-encoder .*--calibration-holdout --out DIR/mpnet-intents-held"),
-])
-def test_shipped_mpnet_checkpoints_name_their_text_encoder(name, encoder, howto):
-    """The optional checkpoints record their text encoder's name, not a path.
-
-    Without the directory the error says which encoder is missing and how to get it (never a download).
-    """
-    import yaml
-
-    ck = default_checkpoint().parent / name
-    text = yaml.safe_load((ck / "config.yaml").read_text())["model"]["text"]
-    assert text["kind"] == "hf" and text["path"] == encoder
-    with pytest.raises(ValueError, match=f"text encoder {encoder}, not found.*{howto}"):
-        CompassPredictor.from_checkpoint(name)

@@ -111,37 +111,28 @@ def test_threshold_rule_with_an_abstention_floor():
     assert choose_threshold(m, negative, right, min_abstention=0.95)["rule"] == "balanced"
 
 
-def test_calibration_holdout_trains_without_and_calibrates_on_the_held_out_purposes(
-    tiny_text_dir, tiny_bench, tmp_path, capsys
-):
-    """train.calibration_holdout: compass-train drops the held-out purposes; compass-eval --calibrate uses only them.
+def test_calibrate_a_trained_run_on_val_with_and_without_an_abstention_floor(tiny_text_dir, tiny_bench, tmp_path):
+    """compass-train then compass-eval --calibrate: all of val, the threshold written into the checkpoint.
 
-    Without it, calibration uses all of val.
+    With --min-abstention the chosen point abstains enough, and no other that does answers more.
     """
-    from compass_perception.benchmark.dataset import CompassDataset, calibration_purposes
+    from compass_perception.benchmark.dataset import CompassDataset
     from compass_perception.model.configuration_compassnet import save_config
     from compass_perception.training import evaluate
     from compass_perception.training import train as train_cli
 
     data = tiny_bench
-    held = calibration_purposes(0)
-    # (extra_purposes: the count of queries left must not include the warm start's rephrasings)
-    cfg = tiny_config(tiny_text_dir, train={"calibration_holdout": True, "extra_purposes": True,
-                                            "intent_warm_start_steps": 0})
+    cfg = tiny_config(tiny_text_dir, train={"intent_warm_start_steps": 0})
     save_config(cfg, tmp_path / "cfg.yaml")
     rc = train_cli.main(["--config", str(tmp_path / "cfg.yaml"), "--data", str(data), "--out", str(tmp_path / "run"),
                          "--max-steps", "1", "--no-progress"])
     assert rc == 0
-    left = len(CompassDataset(data, "train", exclude_purposes=held))
-    assert f"{len(held)} seen purposes held out of training for calibration; {left} training queries left" in (
-        capsys.readouterr().err)
     ck = tmp_path / "run" / "final"
     common = ["--checkpoint", str(ck), "--data", str(data), "--split", "val", "--calibrate", "--points", "32",
               "--no-progress", "--json"]
     assert evaluate.main(common + ["--out", str(tmp_path / "cal.json")]) == 0
     res = json.loads((tmp_path / "cal.json").read_text())
-    assert res["calibration_queries"] == "held-out purposes"
-    assert res["n_samples"] == len(CompassDataset(data, "val", only_purposes=held)) < len(CompassDataset(data, "val"))
+    assert res["n_samples"] == len(CompassDataset(data, "val"))
     assert CompassNet.from_pretrained(ck).cfg.head.abstain_threshold == res["abstain_threshold"]
     assert res["rule"] == "balanced"
     assert evaluate.main(common + ["--min-abstention", "0.9", "--out", str(tmp_path / "floor.json")]) == 0
@@ -154,22 +145,6 @@ def test_calibration_holdout_trains_without_and_calibrates_on_the_held_out_purpo
         best = max(pa for pa, na in table.values() if na >= 0.9)
         assert table[floor["abstain_threshold"]][0] == best
     assert CompassNet.from_pretrained(ck).cfg.head.abstain_threshold == floor["abstain_threshold"]
-    assert floor["calibration_phrasing"] == "stored"
-    tpl_args = ["--min-abstention", "0.9", "--calibration-templates", "--out", str(tmp_path / "tpl.json")]
-    assert evaluate.main(common + tpl_args) == 0
-    tpl = json.loads((tmp_path / "tpl.json").read_text())
-    assert tpl["calibration_phrasing"] == "calibration templates" and tpl["n_samples"] == floor["n_samples"]
-    assert CompassNet.from_pretrained(ck).cfg.head.abstain_threshold == tpl["abstain_threshold"]
-    pur_args = [*tpl_args[:-1], str(tmp_path / "pur.json"), "--calibration-purposes"]
-    assert evaluate.main(common + pur_args) == 0
-    pur = json.loads((tmp_path / "pur.json").read_text())
-    assert pur["calibration_phrasing"] == "calibration templates and purposes" and pur["n_samples"] == tpl["n_samples"]
-    cfg.train.calibration_holdout = False
-    CompassNet(cfg.model).save_pretrained(tmp_path / "plain", cfg)
-    common[1] = str(tmp_path / "plain")
-    assert evaluate.main(common + ["--out", str(tmp_path / "cal2.json")]) == 0
-    res = json.loads((tmp_path / "cal2.json").read_text())
-    assert res["calibration_queries"] == "all" and res["n_samples"] == len(CompassDataset(data, "val"))
 
 
 def test_sweep_reports_every_threshold_and_changes_nothing(checkpoint, tiny_bench, tmp_path, capsys):
@@ -194,10 +169,6 @@ def test_sweep_reports_every_threshold_and_changes_nothing(checkpoint, tiny_benc
     assert "exclusive" in capsys.readouterr().err
     assert evaluate.main(args + ["--min-abstention", "0.9"]) == 2  # only a calibration takes a floor
     assert "--min-abstention needs --calibrate" in capsys.readouterr().err
-    assert evaluate.main(args + ["--calibration-templates"]) == 2
-    assert "--calibration-templates needs --calibrate" in capsys.readouterr().err
-    assert evaluate.main(args[:-1] + ["--calibrate", "--calibration-purposes"]) == 2
-    assert "--calibration-purposes needs --calibration-templates" in capsys.readouterr().err
 
 
 def test_infer_text_path_finds_a_moved_text_encoder(tiny_text_dir, tmp_path, capsys):

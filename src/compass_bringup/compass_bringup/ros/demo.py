@@ -230,7 +230,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for each answer (default 120)")
     p.add_argument("--checkpoint", help="CompassNet checkpoint directory (default: the shipped one)")
     p.add_argument("--text-path", help="text encoder directory of a checkpoint trained with one outside the "
-                   "packages (compassnet_small_partial_mpnet: all-mpnet-base-v2 from compass-fetch-text-encoder)")
+                   "packages (text.kind hf)")
     args = p.parse_args(sys.argv[1:] if argv is None else argv)
     summary = run_demo(args.out, args.seed, args.timeout, args.checkpoint, args.text_path)
     return 0 if summary["answers"] else 1

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import os
-import zlib
 from collections import OrderedDict
 from pathlib import Path
 
@@ -21,22 +20,7 @@ import torch
 from torch.utils.data import Dataset
 
 from compass_perception.benchmark.generate import FORMAT_VERSION, SPLITS
-from compass_perception.benchmark.queries import (
-    ACTION_TEMPLATES,
-    HOLD_TEMPLATES,
-    TRAINING_TEMPLATES,
-    default_filter,
-    render,
-)
-from compass_perception.benchmark.vocabulary import (
-    CALIBRATION_NEGATIVE_PURPOSES,
-    CALIBRATION_PURPOSES,
-    CATEGORIES,
-    CATEGORY_INDEX,
-    NEGATIVE_PURPOSES,
-    seen_purpose_lists,
-    training_purpose_rounds,
-)
+from compass_perception.benchmark.vocabulary import CATEGORY_INDEX
 
 VIEWS = ("full", "partial")
 
@@ -108,140 +92,9 @@ def intent_category(query: dict) -> int:
     return CATEGORY_INDEX.get(name, -1) if name else len(CATEGORY_INDEX)
 
 
-def calibration_purposes(seed: int = 0) -> frozenset[str]:
-    """Seen purposes held out of training so that abstention can be calibrated on unseen phrasings.
-
-    One seen purpose of every (category, affordance) and every fourth seen negative purpose, picked by
-    `seed`: about a quarter of the seen partition. val's queries with these purposes are then phrasings
-    the model has never read, as test_unseen's are (train.calibration_holdout).
-    """
-    out = []
-    for j, cat in enumerate(sorted(CATEGORIES.values(), key=lambda c: c.name)):
-        for k, aff in enumerate(sorted(cat.purposes)):
-            seen = cat.purposes[aff].seen
-            out.append(seen[(seed + j + k) % len(seen)])
-    out += NEGATIVE_PURPOSES.seen[seed % 4 :: 4]
-    return frozenset(out)
-
-
-class Rephraser:
-    """Swaps a training query's seen purpose for another of its list, training-only purposes included.
-
-    A seen purpose belongs to one list (a (category, affordance), or the negatives); its pool is that
-    list's seen purposes plus vocabulary.EXTRA_PURPOSES (EXTRA_NEGATIVE_PURPOSES), minus `exclude`. A
-    query keeps its template, prefix, suffix, scene and labels; only the purpose words change, drawn
-    uniformly from the pool (the stored one included). Queries whose purpose is in no seen list (an
-    unseen one) pass unchanged. train.extra_purposes.
-
-    With `templates` (train.extra_templates) a seen query is also re-rendered around its (new) purpose
-    with a template drawn from the seen ones of its style plus queries.TRAINING_TEMPLATES, between a seen
-    prefix and suffix. With `more` (train.more_purposes) the pools also take the second round of
-    training-only purposes (vocabulary.MORE_PURPOSES, MORE_NEGATIVE_PURPOSES), after the first.
-    """
-
-    def __init__(self, exclude: frozenset[str] = frozenset(), templates: bool = False, more: bool = False):
-        self.templates = {style: (*seen["seen"], *TRAINING_TEMPLATES[style]) for style, seen in
-                          (("action", ACTION_TEMPLATES), ("hold", HOLD_TEMPLATES))} if templates else None
-        self.pool: dict[str, tuple[str, ...]] = {}
-        rounds = training_purpose_rounds(more)
-        category: dict[tuple[str, str], tuple[str, ...]] = {}
-        for _, extra, _ in rounds:
-            for key, purposes in extra.items():
-                category[key] = category.get(key, ()) + purposes
-        for seen, extra in seen_purpose_lists(category, tuple(p for _, _, negative in rounds for p in negative)):
-            pool = tuple(p for p in (*seen, *extra) if p not in exclude)
-            for p in seen:
-                self.pool[p] = pool
-        self.filter = default_filter()
-
-    def __call__(self, query: dict, rng: np.random.Generator) -> dict:
-        """`query` with a purpose drawn from its pool (a copy; the text is checked for category names)."""
-        pool = self.pool.get(query.get("purpose", ""))
-        if not pool:
-            return query
-        new = pool[int(rng.integers(len(pool)))]
-        if self.templates is not None and query.get("partition") == "seen":
-            templates = self.templates[query["style"]]
-            template = templates[int(rng.integers(len(templates)))]
-            text = render(rng, template, new, "seen")
-            if not self.filter.leaks(text):
-                return {**query, "purpose": new, "text": text, "template": template}
-        if new == query["purpose"]:
-            return query
-        text = query["text"].replace(query["purpose"], new, 1)
-        if text == query["text"] or self.filter.leaks(text):
-            return query
-        return {**query, "purpose": new, "text": text}
-
-    def variants(self, queries: list[dict], per_query: int, seed: int = 0) -> list[dict]:
-        """`per_query` rephrasings of every query (fixed by `seed`): the intent-classifier warm start's set."""
-        rng = np.random.default_rng([seed, 11])
-        return [self(q, rng) for q in queries for _ in range(per_query)]
-
-
-class Retemplater:
-    """Rewrites a query in another phrasing partition (by default calibration, which no split uses).
-
-    The new text is a template of the query's style (action or hold) of `partition` filled with the
-    query's own purpose, between that partition's prefix and suffix; scene, purpose and labels are kept.
-    With train.calibration_holdout, val's held-out-purpose queries rewritten so are new to the model in
-    purpose and phrasing both, as test_unseen's are (compass-eval --calibration-templates).
-
-    With `purposes` (compass-eval --calibration-purposes) the purpose is swapped too, for one of its list's
-    calibration-only purposes (vocabulary.CALIBRATION_PURPOSES, CALIBRATION_NEGATIVE_PURPOSES), which no
-    training reads and other writers wrote: val's held-out purposes come from the seen partition's writer,
-    and their negatives abstain more easily than test_unseen's. A query keeps its purpose where its list
-    has no calibration purpose, or where the new text would name a category.
-    """
-
-    def __init__(self, partition: str = "calibration", purposes: bool = False):
-        if partition not in ACTION_TEMPLATES:
-            raise ValueError(f"unknown phrasing partition {partition!r}; choose one of {tuple(ACTION_TEMPLATES)}")
-        self.partition = partition
-        self.filter = default_filter()
-        self.pool: dict[str, tuple[str, ...]] = {}
-        if purposes:
-            for seen, calibration in seen_purpose_lists(CALIBRATION_PURPOSES, CALIBRATION_NEGATIVE_PURPOSES):
-                self.pool.update(dict.fromkeys(seen, calibration))
-
-    def __call__(self, query: dict, rng: np.random.Generator | None = None) -> dict:
-        """`query` (a copy) phrased by a template of `partition`.
-
-        The draw depends on the query id only, not on `rng` (left undrawn), so a rewritten sample keeps
-        the points it has as stored and the same phrasing every epoch.
-        """
-        rng = np.random.default_rng([zlib.crc32(query["id"].encode()), 7])
-        templates = (HOLD_TEMPLATES if query["style"] == "hold" else ACTION_TEMPLATES)[self.partition]
-        template = templates[int(rng.integers(len(templates)))]
-        pool = self.pool.get(query["purpose"], ())
-        if pool:
-            purpose = pool[int(rng.integers(len(pool)))]
-            text = render(rng, template, purpose, self.partition)
-            if not self.filter.leaks(text):
-                return {**query, "text": text, "template": template, "partition": self.partition, "purpose": purpose}
-        text = render(rng, template, query["purpose"], self.partition)
-        self.filter.check(text)
-        return {**query, "text": text, "template": template, "partition": self.partition}
-
-
-def select_queries(queries: list[dict], exclude_purposes: frozenset[str] = frozenset(),
-                   only_purposes: frozenset[str] | None = None) -> list[dict]:
-    """Queries whose purpose is not in `exclude_purposes` and, when given, is in `only_purposes`."""
-    return [q for q in queries if q.get("purpose") not in exclude_purposes
-            and (only_purposes is None or q.get("purpose") in only_purposes)]
-
-
-#: Rephrasings per query added to intents() when a rephraser is set.
-REPHRASED_VARIANTS = 2
-
-
-def query_intents(queries: list[dict], rephraser: Rephraser | None = None,
-                  seed: int = 0) -> tuple[list[str], list[int]]:
-    """Texts and intent_category of `queries`, plus REPHRASED_VARIANTS rephrasings each with a rephraser."""
-    qs = list(queries)
-    if rephraser is not None:
-        qs += rephraser.variants(qs, REPHRASED_VARIANTS, seed)
-    return [q["text"] for q in qs], [intent_category(q) for q in qs]
+def query_intents(queries: list[dict]) -> tuple[list[str], list[int]]:
+    """Texts and intent_category of `queries` (the intent-classifier warm start's set)."""
+    return [q["text"] for q in queries], [intent_category(q) for q in queries]
 
 
 def pad_categories(rows: list[np.ndarray]) -> torch.Tensor:
@@ -257,8 +110,7 @@ class CompassDataset(Dataset):
     """Queries of one split as training/evaluation samples (see the module docstring for the keys)."""
 
     def __init__(self, root: str | Path, split: str = "train", points_per_object: int | None = 512,
-                 view: str = "full", seed: int = 0, exclude_purposes: frozenset[str] = frozenset(),
-                 only_purposes: frozenset[str] | None = None, rephraser: Rephraser | None = None):
+                 view: str = "full", seed: int = 0):
         if split not in SPLITS:
             raise ValueError(f"unknown split {split!r}; choose one of {SPLITS}")
         if view not in VIEWS:
@@ -268,12 +120,9 @@ class CompassDataset(Dataset):
         self.bench = BenchmarkDir(root)
         self.split, self.view, self.seed = split, view, seed
         self.points_per_object = points_per_object
-        self.queries = select_queries([q for q in self.bench.queries if q["split"] == split],
-                                      exclude_purposes, only_purposes)
+        self.queries = [q for q in self.bench.queries if q["split"] == split]
         if not self.queries:
-            raise ValueError(f"split {split!r} of {root} has no queries" + (" with the selected purposes"
-                             if exclude_purposes or only_purposes is not None else ""))
-        self.rephraser = rephraser
+            raise ValueError(f"split {split!r} of {root} has no queries")
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -285,15 +134,12 @@ class CompassDataset(Dataset):
 
     @property
     def n_queries(self) -> int:
-        """Queries of the split after the purpose exclusion (rephrasings not counted)."""
+        """Queries of the split."""
         return len(self.queries)
 
     def intents(self) -> tuple[list[str], list[int]]:
-        """Every query's text and intent_category (CompassNet's intent-classifier warm start).
-
-        With a rephraser, also REPHRASED_VARIANTS rephrasings of every query.
-        """
-        return query_intents(self.queries, self.rephraser, self.seed)
+        """Every query's text and intent_category (CompassNet's intent-classifier warm start)."""
+        return query_intents(self.queries)
 
     def __getitem__(self, index: int) -> dict:
         if not 0 <= index < len(self.queries):
@@ -303,8 +149,6 @@ class CompassDataset(Dataset):
         pre = "" if self.view == "full" else "pv_"
         pts, inst, gt = arr[pre + "points"], arr[pre + "instance"].astype(np.int64), arr[pre + "gt"]
         rng = np.random.default_rng([self.seed, self.epoch, index])
-        if self.rephraser is not None:
-            q = self.rephraser(q, rng)
         sel = []
         for k in np.unique(inst):
             idx = np.flatnonzero(inst == k)

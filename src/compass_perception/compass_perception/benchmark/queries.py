@@ -4,10 +4,7 @@ A query is `prefix + template(purpose) + suffix`. Templates are either *action* 
 {p}.") that target the part carrying the purpose's affordance, or *hold* templates ("I want to {p}:
 where should I hold it?") that target the holding part (grasp, else wrapgrasp) of the object the
 purpose belongs to. The seen partition (train, val, test_seen) and the unseen partition (test_unseen)
-share no template, prefix, suffix or purpose. A third phrasing partition, calibration, is in no generated
-split: compass-eval --calibration-templates rewrites val's queries with its templates, prefixes and
-suffixes (dataset.Retemplater), so that a threshold can be chosen on phrasings new to the model without
-reading test_unseen's.
+share no template, prefix, suffix or purpose.
 """
 
 from __future__ import annotations
@@ -53,15 +50,6 @@ ACTION_TEMPLATES: dict[str, tuple[str, ...]] = {
         "In order to {p}, highlight the useful area.",
         "Supposing I wished to {p}, where would that happen?",
     ),
-    "calibration": (
-        "Where on these things could I {p}?",
-        "I'm trying to {p}. Which bit works?",
-        "Find me the area that helps to {p}.",
-        "Mark where I would {p}.",
-        "What here would let someone {p}?",
-        "I'd want to {p} now; what part is right?",
-        "Pick the piece that serves to {p}.",
-    ),
 }
 
 HOLD_TEMPLATES: dict[str, tuple[str, ...]] = {
@@ -82,54 +70,15 @@ HOLD_TEMPLATES: dict[str, tuple[str, ...]] = {
         "Indicate the graspable zone for when I {p}.",
         "Supposing I wished to {p}, where is it seized?",
     ),
-    "calibration": (
-        "So that I can {p}, where does my palm go?",
-        "Which bit should I take hold of to {p}?",
-        "Show the handling area for when I {p}.",
-        "I'll {p} shortly; where do I hang on to it?",
-        "To be able to {p}, which part gets gripped?",
-    ),
-}
-
-#: Training-only templates by style (train.extra_templates; benchmark.dataset.Rephraser): more phrasings for
-#: compass-train beside the seen ones. In no generated split, and sharing no content word with the unseen or
-#: calibration templates beyond those the seen templates already use.
-TRAINING_TEMPLATES: dict[str, tuple[str, ...]] = {
-    "action": (
-        "I'm looking to {p}.",
-        "Can you show me the place to {p}?",
-        "Which section is for when I {p}?",
-        "I would love to {p}.",
-        "What is best for me to {p}?",
-        "Select the portion that lets me {p}.",
-        "My goal: {p}.",
-        "Where should I look if I want to {p}?",
-        "Choose what I should use to {p}.",
-        "I wonder how to {p} here.",
-        "Something here must help me {p}; which part?",
-        "Is there a region I can use to {p}?",
-    ),
-    "hold": (
-        "If I want to {p}, which section do I hold?",
-        "Where would my hand hold it to {p}?",
-        "Which portion should I carry it by to {p}?",
-        "To {p}, which side do I hold?",
-        "Where is it held when you {p}?",
-        "I'm going to {p}; where do I pick it up from?",
-        "Show the place to grip when I {p}.",
-        "For me to {p}, where should I grab hold?",
-    ),
 }
 
 PREFIXES: dict[str, tuple[str, ...]] = {
     "seen": ("", "", "", "Hey, ", "Please: ", "Robot, ", "OK, "),
     "unseen": ("", "", "Kindly, ", "Assistant, "),
-    "calibration": ("", "", "Excuse me, ", "Listen, "),
 }
 SUFFIXES: dict[str, tuple[str, ...]] = {
     "seen": ("", "", "", " Thanks.", " Quickly, please."),
     "unseen": ("", "", " Cheers.", " No rush."),
-    "calibration": ("", "", " Thank you.", " When you can."),
 }
 
 

@@ -12,10 +12,8 @@ never occur in a seen purpose (a unit test checks this).
 
 from __future__ import annotations
 
-import json
 import re
 from dataclasses import dataclass, field
-from pathlib import Path
 
 #: The 16 affordances of the paper, in a fixed order (indices are stored on disk).
 AFFORDANCES: tuple[str, ...] = (
@@ -583,56 +581,6 @@ NEGATIVE_PURPOSES = Purposes(
 )
 
 
-#: Training-only purposes (training_purposes.json beside this module): more phrasings of every
-#: (category, affordance) with purposes, and of the negatives, under the seen partition's rules. No
-#: generated split uses them; train.extra_purposes swaps a training query's seen purpose for one of its
-#: list's (benchmark.dataset.Rephraser), so val and both test splits read exactly as generated. They
-#: share no word with an unseen purpose (validate_vocabulary checks, stems included).
-TRAINING_PURPOSES_FILE = Path(__file__).with_name("training_purposes.json")
-#: A second round of training-only purposes (train.more_purposes), written the same way by other writers
-#: blind to the unseen purposes and filtered by the same rules: 6 to 19 more per list, 53 negative ones.
-MORE_TRAINING_PURPOSES_FILE = Path(__file__).with_name("training_purposes_2.json")
-#: Calibration-only purposes, never trained on (compass-eval --calibration-purposes): written by three more
-#: writers shown what the second round's were shown (both rounds as existing purposes, 10 asked for each
-#: list, 20 negative each), filtered by the same rules; 0 to 10 a list, 43 negative ones.
-CALIBRATION_PURPOSES_FILE = Path(__file__).with_name("calibration_purposes.json")
-
-
-def _load_purpose_file(path: Path) -> tuple[dict[tuple[str, str], tuple[str, ...]], tuple[str, ...]]:
-    raw = json.loads(path.read_text())
-    extra = {(c, a): tuple(v) for c, affs in raw["categories"].items() for a, v in affs.items()}
-    return extra, tuple(raw["negative"])
-
-
-EXTRA_PURPOSES, EXTRA_NEGATIVE_PURPOSES = _load_purpose_file(TRAINING_PURPOSES_FILE)
-MORE_PURPOSES, MORE_NEGATIVE_PURPOSES = _load_purpose_file(MORE_TRAINING_PURPOSES_FILE)
-CALIBRATION_PURPOSES, CALIBRATION_NEGATIVE_PURPOSES = _load_purpose_file(CALIBRATION_PURPOSES_FILE)
-
-
-def training_purpose_rounds(
-    more: bool = True,
-) -> tuple[tuple[Path, dict[tuple[str, str], tuple[str, ...]], tuple[str, ...]], ...]:
-    """The rounds of training-only purposes in order: (file, category purposes, negative purposes) each.
-
-    The first round alone, or with `more` (train.more_purposes) both; read from the module at call time.
-    """
-    rounds = ((TRAINING_PURPOSES_FILE, EXTRA_PURPOSES, EXTRA_NEGATIVE_PURPOSES),
-              (MORE_TRAINING_PURPOSES_FILE, MORE_PURPOSES, MORE_NEGATIVE_PURPOSES))
-    return rounds if more else rounds[:1]
-
-
-def seen_purpose_lists(
-    category: dict[tuple[str, str], tuple[str, ...]], negative: tuple[str, ...],
-) -> list[tuple[tuple[str, ...], tuple[str, ...]]]:
-    """(seen purposes, their list's purposes in `category` or `negative`) for every purpose list.
-
-    A list is a (category, affordance) in CATEGORIES order, then the negatives; `category` and `negative`
-    are a purpose file's two parts (training_purpose_rounds, CALIBRATION_PURPOSES).
-    """
-    lists = [(pur.seen, category.get((c.name, a), ())) for c in CATEGORIES.values() for a, pur in c.purposes.items()]
-    lists.append((NEGATIVE_PURPOSES.seen, negative))
-    return lists
-
 #: Words of no content (shared by the unseen-partition disjointness checks).
 STOP_WORDS = frozenset(
     "a an the to of my in on for at with and from into onto off up out down over by i me some all is it its "
@@ -673,7 +621,6 @@ def validate_vocabulary() -> None:
                 raise ValueError(f"category {cat.name!r} affordance {a!r}: needs >= 3 seen, >= 2 unseen")
         if cat.scene not in ("table", "room"):
             raise ValueError(f"category {cat.name!r}: scene must be 'table' or 'room'")
-    _validate_training_purposes()
     for pair in CONFUSING_PAIRS:
         for cname in (pair.a, pair.b):
             if cname not in CATEGORIES:
@@ -687,28 +634,6 @@ def validate_vocabulary() -> None:
                                      "and have purposes")
             elif pair.affordance not in cat.primary:
                 raise ValueError(f"pair {pair.name}: {cname} has no purposes for {pair.affordance}")
-
-
-def _validate_training_purposes() -> None:
-    """Training-only (both rounds) and calibration-only purposes: known lists, new strings, no unseen stems."""
-    unseen = [p for c in CATEGORIES.values() for pur in c.purposes.values() for p in pur.unseen]
-    unseen += NEGATIVE_PURPOSES.unseen
-    unseen_stems = {word_stem(w) for p in unseen for w in content_words(p)}
-    known = {p for c in CATEGORIES.values() for pur in c.purposes.values() for p in pur.seen + pur.unseen}
-    known |= set(NEGATIVE_PURPOSES.seen + NEGATIVE_PURPOSES.unseen)
-    calibration = (CALIBRATION_PURPOSES_FILE, CALIBRATION_PURPOSES, CALIBRATION_NEGATIVE_PURPOSES)
-    for file, extra, negative in (*training_purpose_rounds(), calibration):
-        for (cname, aff) in extra:
-            if cname not in CATEGORIES or aff not in CATEGORIES[cname].purposes:
-                raise ValueError(f"{file.name}: {cname}:{aff} is no (category, affordance) with purposes")
-        for where, purposes in [(f"{c}:{a}", v) for (c, a), v in extra.items()] + [("negative", negative)]:
-            for p in purposes:
-                if p in known:
-                    raise ValueError(f"{file.name}: {where}: {p!r} is already a purpose")
-                known.add(p)
-                shared = {w for w in content_words(p) if word_stem(w) in unseen_stems}
-                if shared:
-                    raise ValueError(f"{file.name}: {where}: {p!r} shares {sorted(shared)} with an unseen purpose")
 
 
 validate_vocabulary()

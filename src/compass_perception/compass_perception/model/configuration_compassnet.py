@@ -178,15 +178,12 @@ class HeadConfig:
     intent_match: bool = False
     match_dim: int = 128
     match_dropout: float = 0.1  # dropout on the sentence embedding while training
-    # training only: Gaussian noise of this expected norm added to the (unit) sentence embedding, then
-    # renormalised (1.0 -> cosine about 0.7 to the clean one), so the match is smooth around each phrasing
-    match_noise: float = 0.0
     # project addition: category-factorised matching. Instead of a free bilinear form of sentence and
     # instance embeddings, the match logit is log sum_c p_text(c | intent) p_geom(c | instance): a linear
     # text classifier over the object categories plus "none" (the category the intent asks for) and the
     # instance's category classifier, both kept at inference. The text side then needs only to name a
     # category for a new phrasing, which a linear map of the sentence embedding carries to held-out
-    # phrasings far better than a bilinear form fitted to the training ones (benchmarks/probe_text_ceiling.py).
+    # phrasings far better than a bilinear form fitted to the training ones.
     match_categories: bool = False
     # project addition: with intent matching, the match alone sets each instance's level. The point head's
     # logits are taken relative to their instance's maximum (so they only shape the map inside an object)
@@ -198,7 +195,6 @@ class HeadConfig:
     def __post_init__(self) -> None:
         _check(self.match_dim > 0, "head.match_dim must be > 0")
         _check(0 <= self.match_dropout < 1, "head.match_dropout must be in [0, 1)")
-        _check(self.match_noise >= 0, "head.match_noise must be >= 0")
         _check(
             self.instance_score in ("max", "topk_mean", "region_max"),
             "head.instance_score must be 'max', 'topk_mean' or 'region_max'",
@@ -262,33 +258,12 @@ class TrainConfig:
     # map of the frozen sentence embedding) to the training split's intents with this many full-batch Adam
     # steps, as the text probe does; SGD on single batches leaves it far from fitted at CPU budgets. 0 = off.
     intent_warm_start_steps: int = 300
-    # Hold the seen purposes of benchmark.dataset.calibration_purposes(seed) (about a quarter) out of the
-    # training split; compass-eval --calibrate then picks the abstention threshold on val's queries with
-    # those purposes only: phrasings the model has never read, as test_unseen's are. Off: calibrate on all
-    # of val, whose phrasings all occur in training and separate more cleanly than new ones do.
-    calibration_holdout: bool = False
-    # Swap each training query's seen purpose for one drawn from its list's seen purposes plus the
-    # training-only ones (benchmark/training_purposes.json, about 16 more per list; benchmark.dataset.
-    # Rephraser): more phrasings to learn from, with val and the test splits untouched. The intent
-    # classifier's warm start also reads 2 rephrasings of every training query.
-    extra_purposes: bool = False
-    # With extra_purposes: the Rephraser also re-renders each training query with a template drawn from
-    # the seen ones of its style plus benchmark.queries.TRAINING_TEMPLATES (12 action, 8 hold), so the
-    # model reads more sentence shapes than the 22 seen templates; val and the test splits are untouched.
-    extra_templates: bool = False
-    # With extra_purposes: the pools also take the second round of training-only purposes
-    # (benchmark/training_purposes_2.json: 799 more category purposes, 6 to 19 a list, and 53 negative ones).
-    more_purposes: bool = False
 
     def __post_init__(self) -> None:
         _check(self.epochs >= 1, "train.epochs must be >= 1")
         _check(self.intent_warm_start_steps >= 0, "train.intent_warm_start_steps must be >= 0")
         _check(self.max_steps is None or self.max_steps >= 1, "train.max_steps must be >= 1 or null")
         _check(self.batch_size >= 1, "train.batch_size must be >= 1")
-        _check(not self.extra_templates or self.extra_purposes,
-               "train.extra_templates needs train.extra_purposes (both are the Rephraser's)")
-        _check(not self.more_purposes or self.extra_purposes,
-               "train.more_purposes needs train.extra_purposes (both are the Rephraser's)")
         _check(self.queries_per_composition >= 0, "train.queries_per_composition must be >= 0")
         _check(self.points_per_object >= 16, "train.points_per_object must be >= 16")
         _check(self.view in ("full", "partial"), "train.view must be 'full' or 'partial'")

@@ -87,7 +87,7 @@ class CompassPredictor:
 
         `path` is a run's final/ or checkpoint/ dir, or the name of a checkpoint shipped in the package's
         checkpoints/ folder. `text_path`: the local directory of the text encoder of a checkpoint trained
-        with `text.kind: hf` (e.g. all-mpnet-base-v2 for compassnet_small_mpnet); None = its recorded path.
+        with `text.kind: hf` (a local transformers model); None = its recorded path.
         """
         path = Path(path) if path is not None else default_checkpoint()
         if not path.exists() and (SHIPPED_CHECKPOINT.parent / path).is_dir():

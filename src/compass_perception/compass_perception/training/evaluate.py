@@ -155,17 +155,6 @@ def build_parser() -> argparse.ArgumentParser:
         "accuracy is at least A (e.g. 0.9) instead of the best balanced accuracy",
     )
     p.add_argument(
-        "--calibration-templates", action="store_true",
-        help="with --calibrate: rewrite the calibration queries in the calibration phrasing partition "
-        "(templates, prefixes and suffixes no split uses), so that with train.calibration_holdout both "
-        "purpose and phrasing are new to the model, as on test_unseen",
-    )
-    p.add_argument(
-        "--calibration-purposes", action="store_true",
-        help="with --calibration-templates: also swap each calibration query's purpose for a calibration-only "
-        "one of its list (benchmark/calibration_purposes.json, written by other writers, never trained on)",
-    )
-    p.add_argument(
         "--sweep", action="store_true",
         help="print target-instance and abstention accuracy at every threshold of the calibration grid, to "
         "choose an operating point (compassnet node parameter abstain_threshold); changes nothing",
@@ -186,26 +175,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.min_abstention is not None and (not args.calibrate or not 0 < args.min_abstention < 1):
         print("compass-eval: --min-abstention needs --calibrate and a value between 0 and 1", file=sys.stderr)
         return 2
-    if args.calibration_templates and not args.calibrate:
-        print("compass-eval: --calibration-templates needs --calibrate", file=sys.stderr)
-        return 2
-    if args.calibration_purposes and not args.calibration_templates:
-        print("compass-eval: --calibration-purposes needs --calibration-templates", file=sys.stderr)
-        return 2
     if args.threads:
         torch.set_num_threads(args.threads)
-    from compass_perception.benchmark.dataset import CompassDataset, Retemplater, calibration_purposes, collate
+    from compass_perception.benchmark.dataset import CompassDataset, collate
 
     try:
         model = CompassNet.from_pretrained(args.checkpoint, text_path=args.text_path)
         t = model.experiment.train
         points = args.points or t.eval_points_per_object
         view = args.view or t.view
-        # train.calibration_holdout: calibrate on the purposes training never saw (phrasings new to the model)
-        only = calibration_purposes(t.seed) if args.calibrate and t.calibration_holdout else None
-        rewrite = Retemplater(purposes=args.calibration_purposes) if args.calibration_templates else None
-        ds = CompassDataset(Path(args.data), args.split, points_per_object=points, view=view, seed=t.seed,
-                            only_purposes=only, rephraser=rewrite)
+        ds = CompassDataset(Path(args.data), args.split, points_per_object=points, view=view, seed=t.seed)
     except (ValueError, FileNotFoundError) as exc:
         print(f"compass-eval: {exc}", file=sys.stderr)
         return 2
@@ -235,11 +214,7 @@ def main(argv: list[str] | None = None) -> int:
         old = exp.model.head.abstain_threshold
         exp.model.head.abstain_threshold = res["abstain_threshold"]
         save_config(exp, Path(args.checkpoint) / CONFIG_FILE)
-        res.update(previous_threshold=old, checkpoint=str(args.checkpoint), split=args.split,
-                   calibration_queries="held-out purposes" if only is not None else "all",
-                   calibration_phrasing=("calibration templates and purposes" if args.calibration_purposes else
-                                         "calibration templates" if args.calibration_templates else "stored"),
-                   n_samples=len(ds))
+        res.update(previous_threshold=old, checkpoint=str(args.checkpoint), split=args.split, n_samples=len(ds))
         if args.out:
             Path(args.out).write_text(json.dumps(res, indent=1))
         print(json.dumps(res) if args.json else f"abstain_threshold {old} -> {res['abstain_threshold']} "

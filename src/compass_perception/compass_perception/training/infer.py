@@ -16,8 +16,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cloud", required=True, help="npz with points (N,3) float32 [and instance (N,) int]")
     p.add_argument("--intent", required=True, help='intent text, e.g. "I want to cut paper"')
     p.add_argument("--checkpoint", help="checkpoint dir (default: the shipped checkpoint)")
-    p.add_argument("--text-path", help="local text encoder dir of a checkpoint trained with text.kind hf "
-                   "(compassnet_small_mpnet: all-mpnet-base-v2, see compass-fetch-text-encoder)")
+    p.add_argument("--text-path", help="local text encoder dir of a checkpoint trained with text.kind hf")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--out", help="write an npz with points, instance and per-point affordance")
     p.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")

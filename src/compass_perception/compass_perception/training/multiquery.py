@@ -16,12 +16,10 @@ from torch.utils.data import Dataset
 
 from compass_perception.benchmark.dataset import (
     BenchmarkDir,
-    Rephraser,
     instance_categories,
     intent_category,
     pad_categories,
     query_intents,
-    select_queries,
 )
 from compass_perception.model.modeling_compassnet import (
     AFFORDANCE,
@@ -41,21 +39,20 @@ class CompositionQueries(Dataset):
     """One item = one composition of `split` with up to `queries` of its queries (a fresh subset per epoch)."""
 
     def __init__(self, root: str | Path, split: str, points_per_object: int = 512, queries: int = 8,
-                 view: str = "full", seed: int = 0, exclude_purposes: frozenset[str] = frozenset(),
-                 rephraser: Rephraser | None = None):
+                 view: str = "full", seed: int = 0):
         if queries < 1:
             raise ValueError("queries per composition must be >= 1")
         self.bench = BenchmarkDir(root)
         self.split, self.points_per_object, self.queries = split, points_per_object, queries
         self.view, self.seed = view, seed
         by_comp: dict[str, list[dict]] = {}
-        for q in select_queries([q for q in self.bench.queries if q["split"] == split], exclude_purposes):
-            by_comp.setdefault(q["composition"], []).append(q)
+        for q in self.bench.queries:
+            if q["split"] == split:
+                by_comp.setdefault(q["composition"], []).append(q)
         if not by_comp:
             raise ValueError(f"split {split!r} of {root} has no queries")
         self.compositions = sorted(by_comp)
         self.by_comp = by_comp
-        self.rephraser = rephraser
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -64,15 +61,12 @@ class CompositionQueries(Dataset):
 
     @property
     def n_queries(self) -> int:
-        """Queries of the split after the purpose exclusion (rephrasings not counted)."""
+        """Queries of the split."""
         return sum(len(qs) for qs in self.by_comp.values())
 
     def intents(self) -> tuple[list[str], list[int]]:
-        """Every query's text and intent_category (CompassNet's intent-classifier warm start).
-
-        With a rephraser, also its rephrasings (benchmark.dataset.query_intents).
-        """
-        return query_intents([q for comp in self.by_comp.values() for q in comp], self.rephraser, self.seed)
+        """Every query's text and intent_category (CompassNet's intent-classifier warm start)."""
+        return query_intents([q for comp in self.by_comp.values() for q in comp])
 
     def __len__(self) -> int:
         return len(self.compositions)
@@ -93,8 +87,6 @@ class CompositionQueries(Dataset):
         qs = self.by_comp[cid]
         pick = rng.choice(len(qs), min(self.queries, len(qs)), replace=False)
         queries = [qs[i] for i in pick]
-        if self.rephraser is not None:
-            queries = [self.rephraser(q, rng) for q in queries]
         aff = np.stack([
             gt[q["region"], sel].astype(np.float32) if q["region"] >= 0 else np.zeros(len(sel), np.float32)
             for q in queries

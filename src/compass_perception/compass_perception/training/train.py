@@ -318,25 +318,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f"compass-train: data dir {root} not found (make one with compass-dataset generate)", file=sys.stderr)
         return 2
     t = cfg.train
-    from compass_perception.benchmark.dataset import Rephraser, calibration_purposes
-
-    held = calibration_purposes(t.seed) if t.calibration_holdout else frozenset()
-    rephraser = Rephraser(exclude=held, templates=t.extra_templates, more=t.more_purposes) if t.extra_purposes else None
     if t.queries_per_composition > 0:
         from compass_perception.training.multiquery import CompositionQueries, collate_multi
 
         train_set = CompositionQueries(
-            root, "train", t.points_per_object, t.queries_per_composition, view=t.view, seed=t.seed,
-            exclude_purposes=held, rephraser=rephraser,
+            root, "train", t.points_per_object, t.queries_per_composition, view=t.view, seed=t.seed
         )
         train_collate = collate_multi
     else:
-        train_set = CompassDataset(root, "train", points_per_object=t.points_per_object, view=t.view, seed=t.seed,
-                                   exclude_purposes=held, rephraser=rephraser)
+        train_set = CompassDataset(root, "train", points_per_object=t.points_per_object, view=t.view, seed=t.seed)
         train_collate = collate
-    if held and int(os.environ.get("RANK", "0")) == 0:
-        print(f"compass-train: train.calibration_holdout: {len(held)} seen purposes held out of training "
-              f"for calibration; {train_set.n_queries} training queries left", file=sys.stderr)
     try:
         val_set = CompassDataset(root, "val", points_per_object=t.points_per_object, view=t.view, seed=t.seed)
     except (FileNotFoundError, ValueError):

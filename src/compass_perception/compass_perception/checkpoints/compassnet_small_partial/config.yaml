@@ -67,7 +67,6 @@ model:
     intent_match: true
     match_dim: 128
     match_dropout: 0.1
-    match_noise: 0.0
     match_categories: true
     match_instance_level: true
 train:
