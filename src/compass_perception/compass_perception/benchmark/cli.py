@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compass_perception.benchmark.generate import SIZES, SPLITS, generate, split_stats
+from compass_perception.benchmark.generate import SIZES, SPLITS, RealConfig, generate, split_stats
 
 
 def stats(root: str | Path) -> dict:
@@ -99,6 +99,21 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--out", required=True, help="output directory (replaced if it holds a benchmark)")
     g.add_argument("--workers", type=int, default=None, help="processes (default: min(2, cores))")
     g.add_argument("--compositions", type=int, default=None, help="override the size's composition count")
+    g.add_argument("--real-meshes", metavar="DIR",
+                   help="folder of real meshes named by the annotation file (e.g. household/ and tools_parts/)")
+    g.add_argument("--real-annotations", metavar="FILE",
+                   help="annotation file: object -> mesh path, category, split, part rule (default: the "
+                        "project's benchmark/real_objects.json)")
+    g.add_argument("--real-split", choices=("train", "heldout"), default="train",
+                   help="which annotated objects to use (heldout: evaluation only)")
+    g.add_argument("--real-fraction", type=float, default=0.5,
+                   help="probability that an instance of a category with real objects is a real one")
+    g.add_argument("--real-only", action="store_true",
+                   help="every instance real: pairs and distractors the real objects can fill; splits test_seen "
+                        "and test_unseen only (the held-out real benchmark)")
+    g.add_argument("--no-sensor-noise", action="store_true",
+                   help="with --real-meshes: clean partial views (default: depth-camera noise, edge dropout, "
+                        "quantisation)")
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
     g.add_argument("--json", action="store_true", help="print the manifest as JSON")
     s = sub.add_parser("stats", help="statistics of a generated benchmark")
@@ -117,8 +132,16 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         if args.cmd == "generate":
+            real = None
+            if args.real_meshes:
+                real = RealConfig(str(Path(args.real_meshes).resolve()), args.real_split, args.real_fraction,
+                                  args.real_only, sensor_noise=not args.no_sensor_noise,
+                                  **({"annotations": str(Path(args.real_annotations).resolve())}
+                                     if args.real_annotations else {}))
+            elif args.real_only or args.real_annotations:
+                raise ValueError("--real-only and --real-annotations need --real-meshes DIR")
             m = generate(args.size, args.seed, args.out, workers=args.workers, progress=not args.no_progress,
-                         compositions=args.compositions)
+                         compositions=args.compositions, real=real)
             if args.json:
                 print(json.dumps(m, indent=1))
             else:
@@ -141,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
                           f"{d['negatives']:6d} negatives  {d['pairs']} pairs")
         else:
             print(show(args.dir, args.query, args.out, args.view))
-    except ValueError as e:
+    except (ValueError, FileNotFoundError) as e:
         print(f"compass-dataset: error: {e}", file=sys.stderr)
         return 2
     return 0

@@ -35,6 +35,7 @@ from tqdm import tqdm
 
 from compass_perception.benchmark.meshes import Mesh, build_object
 from compass_perception.benchmark.queries import NameLeakFilter, QuerySampler
+from compass_perception.benchmark.real_objects import DEFAULT_ANNOTATIONS, RealLibrary
 from compass_perception.benchmark.render import FOV_DEG, IMAGE_HEIGHT, IMAGE_WIDTH, render_partial
 from compass_perception.benchmark.sampling import (
     BAND,
@@ -49,6 +50,7 @@ from compass_perception.benchmark.sampling import (
     soft_labels,
     soft_sigma,
 )
+from compass_perception.benchmark.sensor_noise import apply_sensor_noise
 from compass_perception.benchmark.vocabulary import (
     AFFORDANCE_INDEX,
     AFFORDANCES,
@@ -87,6 +89,45 @@ SIZES: dict[str, SizeConfig] = {
 
 
 @dataclass(frozen=True)
+class RealConfig:
+    """Real meshes in a benchmark (benchmark/real_objects.py): which folder, annotation file and split.
+
+    Every instance whose category has real objects in `split` is a real one with probability `fraction`;
+    with `only`, every instance is real and compositions use only pairs and distractors that real objects
+    of the split can fill (the held-out real benchmark). `sensor_noise` puts a depth camera's errors on
+    the partial views (benchmark/sensor_noise.py).
+    """
+
+    root: str
+    split: str = "train"
+    fraction: float = 0.5
+    only: bool = False
+    annotations: str = str(DEFAULT_ANNOTATIONS)
+    sensor_noise: bool = True
+
+    def __post_init__(self):
+        if not 0.0 <= self.fraction <= 1.0:
+            raise ValueError(f"real fraction must be in [0, 1], got {self.fraction}")
+
+
+_LIBRARIES: dict[tuple[str, str, str], RealLibrary] = {}  # per process, filled on first use
+
+
+def real_library(real: RealConfig) -> RealLibrary:
+    """The (cached) library of `real`'s folder, split and annotation file."""
+    key = (real.root, real.split, real.annotations)
+    if key not in _LIBRARIES:
+        _LIBRARIES[key] = RealLibrary(real.root, real.split, real.annotations)
+    return _LIBRARIES[key]
+
+
+def real_pairs(library: RealLibrary) -> list[str]:
+    """Names of the confusing pairs whose two categories both have real objects in `library`."""
+    have = library.categories
+    return [p.name for p in CONFUSING_PAIRS if p.a in have and p.b in have]
+
+
+@dataclass(frozen=True)
 class Plan:
     """What the main process decides for composition `index` before a worker builds it."""
 
@@ -96,17 +137,24 @@ class Plan:
     split: str
 
 
-def make_plans(n: int, seed: int) -> list[Plan]:
-    """Balanced pair cycle and split assignment for `n` compositions (deterministic from `seed`)."""
+def make_plans(n: int, seed: int, pair_names: list[str] | None = None,
+               fractions: tuple[float, ...] = SPLIT_FRACTIONS) -> list[Plan]:
+    """Balanced pair cycle and split assignment for `n` compositions (deterministic from `seed`).
+
+    `pair_names` restricts the cycle (default: every confusing pair); `fractions` are the splits' shares.
+    """
     rng = np.random.default_rng([seed, 7919])
+    names = pair_names if pair_names is not None else [p.name for p in CONFUSING_PAIRS]
+    if not names:
+        raise ValueError("no confusing pair to compose")
     pairs = []
     while len(pairs) < n:
-        order = rng.permutation(len(CONFUSING_PAIRS))
-        pairs.extend(CONFUSING_PAIRS[i].name for i in order)
-    counts = np.floor(np.array(SPLIT_FRACTIONS) * n).astype(int)
+        order = rng.permutation(len(names))
+        pairs.extend(names[i] for i in order)
+    counts = np.floor(np.array(fractions) * n).astype(int)
     counts[0] += n - counts.sum()
-    for i in range(1, len(counts)):  # every split non-empty when n allows
-        if counts[i] == 0 and counts[0] > 1:
+    for i in range(1, len(counts)):  # every split with a share non-empty when n allows
+        if counts[i] == 0 and fractions[i] > 0 and counts[0] > 1:
             counts[i] += 1
             counts[0] -= 1
     splits = np.repeat(np.arange(len(SPLITS)), counts)
@@ -114,11 +162,13 @@ def make_plans(n: int, seed: int) -> list[Plan]:
     return [Plan(i, seed, pairs[i], SPLITS[splits[i]]) for i in range(n)]
 
 
-def _choose_distractors(rng: np.random.Generator, pair_name: str, k: int) -> list[str]:
+def _choose_distractors(rng: np.random.Generator, pair_name: str, k: int,
+                        allowed: set[str] | None = None) -> list[str]:
     pair = PAIRS_BY_NAME[pair_name]
     scene = "room" if "room" in (CATEGORIES[pair.a].scene, CATEGORIES[pair.b].scene) else "table"
     pool = [c for c in CATEGORIES.values()
-            if c.name not in (pair.a, pair.b) and pair.affordance not in c.affordances]
+            if c.name not in (pair.a, pair.b) and pair.affordance not in c.affordances
+            and (allowed is None or c.name in allowed)]
     same = [c.name for c in pool if c.scene == scene]
     other = [c.name for c in pool if c.scene != scene]
     out: list[str] = []
@@ -142,6 +192,7 @@ class SceneLayout:
 
     categories: list[str]
     roles: list[str]
+    sources: list[str]
     world: list[list[Mesh]]
     poses: np.ndarray
     scales: np.ndarray
@@ -152,35 +203,49 @@ class SceneLayout:
     rng: np.random.Generator
 
 
-def compose_scene(plan: Plan) -> SceneLayout:
-    """Choose distractors, slot order, shapes, scales, yaws and placement of composition `plan`."""
+def compose_scene(plan: Plan, real: RealConfig | None = None) -> SceneLayout:
+    """Choose distractors, slot order, shapes, scales, yaws and placement of composition `plan`.
+
+    With `real`, instances come from its library as RealConfig says (their source is "real:<id>", else
+    "procedural"); without it the draws are exactly those of the procedural benchmark.
+    """
     rng = np.random.default_rng([plan.seed, plan.index, 0])
     pair = PAIRS_BY_NAME[plan.pair]
-    distractors = _choose_distractors(rng, plan.pair, int(rng.integers(0, 3)))
+    library = real_library(real) if real is not None else None
+    allowed = library.categories if real is not None and real.only else None
+    distractors = _choose_distractors(rng, plan.pair, int(rng.integers(0, 3)), allowed)
     cats = [pair.a, pair.b, *distractors]
     roles = ["pair", "pair"] + ["distractor"] * len(distractors)
     order = rng.permutation(len(cats))  # slot order: no position shortcut for the pair members
     cats = [cats[i] for i in order]
     roles = [roles[i] for i in order]
 
-    objs = []
+    objs, sources = [], []
     for c in cats:
-        parts = build_object(c, rng)
+        if library is not None and c in library.categories and (real.only or rng.random() < real.fraction):
+            oid, parts = library.draw(c, rng)
+            sources.append(f"real:{oid}")
+        else:
+            parts = build_object(c, rng)
+            sources.append("procedural")
         names = list(CATEGORIES[c].parts)
         objs.append([parts[n] for n in names])
     scales = rng.uniform(0.9, 1.1, size=len(cats))
+    if library is not None:  # a real object keeps its own size, up to 5%
+        scales = np.where([s != "procedural" for s in sources], 1.0 + (scales - 1.0) / 2, scales)
     yaws = rng.uniform(0, 2 * np.pi, size=len(cats))
     radii = np.array([footprint_radius(o) * s for o, s in zip(objs, scales, strict=True)])
     scene_scale = "room" if any(CATEGORIES[c].scene == "room" for c in cats) else "table"
     xy = place(list(radii), rng, gap=0.05 if scene_scale == "room" else 0.02)
     poses = np.stack([pose_matrix(s, y, p) for s, y, p in zip(scales, yaws, xy, strict=True)])
     world = [[Mesh(m.v @ T[:3, :3].T + T[:3, 3], m.f) for m in o] for o, T in zip(objs, poses, strict=True)]
-    return SceneLayout(cats, roles, world, poses, scales, yaws, xy, radii, scene_scale, rng)
+    return SceneLayout(cats, roles, sources, world, poses, scales, yaws, xy, radii, scene_scale, rng)
 
 
-def build_composition(plan: Plan, cfg: SizeConfig) -> tuple[dict[str, np.ndarray], dict, list[dict], int]:
+def build_composition(plan: Plan, cfg: SizeConfig,
+                      real: RealConfig | None = None) -> tuple[dict[str, np.ndarray], dict, list[dict], int]:
     """Geometry, labels and queries of one composition: (arrays, composition record, queries, rejects)."""
-    layout = compose_scene(plan)
+    layout = compose_scene(plan, real)
     rng = layout.rng
     rng_view = np.random.default_rng([plan.seed, plan.index, 1])
     rng_query = np.random.default_rng([plan.seed, plan.index, 2])
@@ -198,6 +263,8 @@ def build_composition(plan: Plan, cfg: SizeConfig) -> tuple[dict[str, np.ndarray
     pts, inst, part = np.concatenate(pts), np.concatenate(inst), np.concatenate(part)
     heights = np.array([max(m.v[:, 2].max() for m in o) for o in world])
     pv = render_partial(world, rng_view, xy, radii, heights)
+    if real is not None and real.sensor_noise:
+        pv, _ = apply_sensor_noise(pv, rng_view)
     keep = []
     for k in range(len(cats)):
         idx = np.flatnonzero(pv.instance == k)
@@ -260,7 +327,7 @@ def build_composition(plan: Plan, cfg: SizeConfig) -> tuple[dict[str, np.ndarray
             {"slot": k, "category": c, "role": r, "scale": round(float(scales[k]), 4),
              "yaw": round(float(yaws[k]), 4), "xy": [round(float(v), 4) for v in xy[k]],
              "parts": list(CATEGORIES[c].parts), "n_points": int((inst == k).sum()),
-             "n_partial": int((pv_inst == k).sum())}
+             "n_partial": int((pv_inst == k).sum()), "source": layout.sources[k]}
             for k, (c, r) in enumerate(zip(cats, roles, strict=True))
         ],
         "regions": regions,
@@ -270,8 +337,8 @@ def build_composition(plan: Plan, cfg: SizeConfig) -> tuple[dict[str, np.ndarray
 
 
 def _worker(args):
-    plan, cfg = args
-    return build_composition(plan, cfg)
+    plan, cfg, real = args
+    return build_composition(plan, cfg, real)
 
 
 def categories_document() -> dict:
@@ -306,9 +373,35 @@ def split_stats(compositions: list[dict], queries: list[dict]) -> dict:
     return out
 
 
+#: What generate() writes into its output folder; a folder holding anything else is never replaced.
+OUTPUT_ENTRIES = frozenset({"manifest.json", "categories.json", "compositions.jsonl", "queries.jsonl", "shards"})
+#: Split shares of a benchmark made only of held-out real objects: seen and unseen phrasings, half each.
+REAL_ONLY_FRACTIONS = (0.0, 0.0, 0.5, 0.5)
+
+
+def _check_output(final: Path) -> None:
+    """Refuse an output folder that holds anything generate() did not write."""
+    if not final.exists():
+        return
+    if not final.is_dir():
+        raise ValueError(f"{final} exists and is not a directory")
+    entries = {p.name for p in final.iterdir()}
+    if not entries:
+        return
+    if "manifest.json" not in entries:
+        raise ValueError(f"{final} exists, is not empty and holds no benchmark: refusing to overwrite it")
+    foreign = sorted(entries - OUTPUT_ENTRIES)
+    if foreign:
+        raise ValueError(f"{final} holds a benchmark and files it did not write ({', '.join(foreign[:5])}): "
+                         "refusing to replace it; move them or choose another --out")
+
+
 def generate(size: str, seed: int, out: str | Path, workers: int | None = None, progress: bool = True,
-             compositions: int | None = None) -> dict:
-    """Generate benchmark `size` into `out` (replaced if it holds a previous benchmark); returns the manifest."""
+             compositions: int | None = None, real: RealConfig | None = None) -> dict:
+    """Generate benchmark `size` into `out` (replaced if it holds a previous benchmark); returns the manifest.
+
+    With `real`, real meshes join (or, with real.only, make up) the compositions: see RealConfig.
+    """
     if size not in SIZES:
         raise ValueError(f"unknown size {size!r}; choose one of {sorted(SIZES)}")
     cfg = SIZES[size]
@@ -317,8 +410,8 @@ def generate(size: str, seed: int, out: str | Path, workers: int | None = None, 
             raise ValueError("compositions must be >= 1")
         cfg = SizeConfig(**{**asdict(cfg), "compositions": compositions})
     final = Path(out)
-    if final.exists() and not (final / "manifest.json").exists() and any(final.iterdir()):
-        raise ValueError(f"{final} exists, is not empty and holds no benchmark: refusing to overwrite it")
+    _check_output(final)
+    library = real_library(real) if real is not None else None  # fails early on a wrong folder
     # Write next to the target and swap at the end, so readers never see a half-written benchmark.
     out = final.with_name(f".{final.name}.partial")
     if out.exists():
@@ -326,7 +419,10 @@ def generate(size: str, seed: int, out: str | Path, workers: int | None = None, 
     (out / "shards").mkdir(parents=True)
     workers = workers if workers is not None else min(2, os.cpu_count() or 1)
     t0 = time.perf_counter()
-    plans = make_plans(cfg.compositions, seed)
+    if real is not None and real.only:
+        plans = make_plans(cfg.compositions, seed, real_pairs(library), REAL_ONLY_FRACTIONS)
+    else:
+        plans = make_plans(cfg.compositions, seed)
     leak = NameLeakFilter()
     compositions_out: list[dict] = []
     queries_out: list[dict] = []
@@ -341,7 +437,7 @@ def generate(size: str, seed: int, out: str | Path, workers: int | None = None, 
             shard_names.append(name)
             shard.clear()
 
-    jobs = [(p, cfg) for p in plans]
+    jobs = [(p, cfg, real) for p in plans]
     if workers > 1:
         pool = mp.get_context("fork").Pool(workers)
         results = pool.imap(_worker, jobs, chunksize=4)
@@ -381,7 +477,7 @@ def generate(size: str, seed: int, out: str | Path, workers: int | None = None, 
     neg = sum(q["kind"] == "negative" for q in queries_out)
     manifest = {
         "format_version": FORMAT_VERSION,
-        "name": "compass-procedural",
+        "name": "compass-procedural" if real is None else ("compass-real" if real.only else "compass-mixed"),
         "size": size,
         "seed": seed,
         "settings": asdict(cfg) | {
@@ -389,7 +485,12 @@ def generate(size: str, seed: int, out: str | Path, workers: int | None = None, 
             "soft_gt": {"sigma_rel": SIGMA_REL, "sigma_min": SIGMA_MIN, "sigma_max": SIGMA_MAX, "band": BAND},
             "min_points_per_part": MIN_POINTS_PER_PART,
             "partial_view": {"width": IMAGE_WIDTH, "height": IMAGE_HEIGHT, "fov_deg": FOV_DEG},
-            "split_fractions": dict(zip(SPLITS, SPLIT_FRACTIONS, strict=True)),
+            "split_fractions": dict(zip(SPLITS, REAL_ONLY_FRACTIONS if real is not None and real.only
+                                        else SPLIT_FRACTIONS, strict=True)),
+            "real": None if real is None else asdict(real) | {
+                "objects": sorted({i["source"][5:] for c in compositions_out for i in c["instances"]
+                                   if i["source"].startswith("real:")}),
+            },
         },
         "counts": {
             "compositions": len(compositions_out), "queries": len(queries_out), "negatives": neg,

@@ -20,13 +20,17 @@ FOV_DEG = 60.0  # vertical field of view
 
 @dataclass
 class PartialView:
-    """Ray-cast view: points (M,3) table frame, instance (M,), part (M,), camera-to-table (4,4), fx fy cx cy."""
+    """Ray-cast view: points (M,3) table frame, instance (M,), part (M,), camera-to-table (4,4), fx fy cx cy.
+
+    `pixel` (M,) is each point's flat pixel index (row * IMAGE_WIDTH + column) in the rendered image.
+    """
 
     points: np.ndarray
     instance: np.ndarray
     part: np.ndarray
     camera: np.ndarray
     intrinsics: np.ndarray
+    pixel: np.ndarray
 
 
 def look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -85,7 +89,7 @@ def render_partial(
             part[sel] = lut[pid[sel]]
         counts = np.bincount(gid, minlength=len(instances))
         if best is None or counts.min() > best[0]:
-            best = (counts.min(), PartialView(pts, gid, part, cam, intr))
+            best = (counts.min(), PartialView(pts, gid, part, cam, intr, np.flatnonzero(ok)))
         if counts.min() >= min_points:
             break
     return best[1]
