@@ -27,6 +27,7 @@ setup(
             "compass-stack = compass_bringup.ros.stack:main",
             "compass-demo = compass_bringup.ros.demo:main",
             "compass-grasp-frame = compass_bringup.pipeline_cli:main",
+            "compass-sim-grasp = compass_bringup.sim.cli:main",
         ],
     },
 )
