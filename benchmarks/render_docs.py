@@ -1,0 +1,381 @@
+"""Render BENCHMARKS.md, and the figures README.md and docs/*.md state, from the stored results.
+
+    .venv/bin/python benchmarks/render_docs.py            # rewrite BENCHMARKS.md and every marked figure
+    .venv/bin/python benchmarks/render_docs.py --check    # list what differs, exit 1 (test_docs_figures.py)
+
+Inputs are the JSON files under benchmarks/results/ (written by compass-eval, training/ablations.py and the
+benchmarks/bench_*.py scripts; each folder's provenance.json records commit, command and weights hash).
+In the Markdown files a figure is `<!--fig:NAME-->TEXT<!--/fig-->` and a generated table or paragraph is
+`<!--block:NAME-->` ... `<!--/block-->`; NAME is a key of figures() or blocks(). A shipped checkpoint's
+folder benchmarks/results/compassnet/<checkpoint>/ holds eval_test_seen.json, eval_test_unseen.json,
+eval_val_calibration.json, sweep_test_unseen.json, train_summary.json and provenance.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+RESULTS = REPO / "benchmarks" / "results"
+#: The shipped checkpoints, default first (keys of the figures: "small", "partial").
+SHIPPED = {"small": "compassnet_small", "partial": "compassnet_small_partial"}
+#: The abstention goal on held-out phrasings (target-instance and abstention accuracy).
+GOAL = 0.9
+ABLATIONS = {
+    "full": "CompassNet (ICI + BCR), the paper's model",
+    "no_ici": "without ICI (global fusion, BCR kept)",
+    "no_background": "without background token",
+    "no_group_loss": "without group loss L_grp",
+    "no_gated_propagation": "without gated propagation",
+    "no_bcr": "without BCR",
+    "no_tg_softmax": "without TG-Softmax",
+    "no_tp_hardneg": "without TP-HardNeg",
+    "global_baseline": "global-fusion baseline (without ICI and BCR)",
+    "intent_match": "with the project's intent matching (config/compassnet.yaml)",
+}
+FIG = re.compile(r"<!--fig:([\w.]+)-->(.*?)<!--/fig-->", re.S)
+BLOCK = re.compile(r"<!--block:([\w.]+)-->\n(.*?)<!--/block-->", re.S)
+
+
+def _json(path: Path):
+    return json.loads(path.read_text())
+
+
+def pct(x: float) -> str:
+    """A fraction as a percentage with one decimal."""
+    return f"{100 * x:.1f}%"
+
+
+def p2(x: float) -> str:
+    """A fraction as a percentage number with two decimals (table cells)."""
+    return f"{100 * x:.2f}"
+
+
+def best_at_floor(sweep: list[dict], floor: float = GOAL) -> dict | None:
+    """The sweep row with the best target accuracy among those abstaining on >= `floor` of negatives."""
+    rows = [r for r in sweep if r["abstention_accuracy"] >= floor]
+    return max(rows, key=lambda r: (r["target_accuracy"], r["abstention_accuracy"])) if rows else None
+
+
+def std_error(p: float, n: int) -> float:
+    """Standard error of a proportion p measured on n samples."""
+    return math.sqrt(p * (1 - p) / n)
+
+
+def checkpoint_results(results: Path, name: str) -> dict:
+    """The stored results of one shipped checkpoint (see the module docstring for the files)."""
+    d = results / "compassnet" / name
+    return {
+        "seen": _json(d / "eval_test_seen.json"),
+        "unseen": _json(d / "eval_test_unseen.json"),
+        "calibration": _json(d / "eval_val_calibration.json"),
+        "sweep": _json(d / "sweep_test_unseen.json"),
+        "train": _json(d / "train_summary.json"),
+        "provenance": _json(d / "provenance.json"),
+    }
+
+
+def _budget(dirs: list[Path]) -> str:
+    """The training budget the result folders `dirs` share, from their config.yaml and train_summary.json."""
+    import yaml
+
+    budgets = set()
+    for d in dirs:
+        t = yaml.safe_load((d / "config.yaml").read_text())["train"]
+        steps = _json(d / "train_summary.json")["steps"]
+        q = t.get("queries_per_composition", 0)
+        budgets.add(f"{steps} steps x {t['batch_size']} compositions x {q} queries" if q else
+                    f"{steps} steps x batch {t['batch_size']}")
+    return " / ".join(sorted(budgets))
+
+
+def _ratio(a: float, b: float) -> str:
+    return f"{a / b:.2f}x"
+
+
+def figures(results: Path = RESULTS) -> dict[str, str]:
+    """Every inline figure the Markdown files may cite, by name."""
+    out: dict[str, str] = {"goal": f"{100 * GOAL:.0f}%"}
+    for key, name in SHIPPED.items():
+        r = checkpoint_results(results, name)
+        s, u = r["seen"], r["unseen"]
+        out[f"{key}.seen_target"] = pct(s["target_instance_accuracy"])
+        out[f"{key}.seen_abstention"] = pct(s["abstention_accuracy"])
+        out[f"{key}.unseen_choice"] = pct(u["choice_accuracy"])
+        out[f"{key}.unseen_target"] = pct(u["target_instance_accuracy"])
+        out[f"{key}.unseen_abstention"] = pct(u["abstention_accuracy"])
+        out[f"{key}.threshold"] = f"{r['calibration']['abstain_threshold']:.2f}"
+        best = best_at_floor(r["sweep"]["sweep"])
+        out[f"{key}.best_at_goal"] = (
+            f"{pct(best['target_accuracy'])} target accuracy at {pct(best['abstention_accuracy'])} abstention "
+            f"(threshold {best['threshold']:.2f})" if best else f"no threshold reaching {out['goal']} abstention")
+    ship = checkpoint_results(results, SHIPPED["small"])["unseen"]["aiou"]
+    base = results / "compassnet" / "baselines"
+    glob = _json(base / "global_baseline" / "eval_test_unseen.json")["aiou"]
+    paper = _json(base / "ici_bcr" / "eval_test_unseen.json")["aiou"]
+    out["aiou.shipped_vs_baseline"] = _ratio(ship, glob)
+    out["aiou.ici_bcr_vs_baseline"] = _ratio(paper, glob)
+    lat = {m["mode"]: m for m in _json(results / "stack_latency.json")}
+    for mode, tag in (("stack", "one"), ("processes", "three")):
+        for rate in ("5Hz", "30Hz"):
+            out[f"stack.p50_{rate}_{tag}"] = f"{lat[mode]['rates'][rate]['end_to_end_p50_ms']:.0f} ms"
+    agree = _json(results / "stack_agreement.json")
+    out["agreement.decisions"] = f"{agree['decisions_correct']} of {agree['decisions']}"
+    out["agreement.scenes"] = str(len(agree["scenes"]))
+    return out
+
+
+def _metric_row(label: str, r: dict, *extra: str) -> str:
+    cells = [p2(r["aiou"]), p2(r["auc"]), f"{r['sim']:.3f}", f"{r['mae']:.3f}", p2(r["target_instance_accuracy"]),
+             p2(r["choice_accuracy"]), p2(r["abstention_accuracy"]), f"{r['false_activation']:.3f}"]
+    return "| " + " | ".join([label, *extra, *cells]) + " |"
+
+
+def stack_latency_table(results: Path) -> str:
+    """The end-to-end latency table of docs/stack.md (benchmarks/results/stack_latency.json)."""
+    lines = ["| mode | rate | frames answered / dropped | perception p50 | CompassNet p50 | grasp p50 (p95) "
+             "| image -> result p50 (p95) | 1-min load average |", "|---|---|---|---|---|---|---|---|"]
+    names = {"stack": "compass-stack (one process)", "processes": "compass-stack --processes"}
+    for m in _json(results / "stack_latency.json"):
+        for rate, r in m["rates"].items():
+            lines.append(
+                f"| {names[m['mode']]} | {rate} | {r['results']} / {r['dropped']} | {r['perception_p50_ms']:.0f} ms | "
+                f"{r['compassnet_p50_ms']:.0f} ms | {r['grasp_p50_ms']:.0f} ms ({r['grasp_p95_ms']:.0f}) | "
+                f"{r['end_to_end_p50_ms']:.0f} ms ({r['end_to_end_p95_ms']:.0f}) | {m['load_average_1min']:.2f} |")
+    return "\n".join(lines) + "\n"
+
+
+def stack_soak(results: Path) -> str:
+    """The memory figures of a soak run (benchmarks/results/stack_soak.json)."""
+    s = _json(results / "stack_soak.json")[0]["soak"]
+    return (f"resident memory of the stack {s['rss_first_mb']:.0f} MB at the start, {s['rss_last_mb']:.0f} MB at the "
+            f"end (max {s['rss_max_mb']:.0f} MB) of {s['seconds']:.0f} s of 30 Hz replay, "
+            f"{s['slope_mb_per_min_after_warmup']:.1f} MB/min after warm-up\n")
+
+
+def stack_agreement_table(results: Path) -> str:
+    """Per-seed decisions of the stack against ground truth (benchmarks/results/stack_agreement.json)."""
+    a = _json(results / "stack_agreement.json")
+    lines = [f"{a['decisions_correct']}/{a['decisions']} decisions right: {a['positive_correct']}/{a['positives']} "
+             f"grasps on the intended object, {a['abstention_correct']}/{a['negatives']} abstentions, both pair "
+             f"intents right in {a['scenes_with_both_pair_intents_right']}/{len(a['scenes'])} scenes "
+             "(expected -> what the stack did):", "",
+             "| seed | objects | pair intent 1 / pair intent 2 / abstention intent |", "|---|---|---|"]
+    for s in a["scenes"]:
+        cells = [f"{x['expected']}->{x['chosen']}" + ("" if x["correct"] else " (wrong)") for x in s["answers"]]
+        lines.append(f"| {s['seed']} | {', '.join(s['objects'])} | {' / '.join(cells)} |")
+    return "\n".join(lines) + "\n"
+
+
+def completion_views_table(results: Path) -> str:
+    """Single-view grasps against the true shape (benchmarks/results/completion_views.json)."""
+    c = _json(results / "completion_views.json")
+    lines = [f"| object | views with a grasp, of {c['views_per_object']} | grasps | deepest inside the true shape, mm "
+             "| parts deeper than the limit | largest contact error, mm |", "|---|---|---|---|---|---|"]
+    for name, o in c["objects"].items():
+        lines.append(f"| {name} | {o['views_with_grasp']} | {o['grasps']} | {o['deepest_mm']:.1f} | "
+                     f"{pct(o['share_of_parts_beyond_limit'])} (limit {o['limit_mm']} mm) | "
+                     f"{o['largest_contact_error_mm']:.1f} |")
+    return "\n".join(lines) + "\n"
+
+
+def grasp_views(results: Path) -> str:
+    """Grasp coverage over rendered scenes (benchmarks/results/grasp_views.json)."""
+    g = _json(results / "grasp_views.json")
+    c = g["settings"]["configured"]
+    missing = ", ".join(f"{k} {v['with_grasp']}/{v['objects']}" for k, v in sorted(c["per_category"].items())
+                        if v["with_grasp"] < v["objects"])
+    reasons: dict[str, int] = {}
+    for r in c["rows"]:
+        if r["status"] != "ok":
+            reasons[r["reason"]] = reasons.get(r["reason"], 0) + 1
+    why = "; ".join(f"{n} {k}" for k, n in sorted(reasons.items(), key=lambda kv: -kv[1]))
+    return (f"Over {g['scenes']} scenes: a grasp on {c['with_grasp']} of {c['objects']} segmented objects, the best "
+            f"grasp with a finger within 1.5 cm of the true surface on {c['best_grasp_on_surface']}; plan_grasps "
+            f"{c['plan_ms_p50']:.0f} ms per object at the median ({c['plan_ms_p95']:.0f} ms p95). Categories not "
+            f"always grasped: {missing}. Why not: {why}.\n")
+
+
+def blocks(results: Path = RESULTS) -> dict[str, str]:
+    """Every generated block the Markdown files may hold, by name."""
+    return {"stack_latency": stack_latency_table(results), "stack_agreement": stack_agreement_table(results),
+            "stack_soak": stack_soak(results), "completion_views": completion_views_table(results),
+            "grasp_views": grasp_views(results)}
+
+
+def benchmarks_md(results: Path = RESULTS) -> str:
+    """The whole of BENCHMARKS.md."""
+    cn = results / "compassnet"
+    head = ("| checkpoint | split | aIoU | AUC | SIM | MAE | target-instance acc. | choice acc. | abstention acc. "
+            "| false activation |")
+    out = [
+        "# Benchmarks", "",
+        "Generated by `benchmarks/render_docs.py` from the JSON files under `benchmarks/results/compassnet/`; do not",
+        "edit by hand (`test/unit/test_docs_figures.py` fails when this file and the stored results disagree).", "",
+        "Data: the project's procedural CompassAD-style benchmark, size `small` (`compass-dataset generate --size",
+        "small --seed 0`). Metrics: `compass_perception.metrics` (LASO/IAGNet definitions; aIoU, AUC and",
+        "accuracies in percent). Evaluations: evenly spaced samples of each test split at 2048 points per object,",
+        "on a 2-core CPU shared with other jobs. Each result folder's `provenance.json` names the commit that",
+        "stored it, the commands and, for a shipped checkpoint, the sha256 of its weights.", "",
+        "## Shipped checkpoints", "",
+        "`compassnet_small` (full views, the default) and `compassnet_small_partial` (the partial views a camera",
+        "sees; config/stack.yaml's). test_seen uses the training phrasings on held-out scenes; test_unseen held-out",
+        "phrasings and verbs. Target-instance accuracy counts a positive as right only when the model picks the",
+        "right object and does not abstain; choice accuracy ignores abstention.", "",
+        head, "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    cards = []
+    for name in SHIPPED.values():
+        r = checkpoint_results(results, name)
+        for split in ("seen", "unseen"):
+            out.append(_metric_row(name, r[split], f"test_{split}"))
+        u, p, cal = r["unseen"], r["provenance"], r["calibration"]
+        se = std_error(u["target_instance_accuracy"], u["n_positive"])
+        cards.append(f"- `{name}`: abstain_threshold {cal['abstain_threshold']:.2f} (best balanced accuracy on "
+                     f"val), {r['train']['steps']} training steps ({r['train']['wall_s'] / 60:.0f} min); test_unseen "
+                     f"{u['n_positive']} positives / {u['n_negative']} negatives, so target accuracy is known to about "
+                     f"+-{100 * se:.1f} points (one standard error); weights sha256 {p['weights_sha256'][:16]}..., "
+                     f"stored at commit {p['commit'][:10]}.")
+    out += ["", *cards, "", "## Operating points on held-out phrasings", "",
+            "`compass-eval --sweep --split test_unseen --max-samples 1000` scores one evaluation at every threshold.",
+            "It shows the trade-off the compassnet node's `abstain_threshold` parameter makes; the shipped thresholds",
+            "(bold) come from val, and picking a threshold from this table would be picking it on the test split.",
+            f"Cells: target-instance accuracy / abstention accuracy. The goal is {pct(GOAL)} on both.", ""]
+    sweeps = {name: checkpoint_results(results, name) for name in SHIPPED.values()}
+    out += ["| threshold | " + " | ".join(sweeps) + " |", "|---|" + "---|" * len(sweeps)]
+    rows = {name: {round(r["threshold"], 2): r for r in s["sweep"]["sweep"]} for name, s in sweeps.items()}
+    for t in [round(0.06 + 0.02 * i, 2) for i in range(13)]:
+        cells = []
+        for name, s in sweeps.items():
+            r = rows[name][t]
+            cell = f"{p2(r['target_accuracy'])} / {p2(r['abstention_accuracy'])}"
+            cells.append(f"**{cell}**" if abs(t - s["calibration"]["abstain_threshold"]) < 1e-9 else cell)
+        out.append(f"| {t:.2f} | " + " | ".join(cells) + " |")
+    out.append("")
+    for name, s in sweeps.items():
+        best = best_at_floor(s["sweep"]["sweep"])
+        out.append(f"- `{name}`: with abstention >= {pct(GOAL)}, the best target accuracy is "
+                   + (f"{pct(best['target_accuracy'])} (threshold {best['threshold']:.2f}, abstention "
+                      f"{pct(best['abstention_accuracy'])}): the {pct(GOAL)} / {pct(GOAL)} goal is "
+                      + ("met." if best["target_accuracy"] >= GOAL else "not met.") if best else "not reachable."))
+    base = cn / "baselines"
+    def stored(row: str) -> dict:
+        return {s: _json(base / row / f"eval_test_{s}.json") for s in ("seen", "unseen")}
+
+    shipped = checkpoint_results(results, SHIPPED["small"])
+    comp = [("compassnet_small (ICI + BCR + the project's intent matching)", shipped),
+            ("ICI + BCR (the paper's model, no intent matching)", stored("ici_bcr")),
+            ("global-fusion baseline (PointRefer-style)", stored("global_baseline"))]
+    out += ["", "## Same budget, full views: the model against the paper's model and the baseline", "",
+            f"{_budget([results / 'compassnet' / SHIPPED['small'], base / 'ici_bcr', base / 'global_baseline'])} "
+            "for every row (the shipped recipe, docs/compassnet.md); the two comparison rows are stored under",
+            "`baselines/` with the config that trained them.", "",
+            "| model | seen aIoU | seen target acc. | unseen aIoU | unseen AUC | unseen target acc. "
+            "| unseen abstention |",
+            "|---|---|---|---|---|---|---|"]
+    for label, r in comp:
+        s, u = r["seen"], r["unseen"]
+        out.append(f"| {label} | {p2(s['aiou'])} | {p2(s['target_instance_accuracy'])} | {p2(u['aiou'])} | "
+                   f"{p2(u['auc'])} | {p2(u['target_instance_accuracy'])} | {p2(u['abstention_accuracy'])} |")
+    figs = figures(results)
+    out += ["", f"On test_unseen the shipped model's aIoU is {figs['aiou.shipped_vs_baseline']} the baseline's; the "
+            f"paper's model alone (ICI + BCR) reaches {figs['aiou.ici_bcr_vs_baseline']} of it at this budget.", ""]
+    abl = cn / "ablations"
+    paper = _json(cn / "paper_reference.json")
+    rows = sorted(d for d in abl.iterdir() if d.is_dir())
+    n = {_json(d / "eval_test_unseen.json")["n_positive"] + _json(d / "eval_test_unseen.json")["n_negative"]
+         for d in rows}
+    out += [f"## Ablations ({_budget(rows)} per row, {', '.join(map(str, sorted(n)))} samples per test split)",
+            "", "A budget far below the paper's; the paper's column is its own dataset's, for orientation only.", "",
+            "| row | seen aIoU | unseen aIoU | unseen AUC | unseen SIM | unseen target acc. | unseen abstention "
+            "| paper seen aIoU |", "|---|---|---|---|---|---|---|---|"]
+    for row, label in ABLATIONS.items():
+        if not (abl / row).is_dir():
+            continue
+        s, u = _json(abl / row / "eval_test_seen.json"), _json(abl / row / "eval_test_unseen.json")
+        ref = paper["ablation_seen_aiou"].get(row)
+        out.append(f"| {label} | {p2(s['aiou'])} | {p2(u['aiou'])} | {p2(u['auc'])} | {u['sim']:.3f} | "
+                   f"{p2(u['target_instance_accuracy'])} | {p2(u['abstention_accuracy'])} | "
+                   f"{'-' if ref is None else f'{ref:.2f}'} |")
+    lat = _json(cn / "latency.json")
+    out += ["", "## Inference latency and parameters", "",
+            f"`benchmarks/bench_compassnet.py --threads {lat['threads']}` through CompassPredictor.predict, "
+            f"{lat['reps']} calls per cell, {lat['cpus_visible']} visible CPUs, 1-min load average "
+            f"{lat['load_average_1min']:.1f} -> {lat['load_average_1min_after']:.1f}.", "",
+            "| scene | p50 ms (cached intent) | p95 ms | p50 ms (new intent: the text encoder runs) | p95 ms |",
+            "|---|---|---|---|---|"]
+    for scene, cell in lat["latency_ms"].items():
+        c, n = cell["with_bcr/cached_intent"], cell["with_bcr/new_intent"]
+        out.append(f"| {scene} | {c['p50']:.1f} | {c['p95']:.1f} | {n['p50']:.1f} | {n['p95']:.1f} |")
+    params = lat["parameters_with_bcr"]
+    out += ["", "| parameters | count |", "|---|---|"]
+    out += [f"| {k} | {v:,} |" for k, v in params.items()]
+    out += ["", "BCR's heads (training_only_heads) run only in training; inference never runs them.", "",
+            "## The paper's numbers (its own dataset: for reference, not comparable)", "",
+            "| method | " + " | ".join(paper["columns"]) + " |", "|---|" + "---|" * len(paper["columns"])]
+    out += ["| " + " | ".join([m, *map(str, v)]) + " |" for m, v in paper["main"].items()]
+    return "\n".join(out) + "\n"
+
+
+def render(text: str, figs: dict[str, str], blks: dict[str, str], where: str = "") -> str:
+    """`text` with every figure and block marker filled from `figs` / `blks`; unknown names raise KeyError."""
+    def fig(m: re.Match) -> str:
+        if m.group(1) not in figs:
+            raise KeyError(f"{where}: unknown figure {m.group(1)!r}")
+        return f"<!--fig:{m.group(1)}-->{figs[m.group(1)]}<!--/fig-->"
+
+    def block(m: re.Match) -> str:
+        if m.group(1) not in blks:
+            raise KeyError(f"{where}: unknown block {m.group(1)!r}")
+        return f"<!--block:{m.group(1)}-->\n{blks[m.group(1)]}<!--/block-->"
+
+    return BLOCK.sub(block, FIG.sub(fig, text))
+
+
+def documents(repo: Path = REPO) -> list[Path]:
+    """The Markdown files whose figures are rendered (BENCHMARKS.md is written whole)."""
+    return [repo / "README.md", *sorted((repo / "docs").glob("*.md"))]
+
+
+def rendered(results: Path = RESULTS, repo: Path = REPO) -> dict[Path, str]:
+    """What every rendered file should hold, by path."""
+    figs, blks = figures(results), blocks(results)
+    out = {repo / "BENCHMARKS.md": benchmarks_md(results)}
+    for path in documents(repo):
+        out[path] = render(path.read_text(), figs, blks, str(path.relative_to(repo)))
+    return out
+
+
+def check(results: Path = RESULTS, repo: Path = REPO) -> list[str]:
+    """The rendered files whose text differs from what the stored results give (empty: all agree)."""
+    return [str(p.relative_to(repo)) for p, text in rendered(results, repo).items()
+            if not p.is_file() or p.read_text() != text]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0],
+                                epilog="Run from anywhere; paths are the repository's.")
+    p.add_argument("--check", action="store_true", help="write nothing; list the files that differ and exit 1")
+    p.add_argument("--results", default=str(RESULTS), help="results folder (default benchmarks/results)")
+    args = p.parse_args(argv)
+    results = Path(args.results)
+    if args.check:
+        bad = check(results)
+        for name in bad:
+            print(f"render_docs: {name} differs from the stored results (run benchmarks/render_docs.py)")
+        return 1 if bad else 0
+    for path, text in rendered(results).items():
+        if path.read_text() != text if path.is_file() else True:
+            path.write_text(text)
+            print(f"wrote {path.relative_to(REPO)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
