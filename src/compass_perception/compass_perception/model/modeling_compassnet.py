@@ -1,8 +1,8 @@
 """CompassNet: point encoder + text encoder + ICI (or global fusion) + heads, with the BCR losses.
 
 Paper names kept: ICI (Instance-bounded Cross Injection, steps 1-3), BCR (Bi-level Contrastive
-Refinement: TG-Softmax, TP-HardNeg). Formulas: ../shared/ARCHITECTURE.md, "The paper's method in
-formulas". `CompassNet.forward(batch) -> (loss, logs)` trains; `CompassNet.predict(batch)` infers.
+Refinement: TG-Softmax, TP-HardNeg), with the paper's equations (docs/compassnet.md walks through them).
+`CompassNet.forward(batch) -> (loss, logs)` trains; `CompassNet.predict(batch)` infers.
 """
 
 from __future__ import annotations
