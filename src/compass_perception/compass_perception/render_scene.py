@@ -130,16 +130,14 @@ def camera_pose(layout: SceneLayout, rng: np.random.Generator, intr: Intrinsics,
     return look_at(eye, target)
 
 
-def render_view(layout: SceneLayout, cam: np.ndarray, intr: Intrinsics, table_half: float | None = None,
-                depth_noise: float = 0.0, rng: np.random.Generator | None = None) -> RenderedView:
-    """Ray-cast the objects and a table under camera pose `cam` (camera-to-table, OpenCV axes)."""
-    rng = rng or np.random.default_rng(0)
+def raycast(meshes: list[Mesh], cam: np.ndarray, intr: Intrinsics):
+    """Ray-cast `meshes` from camera pose `cam` (camera-to-world, OpenCV axes) at `intr`'s resolution.
+
+    Returns (hit (H,W) bool, depth (H,W) float32 z in the camera frame (0 where no hit), geometry id
+    (H,W) int64 (index into `meshes`), triangle id (H,W) int64, triangle normals (H,W,3) world frame).
+    """
     scene = o3d.t.geometry.RaycastingScene()
-    meshes = [Mesh.concat(parts) for parts in layout.world]
-    part_of_tri = [np.concatenate([np.full(len(p.f), j) for j, p in enumerate(parts)]) for parts in layout.world]
-    half = table_half or float(np.abs(layout.xy).max() + layout.radii.max() + 0.25)
-    table = box(2 * half, 2 * half, 0.03, c=(float(layout.xy[:, 0].mean()), float(layout.xy[:, 1].mean()), -0.015))
-    for m in [*meshes, table]:
+    for m in meshes:
         scene.add_triangles(o3d.core.Tensor(m.v.astype(np.float32)), o3d.core.Tensor(m.f.astype(np.uint32)))
     # open3d casts through pixel centres (u + 0.5, v + 0.5); the OpenCV convention puts them at (u, v).
     k = np.array([[intr.fx, 0, intr.cx + 0.5], [0, intr.fy, intr.cy + 0.5], [0, 0, 1]])
@@ -150,14 +148,35 @@ def render_view(layout: SceneLayout, cam: np.ndarray, intr: Intrinsics, table_ha
     ok = np.isfinite(t)
     r = rays.numpy()
     pts = r[..., :3] + np.where(ok, t, 0.0)[..., None] * r[..., 3:]
-    depth = ((pts - cam[:3, 3]) @ cam[:3, 2]).astype(np.float32)
-    gid = hit["geometry_ids"].numpy().astype(np.int64)
-    pid = hit["primitive_ids"].numpy().astype(np.int64)
-    normals = hit["primitive_normals"].numpy()
+    depth = np.where(ok, (pts - cam[:3, 3]) @ cam[:3, 2], 0.0).astype(np.float32)
+    return (ok, depth, hit["geometry_ids"].numpy().astype(np.int64), hit["primitive_ids"].numpy().astype(np.int64),
+            hit["primitive_normals"].numpy())
+
+
+def shade(albedo: np.ndarray, normals: np.ndarray, hit: np.ndarray, cam: np.ndarray,
+          rng: np.random.Generator) -> np.ndarray:
+    """RGB (H,W,3) uint8: albedo (H,W,3) lit from near the camera (two-sided Lambert), 2-level noise, grey sky."""
+    light = -cam[:3, 2] + np.array([0.2, 0.1, 1.0])
+    light /= np.linalg.norm(light)
+    lambert = np.abs(normals @ light)  # two-sided: thin parts are lit from either side
+    rgb = albedo * (0.35 + 0.65 * lambert)[..., None] + rng.normal(0, 2.0, albedo.shape)
+    rgb[~hit] = [235, 235, 240]
+    return rgb.clip(0, 255).astype(np.uint8)
+
+
+def render_view(layout: SceneLayout, cam: np.ndarray, intr: Intrinsics, table_half: float | None = None,
+                depth_noise: float = 0.0, rng: np.random.Generator | None = None) -> RenderedView:
+    """Ray-cast the objects and a table under camera pose `cam` (camera-to-table, OpenCV axes)."""
+    rng = rng or np.random.default_rng(0)
+    meshes = [Mesh.concat(parts) for parts in layout.world]
+    part_of_tri = [np.concatenate([np.full(len(p.f), j) for j, p in enumerate(parts)]) for parts in layout.world]
+    half = table_half or float(np.abs(layout.xy).max() + layout.radii.max() + 0.25)
+    table = box(2 * half, 2 * half, 0.03, c=(float(layout.xy[:, 0].mean()), float(layout.xy[:, 1].mean()), -0.015))
+    ok, depth, gid, pid, normals = raycast([*meshes, table], cam, intr)
     n_obj = len(meshes)
-    instance = np.full(t.shape, -2, np.int16)
+    instance = np.full(depth.shape, -2, np.int16)
     instance[ok & (gid == n_obj)] = -1
-    albedo = np.zeros((*t.shape, 3))
+    albedo = np.zeros((*depth.shape, 3))
     albedo[ok & (gid == n_obj)] = TABLE_COLOUR
     for kk, parts in enumerate(layout.world):
         sel = ok & (gid == kk)
@@ -165,15 +184,10 @@ def render_view(layout: SceneLayout, cam: np.ndarray, intr: Intrinsics, table_ha
         names = list(CATEGORIES[layout.categories[kk]].parts)
         lut = np.array([part_colour(layout.categories[kk], names[j]) for j in range(len(parts))])
         albedo[sel] = lut[part_of_tri[kk][pid[sel]]]
-    light = -cam[:3, 2] + np.array([0.2, 0.1, 1.0])
-    light /= np.linalg.norm(light)
-    lambert = np.abs(normals @ light)  # two-sided: thin parts are lit from either side
-    shade = 0.35 + 0.65 * lambert
-    rgb = albedo * shade[..., None] + rng.normal(0, 2.0, albedo.shape)
-    rgb[~ok] = [235, 235, 240]
+    rgb = shade(albedo, normals, ok, cam, rng)
     depth = depth + (rng.normal(0, depth_noise, depth.shape) if depth_noise > 0 else 0)
     depth[~ok] = np.nan
-    return RenderedView(rgb.clip(0, 255).astype(np.uint8), depth.astype(np.float32), instance)
+    return RenderedView(rgb, depth.astype(np.float32), instance)
 
 
 def scene_intents(plan: Plan, layout: SceneLayout) -> list[SceneIntent]:

@@ -149,7 +149,7 @@ def test_mask_owners_names_the_objects_under_each_mask():
 def test_an_overhanging_handle_joins_its_object():
     """A kettle's handle seen apart from its body joins it; with overhang_height 0 it stays apart.
 
-    The benchmark scene of seed 5: the handle is seen with a gap wider than DBSCAN's radius, floating
+    The benchmark scene of seed 5: the handle is seen with a gap wider than the neighbour gap, floating
     9 cm above the table with the table seen beneath it. No mask ever covers two objects.
     """
     from compass_perception.render_scene import build_recording
@@ -159,8 +159,10 @@ def test_an_overhanging_handle_joins_its_object():
     cfg = GeometricConfig(plane_distance=0.004)  # config/stack.yaml's
     frame = (rec.view.rgb, rec.view.depth_m, rec.intrinsics)
     joined = mask_owners(GeometricSegmenter(cfg).segment(*frame), rec.view.instance)
-    apart = mask_owners(GeometricSegmenter(replace(cfg, overhang_height=0.0)).segment(*frame), rec.view.instance)
-    assert sum(kettle in o for o in joined) == 1 and sum(kettle in o for o in apart) == 2
+    # small regions are absorbed by their neighbour too: with that off as well, only the rule joins it
+    apart = mask_owners(GeometricSegmenter(replace(cfg, overhang_height=0.0, absorb_pixels=1)).segment(*frame),
+                        rec.view.instance)
+    assert sum(kettle in o for o in joined) == 1 and sum(kettle in o for o in apart) >= 2
     assert all(len(o) == 1 for o in joined + apart)
     assert len(joined) == len(rec.layout.categories)
 

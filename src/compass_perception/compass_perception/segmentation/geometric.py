@@ -12,13 +12,14 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-import open3d as o3d
 from scipy.spatial import cKDTree
 
 from compass_perception.backproject import backproject_image
 from compass_perception.camera import Intrinsics
-from compass_perception.plane_fit import ransac_plane
 from compass_perception.segmentation.base import SegmentMask
+from compass_perception.segmentation.regions import absorb_small, edge_tests, grid_lab, grid_normals, neighbour_pairs
+from compass_perception.segmentation.regions import regions as region_labels
+from compass_perception.segmentation.support import TableFrame, select_support_plane, table_frame
 from compass_perception.visualize import project
 
 
@@ -54,50 +55,81 @@ class Workspace:
 
 @dataclass(frozen=True)
 class GeometricConfig:
-    """Settings of the geometric segmenter (distances in metres)."""
+    """Settings of the geometric segmenter (distances in metres, angles in degrees)."""
 
-    # Clustering uses every pixel_stride-th pixel in u and v (masks are still full resolution);
-    # 0 picks width // 320 (4 at 1280x720, 2 at 640x480), which bounds the clustering cost.
+    # Region growing uses every pixel_stride-th pixel in u and v (masks are still full resolution);
+    # 0 picks width // 320 (4 at 1280x720, 2 at 640x480), which bounds its cost.
     pixel_stride: int = 0
     # RANSAC inlier distance of the support plane; points higher than this above it are object points.
     plane_distance: float = 0.01
     plane_iterations: int = 200
     # RANSAC scores its hypotheses on at most this many points (a seeded subset) to bound its cost.
     plane_max_points: int = 30000
-    # DBSCAN neighbourhood radius and minimum neighbours of a core point.
-    cluster_eps: float = 0.02
-    cluster_min_neighbors: int = 10
-    # Clusters covering fewer full-resolution pixels are dropped as noise.
+    # Planes peeled off one after another; the table is the largest within max_tilt_deg of up_hint
+    # (camera optical frame), so a wall or a box larger than the table in view is not taken for it.
+    plane_candidates: int = 3
+    up_hint: tuple[float, float, float] = (0.0, -0.7071, -0.7071)
+    max_tilt_deg: float = 60.0
+    # Workspace box on the table (AnyGrasp-style lims), table frame: origin where the optical axis
+    # meets the table, x along the camera's x, y away from the camera, height up. A region reaching
+    # higher than box_height (a robot arm) is not on the table and is dropped, as is one whose base
+    # lies outside the box or mostly over no table (beyond its edge).
+    box_x_min: float = -0.6
+    box_x_max: float = 0.6
+    box_y_min: float = -0.6
+    box_y_max: float = 0.6
+    box_height: float = 0.4
+    # Two neighbouring grid points are one surface when closer than cluster_eps plus
+    # gap_spacings times the grid spacing at their depth and not folded inwards (concave) by more
+    # than concave_deg; across a colour edge (Lab distance > colour_distance, 0 = no colour cue) a fold of
+    # colour_concave_deg, or half the gap, separates them.
+    cluster_eps: float = 0.004
+    gap_spacings: float = 2.0
+    concave_deg: float = 25.0
+    colour_distance: float = 0.0
+    colour_concave_deg: float = 10.0
+    # Regions covering fewer than absorb_pixels full-resolution pixels join the neighbour they border
+    # most (the thin bands left at creases); regions under min_cluster_pixels are dropped as noise.
+    absorb_pixels: int = 800
     min_cluster_pixels: int = 200
     max_clusters: int = 32
     seed: int = 0
-    # A cluster whose lowest point is higher than this above the plane, with the space under it seen
-    # empty, is an overhanging part whose link to its object is hidden (a kettle's handle, a pan's
-    # grip): it joins the nearest cluster within attach_distance. 0 turns this off.
+    # A region whose lowest point is higher than this above the plane, with the space under it seen
+    # empty, is an overhanging part whose link to its object is hidden or cut at a crease (a mug's or a
+    # kettle's handle): it joins the nearest region within attach_distance. 0 turns this off.
     overhang_height: float = 0.02
     attach_distance: float = 0.05
 
     def __post_init__(self) -> None:
         if self.pixel_stride < 0 or self.pixel_stride > 16:
             raise ValueError(f"pixel_stride must be in [0, 16] (0 = automatic), got {self.pixel_stride}")
-        for name in ("plane_distance", "cluster_eps"):
+        for name in ("plane_distance", "cluster_eps", "box_height"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
-        for name in ("overhang_height", "attach_distance"):
+        for name in ("overhang_height", "attach_distance", "gap_spacings", "colour_distance"):
             if not (np.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ValueError(f"{name} must be >= 0 (0 = off), got {getattr(self, name)}")
-        for name in ("plane_iterations", "cluster_min_neighbors", "min_cluster_pixels", "max_clusters"):
+        for name in ("max_tilt_deg", "concave_deg", "colour_concave_deg"):
+            if not 0 <= getattr(self, name) <= 180:
+                raise ValueError(f"{name} must be in [0, 180] degrees, got {getattr(self, name)}")
+        for name in ("plane_iterations", "plane_candidates", "absorb_pixels", "min_cluster_pixels", "max_clusters"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.plane_max_points < 3:
             raise ValueError(f"plane_max_points must be >= 3, got {self.plane_max_points}")
+        if not (self.box_x_min < self.box_x_max and self.box_y_min < self.box_y_max):
+            raise ValueError(f"the table box needs box_x_min < box_x_max and box_y_min < box_y_max, got "
+                             f"x [{self.box_x_min}, {self.box_x_max}], y [{self.box_y_min}, {self.box_y_max}]")
+        hint = np.asarray(self.up_hint, np.float64)
+        if hint.shape != (3,) or not np.isfinite(hint).all() or np.linalg.norm(hint) < 1e-6:
+            raise ValueError(f"up_hint must be three finite numbers, not all zero, got {self.up_hint}")
 
 
 def fit_support_plane(points: np.ndarray, config: GeometricConfig) -> np.ndarray:
-    """Plane (4,) [a, b, c, d] with unit normal, oriented so the camera (origin) has positive distance."""
-    plane, _ = ransac_plane(points, config.plane_distance, config.plane_iterations, config.seed,
-                            max_score_points=config.plane_max_points)
-    return -plane if plane[3] < 0 else plane
+    """The table plane (4,) [a, b, c, d], unit normal towards the camera (`support.select_support_plane`)."""
+    return select_support_plane(points, config.plane_distance, config.plane_iterations, config.seed,
+                                config.plane_max_points, config.plane_candidates, np.asarray(config.up_hint),
+                                config.max_tilt_deg)[0]
 
 
 def attach_overhangs(labels: np.ndarray, points: np.ndarray, plane: np.ndarray, seen_depth: np.ndarray,
@@ -176,7 +208,7 @@ def attach_overhangs(labels: np.ndarray, points: np.ndarray, plane: np.ndarray, 
 
 
 class GeometricSegmenter:
-    """Weight-free segmenter: one mask per depth cluster standing on the dominant plane."""
+    """Weight-free segmenter: one mask per surface region standing on the table, inside the table box."""
 
     name = "geometric"
 
@@ -184,17 +216,20 @@ class GeometricSegmenter:
         self.config = config or GeometricConfig()
         self.workspace = workspace or Workspace()
         self.last_plane: np.ndarray | None = None
+        self.last_upright = True
 
-    def _foreground(self, xyz: np.ndarray, plane: np.ndarray) -> np.ndarray:
-        """Boolean (...,): point xyz (..., 3) is in the workspace and above the plane."""
+    def _foreground(self, xyz: np.ndarray, table: TableFrame) -> np.ndarray:
+        """Boolean (...,): point xyz (..., 3) is in the camera workspace, above the plane and in the table box."""
+        cfg = self.config
         with np.errstate(invalid="ignore"):
-            height = xyz @ plane[:3].astype(np.float32) + np.float32(plane[3])
-            return self.workspace.contains(xyz) & (height > self.config.plane_distance)
+            x, y = table.local(xyz)
+            return (self.workspace.contains(xyz) & (table.height(xyz) > cfg.plane_distance)
+                    & (x >= cfg.box_x_min) & (x <= cfg.box_x_max) & (y >= cfg.box_y_min) & (y <= cfg.box_y_max))
 
     def segment(
         self, rgb: np.ndarray, depth_m: np.ndarray | None, intrinsics: Intrinsics
     ) -> list[SegmentMask]:
-        """Masks (H, W) bool of the clusters above the support plane; label "object", score 1.0."""
+        """Masks (H, W) bool of the objects on the support plane; label "object", score 1.0."""
         if depth_m is None:
             raise ValueError("the geometric segmenter needs a depth image (depth source 'sensor' or "
                              "'depth_anything'); none was given")
@@ -204,37 +239,102 @@ class GeometricSegmenter:
         min_points = max(1, cfg.min_cluster_pixels // (s * s))
         grid = backproject_image(depth_m, intrinsics, s)  # (h, w, 3), NaN where invalid
         inside = self.workspace.contains(grid)
-        points = grid[inside]
         self.last_plane = None
-        if points.shape[0] < 3:
+        if inside.sum() < 3:
             return []
-        plane = fit_support_plane(points, cfg)
+        plane, self.last_upright = select_support_plane(
+            grid[inside], cfg.plane_distance, cfg.plane_iterations, cfg.seed, cfg.plane_max_points,
+            cfg.plane_candidates, np.asarray(cfg.up_hint), cfg.max_tilt_deg)
         self.last_plane = plane
-        fg_low = inside & self._foreground(grid, plane)
-        fg_points = grid[fg_low]
-        if fg_points.shape[0] < min_points:
+        table = table_frame(plane)
+        fg = self._foreground(grid, table)
+        if fg.sum() < min_points:
             return []
-        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(fg_points.astype(np.float64)))
-        labels = np.asarray(cloud.cluster_dbscan(cfg.cluster_eps, cfg.cluster_min_neighbors), dtype=np.int64)
-        labels = attach_overhangs(labels, fg_points, plane, grid[..., 2], intrinsics, s, cfg)
+        labels = self._regions(rgb, grid, fg, table, intrinsics, s, min_points)
+        fg_points = grid[fg]
+        point_labels = labels[fg.ravel()]
+        merged = attach_overhangs(np.where(point_labels >= 0, point_labels, -1), fg_points, plane, grid[..., 2],
+                                  intrinsics, s, cfg)
+        labels[fg.ravel()] = merged
+        low = self._keep(labels.reshape(fg.shape), grid, table, min_points, intrinsics, s)
+        return self._full_resolution(low, depth_m, intrinsics, table, s)
+
+    def _regions(self, rgb: np.ndarray, grid: np.ndarray, fg: np.ndarray, table: TableFrame,
+                 intrinsics: Intrinsics, s: int, min_points: int) -> np.ndarray:
+        """Flat region labels (h * w,) of the foreground grid points (-1 elsewhere)."""
+        cfg = self.config
+        h, w = fg.shape
+        normals, normal_ok = grid_normals(np.where(fg[..., None], grid, np.nan))
+        points = np.nan_to_num(grid.reshape(-1, 3))
+        a, b = neighbour_pairs((h, w))
+        both = fg.ravel()[a] & fg.ravel()[b]
+        a, b = a[both], b[both]
+        spacing = points[a, 2] * s / intrinsics.fx  # grid spacing at the pair's depth
+        lab = grid_lab(rgb, (h, w), s).reshape(-1, 3) if cfg.colour_distance > 0 else None
+        near, joined = edge_tests(points, np.nan_to_num(normals.reshape(-1, 3)), normal_ok.ravel(), lab, a, b,
+                                  cfg.cluster_eps + cfg.gap_spacings * spacing, cfg.concave_deg,
+                                  cfg.colour_distance, cfg.colour_concave_deg)
+        labels = absorb_small(region_labels(h * w, a, b, joined), fg.ravel(), max(1, cfg.absorb_pixels // (s * s)),
+                              a, b, near)
+        ids, inverse, counts = np.unique(labels, return_inverse=True, return_counts=True)
+        return np.where((counts[inverse] >= min_points) & (labels >= 0), labels, -1)  # noise out
+
+    def _keep(self, labels: np.ndarray, grid: np.ndarray, table: TableFrame, min_points: int,
+              intrinsics: Intrinsics, s: int) -> np.ndarray:
+        """Low-resolution label image (h, w) uint16: 0 none, k + 1 the k-th kept region (largest first).
+
+        Kept: at least min_points points, no point above box_height, and a base (its points within
+        2 cm of its lowest) lying over table seen in the frame for at least half of it.
+        """
+        cfg = self.config
         ids, counts = np.unique(labels[labels >= 0], return_counts=True)
-        keep = counts >= min_points
-        ids, counts = ids[keep], counts[keep]
-        order = np.argsort(-counts, kind="stable")[: cfg.max_clusters]
-        # Low-resolution label image: 0 = none, k + 1 = k-th kept cluster (largest first).
-        remap = np.zeros(labels.max() + 2, dtype=np.uint16)
-        remap[ids[order] + 1] = np.arange(1, order.size + 1, dtype=np.uint16)
-        low = np.zeros(fg_low.shape, dtype=np.uint16)
-        low[fg_low] = remap[labels + 1]
+        height = table.height(grid)
+        on_table = np.abs(height) <= cfg.plane_distance
+        table_hull = np.zeros(labels.shape, np.uint8)
+        tv, tu = np.nonzero(on_table)
+        if tv.size >= 3:
+            cv2.fillConvexPoly(table_hull, cv2.convexHull(np.stack([tu, tv], 1).astype(np.int32)), 1)
+        kept = []
+        normal = table.normal.astype(np.float32)
+        for k, n in zip(ids, counts, strict=True):
+            if n < min_points:
+                continue
+            member = labels == k
+            hk = height[member]
+            if hk.max() > cfg.box_height:
+                continue  # reaches above the box: an arm, a person, a shelf
+            base = grid[member][hk <= hk.min() + 0.02]
+            foot = base - (table.height(base))[:, None] * normal  # straight down onto the plane
+            with np.errstate(invalid="ignore", divide="ignore"):
+                uv = np.nan_to_num(np.round(project(foot, intrinsics) / s), nan=-1).astype(np.int64)
+            u, v = uv[:, 0], uv[:, 1]
+            ok = (u >= 0) & (u < labels.shape[1]) & (v >= 0) & (v < labels.shape[0])
+            over = np.zeros(len(foot), bool)
+            over[ok] = table_hull[v[ok], u[ok]] > 0
+            if over.mean() >= 0.5:
+                kept.append((int(n), int(k)))
+        kept.sort(key=lambda c: -c[0])
+        low = np.zeros(labels.shape, np.uint16)
+        for rank, (_, k) in enumerate(kept[: cfg.max_clusters]):
+            low[labels == k] = rank + 1
+        return low
+
+    def _full_resolution(self, low: np.ndarray, depth_m: np.ndarray, intrinsics: Intrinsics, table: TableFrame,
+                         s: int) -> list[SegmentMask]:
+        """Full-resolution masks of the regions of `low` (h, w).
+
+        A pixel joins region k when its own point is foreground and its strided cell, or a neighbouring
+        cell where its own is empty, belongs to k.
+        """
+        height, width = depth_m.shape
+        n_regions = int(low.max())
         if s == 1:
-            return [SegmentMask(low == k, "object", 1.0) for k in range(1, order.size + 1)]
-        # A full-resolution pixel whose own cell is empty may take a neighbouring cell's label (border
-        # pixels of the object that fell between strided samples).
+            return [SegmentMask(low == k, "object", 1.0) for k in range(1, n_regions + 1)]
         grown = cv2.dilate(low, np.ones((3, 3), np.uint8))
         own = np.repeat(np.repeat(low, s, axis=0), s, axis=1)[:height, :width]
         near = np.repeat(np.repeat(grown, s, axis=0), s, axis=1)[:height, :width]
         masks = []
-        for k in range(1, order.size + 1):
+        for k in range(1, n_regions + 1):
             rows = np.flatnonzero((low == k).any(axis=1))
             cols = np.flatnonzero((low == k).any(axis=0))
             v0, v1 = max(0, (rows[0] - 1) * s), min(height, (rows[-1] + 2) * s)
@@ -242,7 +342,7 @@ class GeometricSegmenter:
             crop = depth_m[v0:v1, u0:u1]
             sub = Intrinsics(intrinsics.fx, intrinsics.fy, intrinsics.cx - u0, intrinsics.cy - v0,
                              u1 - u0, v1 - v0)
-            fg = self._foreground(backproject_image(crop, sub), plane)
+            fg = self._foreground(backproject_image(crop, sub), table)
             own_c, near_c = own[v0:v1, u0:u1], near[v0:v1, u0:u1]
             label = np.where(own_c > 0, own_c, near_c)
             mask = np.zeros((height, width), dtype=bool)

@@ -1,0 +1,146 @@
+"""Region growing on an organised (strided) point grid: surface normals, edge tests, connected regions.
+
+Two neighbouring grid points belong to one surface when they are close in 3D and the surface does not
+fold inwards between them. The fold test is LCCP's local convexity (Stein et al., CVPR 2014): for
+points p_a, p_b with normals n_a, n_b facing the camera, the joint is convex when
+(n_a - n_b) . (p_a - p_b) > 0. Objects meet each other, and the table, in concave creases; an object's
+own edges (a box's corner, a cup's rim) are convex. A concave joint is cut when its normals differ by
+more than `concave_deg`; where the colour changes sharply too (Lab distance above `colour_distance`), a
+gentler fold (`colour_concave_deg`) or a half-size depth step is enough: colour is the second cue.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+
+def smooth_depth(grid: np.ndarray, step: float = 0.01, size: int = 5) -> np.ndarray:
+    """The grid (h, w, 3) with its depth smoothed along each pixel's ray.
+
+    Edge-preserving (a bilateral filter whose range kernel is `step` metres), so that a stereo camera's
+    quantisation terraces do not read as creases. Invalid (NaN) points stay NaN and do not contribute.
+    """
+    z = grid[..., 2]
+    ok = np.isfinite(z)
+    filled = np.where(ok, z, 0.0).astype(np.float32)
+    weight = cv2.bilateralFilter(ok.astype(np.float32) * 0 + filled, size, step, size)  # values
+    count = cv2.blur(ok.astype(np.float32), (size, size))
+    blurred = cv2.blur(filled, (size, size))
+    # pixels near invalid ones: a plain masked mean keeps holes from pulling the depth to zero
+    near_hole = count < 0.999
+    smooth = np.where(near_hole, blurred / np.maximum(count, 1e-6), weight)
+    smooth = np.where(near_hole & (np.abs(smooth - filled) > step), filled, smooth)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        scale = np.where(ok, smooth / z, np.nan)
+    return grid * scale[..., None]
+
+
+def grid_normals(grid: np.ndarray, reach: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """Unit normals (h, w, 3) of an organised grid (h, w, 3) (NaN invalid), towards the camera, and validity.
+
+    Central differences `reach` cells apart on the depth-smoothed grid; where one side is missing or
+    beyond a depth step, the one-cell difference is used; normals stay invalid where neither exists.
+    """
+    h, w, _ = grid.shape
+    grid = smooth_depth(grid)
+    normals = np.full(grid.shape, np.nan, np.float32)
+    for r in (1, reach) if reach > 1 else (1,):
+        du = np.full(grid.shape, np.nan, np.float32)
+        dv = np.full(grid.shape, np.nan, np.float32)
+        du[:, r:-r] = grid[:, 2 * r :] - grid[:, : -2 * r]
+        dv[r:-r] = grid[2 * r :] - grid[: -2 * r]
+        n = np.cross(dv, du)  # x right, y down: du x dv points away from the camera, so dv x du faces it
+        length = np.linalg.norm(n, axis=2, keepdims=True)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            n = n / length
+            # a difference across a depth step is not a surface: reject steps much longer than the other side
+            step = np.maximum(np.linalg.norm(du, axis=2), np.linalg.norm(dv, axis=2))
+            ok = np.isfinite(n).all(axis=2) & (step < 0.05 * r)
+        normals[ok] = n[ok]
+    valid = np.isfinite(normals).all(axis=2)
+    return normals, valid
+
+
+def grid_lab(rgb: np.ndarray, shape: tuple[int, int], stride: int) -> np.ndarray:
+    """CIE Lab (h, w, 3) float32 of the colour image averaged over each stride x stride cell."""
+    h, w = shape
+    small = cv2.resize(rgb[: h * stride, : w * stride], (w, h), interpolation=cv2.INTER_AREA)
+    return cv2.cvtColor(small.astype(np.float32) / 255.0, cv2.COLOR_RGB2LAB)
+
+
+def neighbour_pairs(shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Flat indices (E,), (E,) of every right and down 4-neighbour pair of an (h, w) grid."""
+    h, w = shape
+    idx = np.arange(h * w).reshape(h, w)
+    a = np.concatenate([idx[:, :-1].ravel(), idx[:-1].ravel()])
+    b = np.concatenate([idx[:, 1:].ravel(), idx[1:].ravel()])
+    return a, b
+
+
+def edge_tests(points: np.ndarray, normals: np.ndarray, normal_ok: np.ndarray, lab: np.ndarray | None,
+               a: np.ndarray, b: np.ndarray, gap: np.ndarray, concave_deg: float, colour_distance: float,
+               colour_concave_deg: float) -> tuple[np.ndarray, np.ndarray]:
+    """For pairs (a, b) of flat grid points: (near (E,) bool: within 3 `gap` (E,) metres; joined (E,) bool).
+
+    Pairs near but not joined are where small regions may be absorbed (`absorb_small`).
+
+    points (P, 3), normals (P, 3), normal_ok (P,), lab (P, 3) or None (no colour cue).
+    """
+    d = points[a] - points[b]
+    dist = np.linalg.norm(d, axis=1)
+    near = dist <= 3 * gap
+    dn = normals[a] - normals[b]
+    both = normal_ok[a] & normal_ok[b]
+    convexity = np.einsum("ij,ij->i", dn, d)
+    cos = np.einsum("ij,ij->i", normals[a], normals[b])
+    concave = both & (convexity < 0)
+    cut = concave & (cos < np.cos(np.radians(concave_deg)))
+    if lab is not None and colour_distance > 0:
+        colour_edge = np.linalg.norm(lab[a] - lab[b], axis=1) > colour_distance
+        weak = (concave & (cos < np.cos(np.radians(colour_concave_deg)))) | (dist > 0.5 * gap)
+        cut |= colour_edge & weak
+    return near, (dist <= gap) & ~cut
+
+
+def regions(n: int, a: np.ndarray, b: np.ndarray, joined: np.ndarray) -> np.ndarray:
+    """Connected-component label (n,) of n nodes under the joined pairs (a, b)."""
+    graph = coo_matrix((np.ones(int(joined.sum()), np.int8), (a[joined], b[joined])), shape=(n, n))
+    return connected_components(graph, directed=False)[1]
+
+
+def absorb_small(labels: np.ndarray, member: np.ndarray, min_size: int, a: np.ndarray, b: np.ndarray,
+                 near: np.ndarray) -> np.ndarray:
+    """Labels (n,) where each region of fewer than `min_size` members joins the large one it borders most.
+
+    Bordering counts near-edges (the thin bands a crease cut leaves); small regions touching no large
+    one stay.
+
+    member (n,) marks the nodes taking part (others are -1 on return).
+    """
+    out = np.where(member, labels, -1)
+    ids, counts = np.unique(out[out >= 0], return_counts=True)
+    size = np.zeros(int(labels.max(initial=0)) + 1, np.int64)
+    size[ids] = counts
+    la, lb = out[a], out[b]
+    pair = near & (la >= 0) & (lb >= 0) & (la != lb)
+    la, lb = la[pair], lb[pair]
+    small_a = size[la] < min_size
+    small_b = size[lb] < min_size
+    # (small, large) votes from both directions
+    src = np.concatenate([la[small_a & ~small_b], lb[small_b & ~small_a]])
+    dst = np.concatenate([lb[small_a & ~small_b], la[small_b & ~small_a]])
+    host = np.full(size.shape, -1, np.int64)
+    if src.size:
+        key = src * (size.size + 1) + dst
+        keys, votes = np.unique(key, return_counts=True)
+        s_ids, d_ids = keys // (size.size + 1), keys % (size.size + 1)
+        order = np.lexsort((-votes, s_ids))  # per small region, the most-voted host first
+        first = np.r_[True, s_ids[order][1:] != s_ids[order][:-1]]
+        host[s_ids[order][first]] = d_ids[order][first]
+    remap = np.arange(size.size)
+    small = (size < min_size) & (host >= 0)
+    remap[small] = host[small]
+    return np.where(out >= 0, remap[np.maximum(out, 0)], -1)
