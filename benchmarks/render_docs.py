@@ -201,11 +201,45 @@ def grasp_views(results: Path) -> str:
             f"always grasped: {missing}. Why not: {why}.\n")
 
 
+def grasp_speed(results: Path) -> str:
+    """plan_grasps latency (benchmarks/results/grasp_speed.json, stored by benchmarks/record.py)."""
+    stored = _json(results / "grasp_speed.json")
+    g, p = stored["result"], stored["provenance"]
+    lines = ["| target | wall p50 ms | wall p95 ms | CPU p50 ms | CPU p95 ms | calls |", "|---|---|---|---|---|---|"]
+    for name in [*g["per_target"], "overall"]:
+        w = g["overall"] if name == "overall" else g["per_target"][name]
+        c = g["overall_cpu"] if name == "overall" else g["per_target_cpu"][name]
+        lines.append(f"| {name} | {w['p50_ms']:.0f} | {w['p95_ms']:.0f} | {c['p50_ms']:.0f} | {c['p95_ms']:.0f} | "
+                     f"{w['n']} |")
+    met = "met" if g["overall"]["p50_ms"] <= g["target_p50_ms"] else "not met"
+    cpu_met = "met" if g["overall_cpu"]["p50_ms"] <= g["target_p50_ms"] else "not met"
+    lines += ["", f"{g['candidates_per_call']} candidates per call, {g['candidates_per_second']:.0f} candidates per "
+              f"second, status ok in {pct(g['ok_share'])} of calls; goal p50 <= {g['target_p50_ms']:.0f} ms: {met} "
+              f"on wall time, {cpu_met} on CPU time, at 1-min load average {p['load_average_1min']:.1f} on "
+              f"{p['cpus']} CPUs (commit {p['commit'][:10]}; the wall time includes waiting for a core)."]
+    return "\n".join(lines) + "\n"
+
+
+def dataset_generation(results: Path) -> str:
+    """Generated sizes, counts and generation time (benchmarks/results/dataset_generation.json)."""
+    stored = _json(results / "dataset_generation.json")
+    p = stored["provenance"]
+    lines = ["| size | compositions | queries | negatives | disk | generation |", "|---|---|---|---|---|---|"]
+    for r in stored["result"]:
+        lines.append(f"| {r['size']} | {r['compositions']:,} | {r['queries']:,} | {r['negatives']:,} "
+                     f"({pct(r['negatives'] / r['queries'])}) | {r['disk_mb']} MB | {r['seconds']} s with "
+                     f"{r['workers']} workers |")
+    lines += ["", f"At 1-min load average {p['load_average_1min']:.1f} on {p['cpus']} CPUs "
+              f"(commit {p['commit'][:10]})."]
+    return "\n".join(lines) + "\n"
+
+
 def blocks(results: Path = RESULTS) -> dict[str, str]:
     """Every generated block the Markdown files may hold, by name."""
     return {"stack_latency": stack_latency_table(results), "stack_agreement": stack_agreement_table(results),
             "stack_soak": stack_soak(results), "completion_views": completion_views_table(results),
-            "grasp_views": grasp_views(results)}
+            "grasp_views": grasp_views(results), "grasp_speed": grasp_speed(results),
+            "dataset_generation": dataset_generation(results)}
 
 
 def benchmarks_md(results: Path = RESULTS) -> str:
