@@ -1,0 +1,98 @@
+"""The simulator's parts on their own: the hand lifts what it closes on, the camera model, URDF loading."""
+
+from __future__ import annotations
+
+import numpy as np
+import pybullet as pb
+import pytest
+from compass_bringup.sim.cli import parse_trial_id, trial_id
+from compass_bringup.sim.gripper import FloatingHand
+from compass_bringup.sim.scenes import Intent, Scene
+from compass_bringup.sim.trial import LIFT, Grasp, execute
+from compass_bringup.sim.world import World, write_obj
+from compass_perception.backproject import backproject_pixels
+from compass_perception.benchmark.meshes import box
+from compass_perception.benchmark.render import look_at
+from compass_perception.camera import Intrinsics
+
+INTR = Intrinsics(300.0, 300.0, 159.5, 119.5, 320, 240)
+TOP_DOWN = np.column_stack([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])  # approach -z, closing x
+
+
+def _cube_scene(tmp_path) -> Scene:
+    world = World(tmp_path / "w", table_half=0.4)
+    cube = box(0.04, 0.04, 0.05, c=(0.0, 0.0, 0.025))
+    world.add_mesh_object("cube", None, [("body", cube.v, cube.f)], [(200, 60, 50)], mass=0.1)
+    world.settle()
+    cam = look_at(np.array([0.5, 0.0, 0.5]), np.array([0.0, 0.0, 0.02]))
+    return Scene(world, cam, INTR, [Intent("pick it up", 0, "grasp")], {})
+
+
+def _finger_contacts(world: World, hand: FloatingHand, body: int) -> list[int]:
+    return [len(pb.getContactPoints(hand.body, body, linkIndexA=j, physicsClientId=world.client)) for j in (0, 1)]
+
+
+def test_hand_lifts_the_cube_it_closes_on(tmp_path):
+    """A top-down grasp across a 4 cm cube lifts it about LIFT, held between both fingers."""
+    scene = _cube_scene(tmp_path)
+    world = scene.world
+    hand = FloatingHand(world.client, world.folder)
+    body = world.objects[0].body
+    rest = world.pose(body)[2, 3]
+    out = execute(scene, hand, Grasp(np.array([0.0, 0.0, 0.035]), TOP_DOWN, 0.05, 0.01, 0, 1.0))
+    rise = world.pose(body)[2, 3] - rest
+    assert rise > LIFT - 0.03, rise
+    assert all(n > 0 for n in _finger_contacts(world, hand, body))
+    assert out["objects"][body]["lifted"]
+    world.close()
+
+
+def test_a_grasp_beside_the_cube_lifts_nothing(tmp_path):
+    """Closing on air 15 cm from the cube leaves it on the table and reports no lift."""
+    scene = _cube_scene(tmp_path)
+    world = scene.world
+    hand = FloatingHand(world.client, world.folder)
+    body = world.objects[0].body
+    out = execute(scene, hand, Grasp(np.array([0.15, 0.0, 0.035]), TOP_DOWN, 0.05, 0.01, 0, 1.0))
+    assert abs(world.pose(body)[2, 3] - 0.025) < 0.005
+    assert not out["objects"][body]["lifted"] and out["objects"][body]["on_table"]
+    assert out["opening_at_end"] < 0.005  # the fingers closed fully on nothing
+    world.close()
+
+
+def test_rendered_depth_back_projects_onto_the_scene(tmp_path):
+    """Depth rendered with Intrinsics back-projects (OpenCV convention) onto the table plane and the cube."""
+    scene = _cube_scene(tmp_path)
+    world, cam = scene.world, scene.camera
+    frame = world.render(cam, INTR)
+    for body, check in ((world.table, lambda p: np.abs(p[:, 2]).max() < 0.002),
+                        (world.objects[0].body, lambda p: (np.abs(p[:, :2]).max() < 0.022) and p[:, 2].max() < 0.052)):
+        v, u = np.nonzero(frame.body == body)
+        assert len(v) > 100
+        pts = backproject_pixels(frame.depth_m, INTR, v, u) @ cam[:3, :3].T + cam[:3, 3]
+        assert check(pts)
+    world.close()
+
+
+def test_urdf_with_a_missing_visual_mesh_loads_its_collision_mesh(tmp_path):
+    """A URDF whose visual mesh file is absent (as for nine household objects) still loads."""
+    folder = tmp_path / "thing"
+    folder.mkdir()
+    cube = box(0.03, 0.03, 0.03)
+    write_obj(folder / "collision.obj", cube.v, cube.f)
+    (folder / "model.urdf").write_text(
+        '<robot name="t"><link name="base"><inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" '
+        'ixy="0" ixz="0" iyz="0"/></inertial><visual><geometry><mesh filename="textured.obj"/></geometry></visual>'
+        '<collision><geometry><mesh filename="collision.obj"/></geometry></collision></link></robot>')
+    world = World(tmp_path / "w")
+    obj = world.add_urdf_object("thing", None, folder / "model.urdf", [0, 0, 0.05], [0, 0, 0, 1])
+    lo, hi = world.aabb(obj.body)
+    assert np.allclose(hi - lo, 0.03, atol=0.01)
+    world.close()
+
+
+def test_trial_ids_round_trip_and_bad_ids_are_refused():
+    """--replay ids: what trial_id writes parses back; anything else is a ValueError that shows the form."""
+    assert parse_trial_id(trial_id("procedural", 12, 1)) == ("procedural", 12, 1)
+    with pytest.raises(ValueError, match="KIND-sSEED-iINTENT"):
+        parse_trial_id("procedural-12-1")
