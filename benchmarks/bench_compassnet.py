@@ -83,8 +83,7 @@ def main() -> None:
     """Print (and optionally write) the figures."""
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--checkpoint", default=None, help="default: the shipped checkpoint")
-    p.add_argument("--text-path", default=None, help="text encoder dir of a text.kind=hf checkpoint "
-                   "(compassnet_small_mpnet: all-mpnet-base-v2 from compass-fetch-text-encoder)")
+    p.add_argument("--text-path", default=None, help="text encoder dir of a text.kind=hf checkpoint")
     p.add_argument("--data", default=None, help="benchmark root for real scenes (optional)")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--points", type=int, default=2048)

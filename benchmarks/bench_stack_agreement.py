@@ -29,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for each answer")
     p.add_argument("--checkpoint", default=None, help="CompassNet checkpoint (default: config/stack.yaml's)")
     p.add_argument("--text-path", default=None, help="its text encoder directory, for a checkpoint trained with "
-                   "one outside the packages (compassnet_small_partial_mpnet: all-mpnet-base-v2)")
+                   "one outside the packages (text.kind hf)")
     p.add_argument("--out", type=Path, default=None, help="write the figures as JSON here")
     args = p.parse_args(argv)
     work = args.work or Path(tempfile.mkdtemp(prefix="compass_agreement_"))
