@@ -258,9 +258,16 @@ class TrainConfig:
     # map of the frozen sentence embedding) to the training split's intents with this many full-batch Adam
     # steps, as the text probe does; SGD on single batches leaves it far from fitted at CPU budgets. 0 = off.
     intent_warm_start_steps: int = 300
+    # Written training intents (training/intent_bank.py): a bank file swapped in for a query's generated
+    # text with probability intent_rate (labels unchanged); null = the benchmark's texts only.
+    intents: str | None = None
+    intent_rate: float = 0.5
+    # A checkpoint directory whose weights start this run (fine-tuning; ignored on --resume); null = scratch.
+    init_from: str | None = None
 
     def __post_init__(self) -> None:
         _check(self.epochs >= 1, "train.epochs must be >= 1")
+        _check(0.0 <= self.intent_rate <= 1.0, "train.intent_rate must be in [0, 1]")
         _check(self.intent_warm_start_steps >= 0, "train.intent_warm_start_steps must be >= 0")
         _check(self.max_steps is None or self.max_steps >= 1, "train.max_steps must be >= 1 or null")
         _check(self.batch_size >= 1, "train.batch_size must be >= 1")

@@ -40,6 +40,7 @@ def accumulate(acc: metrics.MetricAccumulator, out: CompassNetOutput, batch: dic
     gt_all = batch[AFFORDANCE].cpu().numpy()
     lengths = batch[LENGTHS].tolist() if LENGTHS in batch else [aff.shape[1]] * aff.shape[0]
     names = batch.get("affordance_name") or [""] * aff.shape[0]
+    styles = batch.get("style") or [""] * aff.shape[0]
     for b, n in enumerate(lengths):
         acc.add(
             aff[b, :n],
@@ -49,6 +50,7 @@ def accumulate(acc: metrics.MetricAccumulator, out: CompassNetOutput, batch: dic
             pred_target_instance=int(out.target_instance[b]),
             best_instance=int(out.best_instance[b]),
             affordance=names[b],
+            style=styles[b],
             max_affordance=float(out.max_affordance[b]),
         )
 
@@ -63,14 +65,36 @@ def _finite(x: object) -> object:
 
 
 def summarise(acc: metrics.MetricAccumulator) -> dict:
-    """Overall figures plus the per-affordance table (positives only)."""
+    """Overall figures plus the per-affordance table (positives only) and the per-style table."""
     res = acc.summary()
     res["per_affordance"] = {
         name: {k: v for k, v in row.items() if k not in ("abstention_accuracy", "false_activation", "n_negative")}
         for name, row in acc.breakdown("affordance").items()
         if row["n_positive"] > 0
     }
+    res["per_style"] = acc.breakdown("style")
     return _finite(res)
+
+
+def with_intents(queries: list[dict], path: str | Path, seed: int = 0) -> tuple[list[dict], int]:
+    """`queries` with their texts replaced by written intents of the same meaning (compass-eval --intents).
+
+    Each query gets one intent of its (target category, affordance) (a negative: of its absent category's,
+    or a written negative; see training.intent_bank), drawn from the query id, and that intent's style.
+    Queries no written intent means are left out; returns (queries, how many were left out).
+    """
+    from compass_perception.training.intent_bank import IntentBank
+
+    bank = IntentBank(path, rate=1.0, evaluation=None)
+    out, left = [], 0
+    for q in queries:
+        pool = bank.pool(q)
+        if not pool:
+            left += 1
+            continue
+        e = pool[int(np.random.default_rng([seed, int(q["id"].lstrip("q"))]).integers(len(pool)))]
+        out.append({**q, "text": e["text"], "style": e["style"]})
+    return out, left
 
 
 def choose_threshold(max_affordance: np.ndarray, negative: np.ndarray, right: np.ndarray,
@@ -159,6 +183,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="print target-instance and abstention accuracy at every threshold of the calibration grid, to "
         "choose an operating point (compassnet node parameter abstain_threshold); changes nothing",
     )
+    p.add_argument(
+        "--intents", metavar="FILE",
+        help="replace every query's text by a written intent of the same meaning from FILE (e.g. the frozen "
+        "evaluation intents, benchmark/people_intents.json); queries none means are left out and counted",
+    )
     p.add_argument("--threads", type=int, help="torch CPU threads")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--out", help="also write the JSON result to this file")
@@ -185,6 +214,11 @@ def main(argv: list[str] | None = None) -> int:
         points = args.points or t.eval_points_per_object
         view = args.view or t.view
         ds = CompassDataset(Path(args.data), args.split, points_per_object=points, view=view, seed=t.seed)
+        left_out = 0
+        if args.intents:
+            ds.queries, left_out = with_intents(ds.queries, args.intents, t.seed)
+            if not ds.queries:
+                raise ValueError(f"no query of {args.split} has a written intent in {args.intents}")
     except (ValueError, FileNotFoundError) as exc:
         print(f"compass-eval: {exc}", file=sys.stderr)
         return 2
@@ -223,7 +257,8 @@ def main(argv: list[str] | None = None) -> int:
     res = evaluate(model, loader, progress=not args.no_progress)
     res.update(
         checkpoint=str(args.checkpoint), split=args.split, points_per_object=points, view=view,
-        fusion=model.cfg.fusion,
+        fusion=model.cfg.fusion, intents=args.intents, left_out_without_intent=left_out,
+        threshold=model.cfg.head.abstain_threshold, data=str(args.data),
     )
     if args.out:
         Path(args.out).write_text(json.dumps(res, indent=1))

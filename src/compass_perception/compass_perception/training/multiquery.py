@@ -33,13 +33,14 @@ from compass_perception.model.modeling_compassnet import (
     TARGET_INSTANCE,
     TEXT,
 )
+from compass_perception.training.intent_bank import IntentBank
 
 
 class CompositionQueries(Dataset):
     """One item = one composition of `split` with up to `queries` of its queries (a fresh subset per epoch)."""
 
     def __init__(self, root: str | Path, split: str, points_per_object: int = 512, queries: int = 8,
-                 view: str = "full", seed: int = 0):
+                 view: str = "full", seed: int = 0, bank: IntentBank | None = None):
         if queries < 1:
             raise ValueError("queries per composition must be >= 1")
         self.bench = BenchmarkDir(root)
@@ -53,6 +54,7 @@ class CompositionQueries(Dataset):
             raise ValueError(f"split {split!r} of {root} has no queries")
         self.compositions = sorted(by_comp)
         self.by_comp = by_comp
+        self.bank = bank
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -65,8 +67,12 @@ class CompositionQueries(Dataset):
         return sum(len(qs) for qs in self.by_comp.values())
 
     def intents(self) -> tuple[list[str], list[int]]:
-        """Every query's text and intent_category (CompassNet's intent-classifier warm start)."""
-        return query_intents([q for comp in self.by_comp.values() for q in comp])
+        """Every query's text and intent_category (CompassNet's intent-classifier warm start), bank texts too."""
+        texts, labels = query_intents([q for comp in self.by_comp.values() for q in comp])
+        if self.bank is not None:
+            more_texts, more_labels = self.bank.intents()
+            texts, labels = texts + more_texts, labels + more_labels
+        return texts, labels
 
     def __len__(self) -> int:
         return len(self.compositions)
@@ -95,7 +101,7 @@ class CompositionQueries(Dataset):
             "points": pts[sel].astype(np.float32),
             "instance": inst[sel],
             "affordance": aff,
-            "text": [q["text"] for q in queries],
+            "text": [q["text"] if self.bank is None else self.bank.text(q, rng) for q in queries],
             "target_instance": [int(q["target_instance"]) for q in queries],
             "negative": [q["kind"] == "negative" for q in queries],
             "affordance_name": [q["affordance"] for q in queries],

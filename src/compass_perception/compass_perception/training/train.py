@@ -33,6 +33,23 @@ from compass_perception.model.modeling_compassnet import CompassNet
 STATE_FILE = "trainer_state.pt"
 
 
+PACKAGE_DIR = Path(__file__).resolve().parents[1]
+
+
+def resolve_resource(path: str) -> Path:
+    """A config path as given when it exists, else relative to the compass_perception package.
+
+    So a recipe can name the shipped `checkpoints/...` and `benchmark/...` files from any working directory.
+    """
+    p = Path(path)
+    if p.exists() or p.is_absolute():
+        return p
+    inside = PACKAGE_DIR / p
+    if inside.exists():
+        return inside
+    raise FileNotFoundError(f"{path} exists neither as given nor inside {PACKAGE_DIR}")
+
+
 def seed_everything(seed: int) -> None:
     """Seed python and torch (the benchmark dataset draws from its own seeded generators)."""
     random.seed(seed)
@@ -199,6 +216,10 @@ def train(
         torch.set_rng_state(state["torch_rng"])
         if rank == 0:
             print(f"resumed from {ck} at step {step} (epoch {start_epoch})", file=sys.stderr)
+    if step == 0 and t.init_from:
+        model.load_weights(resolve_resource(t.init_from))
+        if rank == 0:
+            print(f"initialised from {t.init_from}", file=sys.stderr)
     if step == 0 and t.intent_warm_start_steps > 0 and cfg.model.head.intent_match and cfg.model.head.match_categories:
         intents = getattr(train_set, "intents", None)
         if intents is None:
@@ -321,8 +342,13 @@ def main(argv: list[str] | None = None) -> int:
     if t.queries_per_composition > 0:
         from compass_perception.training.multiquery import CompositionQueries, collate_multi
 
+        bank = None
+        if t.intents:
+            from compass_perception.training.intent_bank import IntentBank
+
+            bank = IntentBank(resolve_resource(t.intents), t.intent_rate)
         train_set = CompositionQueries(
-            root, "train", t.points_per_object, t.queries_per_composition, view=t.view, seed=t.seed
+            root, "train", t.points_per_object, t.queries_per_composition, view=t.view, seed=t.seed, bank=bank
         )
         train_collate = collate_multi
     else:
