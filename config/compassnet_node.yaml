@@ -10,4 +10,5 @@ compassnet_node:
     gravity_alignment: "scene_plane"  # scene_plane (fallback up_vector) | fixed | none
     up_vector: [0.0, -1.0, 0.0]  # up in the camera frame when fixed or when no plane is visible
     min_object_points: 10  # objects with fewer finite points are ignored
+    max_intent_chars: 300  # longer intents are refused (the previous one stays in force)
     status_period: 5.0  # seconds between status lines

@@ -1,6 +1,14 @@
 <?xml version="1.0" encoding="UTF-8" ?>
-<!-- Fast DDS profile of the Compass stack: a 10 MB shared-memory segment, so a 640x480 (or 1280x720) image
-     crosses processes in one piece, and UDP on 127.0.0.1 only. Every command of the project points
+<!-- Fast DDS profile of the Compass stack: nothing leaves 127.0.0.1.
+     - Shared memory (10 MB segment) carries data between processes of this machine: a 640x480 or
+       1280x720 image crosses in one piece. A sample larger than the segment (a 4000x3000 rgb8 frame is
+       36 MB) is not delivered over SHM; perception_node says so at start-up and counts it when it shows.
+     - UDPv4 only on 127.0.0.1 (interfaceWhiteList), for discovery and what SHM cannot carry.
+     - Discovery is unicast to 127.0.0.1 (initial peers, up to 32 participants a domain), no multicast, so
+       no socket is bound on 0.0.0.0, a multicast group or an external interface.
+     Use it with ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT (or SUBNET): with LOCALHOST, rmw_fastrtps
+     appends a UDP transport of its own without the whitelist, which binds send sockets on 0.0.0.0 and on
+     every interface (README, "What the stack binds"). Every command of the project points
      FASTRTPS_DEFAULT_PROFILES_FILE here (Makefile, test harness, compass-stack, demo). -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
@@ -12,6 +20,7 @@
     <transport_descriptor>
       <transport_id>compass_udp_loopback</transport_id>
       <type>UDPv4</type>
+      <maxInitialPeersRange>32</maxInitialPeersRange>
       <interfaceWhiteList>
         <address>127.0.0.1</address>
       </interfaceWhiteList>
@@ -19,6 +28,17 @@
   </transport_descriptors>
   <participant profile_name="compass_participant" is_default_profile="true">
     <rtps>
+      <defaultUnicastLocatorList>
+        <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+      </defaultUnicastLocatorList>
+      <builtin>
+        <metatrafficUnicastLocatorList>
+          <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+        </metatrafficUnicastLocatorList>
+        <initialPeersList>
+          <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+        </initialPeersList>
+      </builtin>
       <userTransports>
         <transport_id>compass_shm</transport_id>
         <transport_id>compass_udp_loopback</transport_id>

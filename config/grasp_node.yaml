@@ -9,6 +9,9 @@ grasp_node:
     use_scene: true  # use AffordanceCloud.scene (objects + table) for collision checks
     top_k_markers: 5  # grippers drawn in the MarkerArray (best first)
     service_timeout_s: 2.0  # default wait (s) of /compass/get_grasp for a result of the asked intent
+    service_max_timeout_s: 60.0  # longest wait (s) a GetGrasp request may ask; larger (inf, 1e12) are capped
+    max_pending_requests: 16  # GetGrasp requests waiting at once; more are answered ERROR (busy)
+    max_intent_chars: 300  # longest intent (characters) a GetGrasp request may carry
     service_sets_intent: true  # a GetGrasp request for another intent than the current one publishes it on /intent
     status_period: 5.0  # seconds between status lines (cloud, result and drop counts)
     backend: "antipodal"  # grasp candidate generator

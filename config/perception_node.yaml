@@ -9,6 +9,7 @@ perception_node:
     publish_debug_image: false  # publish the colour image with masks and boxes drawn
     publish_scene: true  # fill ObjectCloudArray.scene with the down-sampled scene cloud
     status_period: 5.0  # seconds between status lines (frame and drop counts, errors)
+    depth_median_range: [0.1, 10.0]  # [low, high] m the median valid depth must fall in; outside: refused as a likely unit error
     segmenter: "geometric"  # segmentation backend
     depth_source: "sensor"  # depth source
     points_per_object: 2048  # farthest-point samples per object cloud

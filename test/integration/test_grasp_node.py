@@ -137,7 +137,7 @@ def test_node_end_to_end(spawn, ros_client, scene):
     assert by_stamp[103].status == GraspResult.NO_TARGET and "empty" in by_stamp[103].reason
     assert len(poses) == 1 and node.alive()
 
-    # Service: the latest result for a known intent at once; an unknown intent times out with ERROR.
+    # Service: a known intent without a new cloud and an unknown intent both time out with ERROR.
     client = ros_client.node.create_client(GetGrasp, topics.GET_GRASP_SERVICE)
     assert client.wait_for_service(timeout_sec=30)
 
@@ -147,8 +147,9 @@ def test_node_end_to_end(spawn, ros_client, scene):
         return future.result().result
 
     intents = ros_client.subscribe(String, topics.INTENT, LATCHED)
+    # No new cloud within the timeout: ERROR saying so, never the older result as if it were new.
     got = call("pick up the mug by its handle", 1.0)
-    assert got.status == GraspResult.OK and got.grasp.pose == res.grasp.pose
+    assert got.status == GraspResult.ERROR and "is not returned as new" in got.reason
     missing = call("cut paper", 0.3)
     assert missing.status == GraspResult.ERROR and "no cloud for intent 'cut paper'" in missing.reason
     # A request for another intent than the current one publishes it, so the service alone drives the stack.

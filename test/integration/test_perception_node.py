@@ -174,12 +174,11 @@ def test_missing_depth_stream_is_explained(spawn, ros_client, frame):
     assert "processed 0" in node.log_text() and node.alive()
 
 
-def test_invalid_parameters_are_reported_not_fatal(spawn):
-    """An out-of-range or inconsistent parameter is logged with its name; the process keeps running."""
+def test_invalid_parameters_fail_the_start(spawn):
+    """An inconsistent parameter is logged with its name and the process ends with status 2 (issue 30)."""
     node = spawn(NODE + ["--ros-args", "-p", "use_depth:=false", "-p", "status_period:=0.3"])
-    node.wait_for_log("depth_source 'sensor' needs use_depth true", timeout=60)
-    node.wait_for_log("perception is not running", timeout=10)
-    assert node.alive()
+    assert node.proc.wait(timeout=60) == 2
+    assert "depth_source 'sensor' needs use_depth true" in node.log_text()
 
 
 def test_help_lists_parameters():

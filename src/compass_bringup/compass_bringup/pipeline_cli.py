@@ -38,8 +38,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help="stack parameter file (default config/stack.yaml)")
     p.add_argument("--frame-id", default="camera_color_optical_frame", help="frame of the output pose")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.add_argument("--out", type=Path, default=Path("compass_grasp_frame_out"), help="folder for overlay.png")
+    p.add_argument("--out", type=Path, default=None,
+                   help="folder to write overlay.png into (default: no picture is written)")
     return p
+
+
+#: What the numbers of the grasp JSON are (it says so itself, so the file is readable without this source).
+GRASP_UNITS = {
+    "position": "metres, gripper origin in frame_id",
+    "quaternion": "x, y, z, w (scalar last, as geometry_msgs/Quaternion): gripper frame in frame_id, "
+                  "gripper x = approach, y = closing direction",
+    "width": "metres, jaw opening",
+}
 
 
 def grasp_json(result: PipelineResult, frame_id: str) -> dict | None:
@@ -51,6 +61,7 @@ def grasp_json(result: PipelineResult, frame_id: str) -> dict | None:
     return {
         "position": [round(float(v), 5) for v in g.translations[0]],
         "quaternion": [round(float(v), 6) for v in quat],
+        "units": GRASP_UNITS,
         "width": round(float(g.widths[0]), 5),
         "grasp_score": round(float(g.grasp_scores[0]), 4),
         "affordance": round(float(g.affordances[0]), 4),
@@ -109,19 +120,24 @@ def main(argv: list[str] | None = None) -> int:
         print(f"compass-grasp-frame: error: {exc}", file=sys.stderr)
         return 2
     out = result_json(result, args.frame_id)
-    args.out.mkdir(parents=True, exist_ok=True)
-    overlay = args.out / "overlay.png"
-    cv2.imwrite(str(overlay), cv2.cvtColor(picture(rgb, intrinsics, result, args.intent, config), cv2.COLOR_RGB2BGR))
-    out["overlay"] = str(overlay)
+    overlay = None
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        overlay = args.out / "overlay.png"
+        cv2.imwrite(str(overlay),
+                    cv2.cvtColor(picture(rgb, intrinsics, result, args.intent, config), cv2.COLOR_RGB2BGR))
+    out["overlay"] = str(overlay) if overlay else None
     if args.json:
         print(json.dumps(out))
     else:
         print(f"{out['status']}: {out['reason']}")
         if out["grasp"]:
             g = out["grasp"]
-            print(f"  grasp on #{g['object_id']} at {g['position']} quat {g['quaternion']} width {g['width']:.3f} "
+            print(f"  grasp on #{g['object_id']} at {g['position']} m, quat (x y z w) {g['quaternion']}, "
+                  f"width {g['width']:.3f} m, "
                   f"score {g['score']:.3f} (grasp {g['grasp_score']:.2f} x affordance {g['affordance']:.2f})")
-        print(f"  overlay: {overlay}")
+        if overlay:
+            print(f"  overlay: {overlay}")
     return 0
 
 

@@ -6,6 +6,11 @@ executor is multi-threaded and each node keeps its inference on a worker thread 
 stages then share one Python interpreter lock, though: `--processes` starts each node in a process of
 its own instead (on the 2-core machine it cut the image-to-grasp latency p50 from 2.1 s to 0.58 s,
 benchmarks/bench_stack_latency.py), at the price of three participants.
+
+A parameter file with a section for another node than these three (a misspelled node name), or a node
+that refuses its parameters (unknown key, value out of range), stops the start with exit status 2.
+SIGINT and SIGTERM end the stack within about 2 s in every state (with --processes: SIGINT to each
+node, SIGTERM after 1.5 s, SIGKILL after 0.5 s more).
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ import sys
 from pathlib import Path
 
 import rclpy
+from compass_perception.ros.common import EXIT_BAD_PARAMETERS, ParameterError
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.utilities import remove_ros_args
 
@@ -36,8 +42,26 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+NODE_NAMES = ("perception_node", "compassnet_node", "grasp_node")
 NODE_MODULES = ("compass_perception.ros.perception_node", "compass_perception.ros.compassnet_node",
                 "compass_grasp.ros.grasp_node")
+
+
+def check_sections(params: Path) -> None:
+    """Refuse a parameter file whose top-level sections name no node of the stack (e.g. 'percepton_node')."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(params.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise SystemExit(f"compass-stack: parameter file {params} is not valid YAML: {exc}") from exc
+    if not isinstance(data, dict):
+        raise SystemExit(f"compass-stack: parameter file {params} must map node names to sections")
+    unknown = sorted(str(k) for k in data if str(k).lstrip("/") not in NODE_NAMES and k != "/**")
+    if unknown:
+        print(f"compass-stack: parameter file {params} has section(s) for unknown node(s) {unknown}; "
+              f"the stack's nodes are {list(NODE_NAMES)}", file=sys.stderr)
+        raise SystemExit(EXIT_BAD_PARAMETERS)
 
 
 def run_processes(params: Path, ros_args: list[str]) -> int:
@@ -64,11 +88,11 @@ def run_processes(params: Path, ros_args: list[str]) -> int:
     except KeyboardInterrupt:
         pass
     finally:
-        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):  # escalate, one shared deadline each
+        for sig, grace in ((signal.SIGINT, 1.5), (signal.SIGTERM, 0.5), (signal.SIGKILL, 5.0)):  # escalate
             for p in procs:
                 if p.poll() is None:
                     p.send_signal(sig)
-            deadline = time.monotonic() + 10.0
+            deadline = time.monotonic() + grace
             while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
                 time.sleep(0.1)
             if all(p.poll() is not None for p in procs):
@@ -84,6 +108,7 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"compass-stack: parameter file {args.params} not found")
     if args.threads < 3:
         raise SystemExit("compass-stack: --threads must be >= 3 (one per node at least)")
+    check_sections(args.params)
     ros_args = argv[argv.index("--ros-args") + 1:] if "--ros-args" in argv else []
     if args.processes:
         return run_processes(args.params, ros_args)
@@ -94,7 +119,15 @@ def main(argv: list[str] | None = None) -> int:
     from compass_perception.ros.perception_node import PerceptionNode
 
     signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
-    nodes = [PerceptionNode(), CompassNetNode(), GraspNode()]
+    nodes = []
+    try:
+        for make in (PerceptionNode, CompassNetNode, GraspNode):
+            nodes.append(make())
+    except ParameterError:  # the node logged why
+        for node in reversed(nodes):
+            node.destroy_node()
+        rclpy.try_shutdown()
+        return EXIT_BAD_PARAMETERS
     executor = MultiThreadedExecutor(num_threads=args.threads)
     for node in nodes:
         executor.add_node(node)
@@ -105,6 +138,8 @@ def main(argv: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        for node in nodes:  # tell every worker to stop first, so their items in progress end in parallel
+            node.worker.stop(timeout=0.0)
         for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()

@@ -8,12 +8,19 @@ Publications (reliable, depth 10), all with the input's stamp and its frame (or 
 (geometry_msgs/PoseStamped, only when a grasp exists), /compass/grasp_markers
 (visualization_msgs/MarkerArray: fingers and palm of the top `top_k_markers` grasps, and the
 completion walls complete_to_plane assumed for the hidden side as one POINTS marker).
+Subscription /compass/perception/rejected (compass_msgs/GraspResult, ERROR + reason): frames perception
+refused (bad input, depth in the wrong unit); each is published on /compass/grasp_result for the current
+intent and answers the GetGrasp requests waiting, so a refused frame reads as ERROR with its reason,
+never as an abstention.
 Service: /compass/get_grasp (compass_msgs/srv/GetGrasp): publishes the requested intent on /intent
 (latched) when it is not the current one (`service_sets_intent`), so a request alone drives the stack;
-then waits up to timeout_s (<= 0: `service_timeout_s`)
-for a result for the requested intent computed after the request arrived and answers with it; after the
-timeout it answers with the latest older result for that intent (its stamp tells its age), or ERROR with
-the reason when there is none.
+then waits up to timeout_s (<= 0 or NaN: `service_timeout_s`; capped at `service_max_timeout_s`, so inf
+and 1e12 are served) for a result for the requested intent computed after the request arrived and
+answers with it; after the timeout it answers ERROR with the reason (an older result is never returned
+as if new). The wait is asynchronous: it holds no executor thread, so any number of waiting requests
+leave planning, status and shutdown running; more than `max_pending_requests` at once are answered
+ERROR (busy) at once. Intents longer than `max_intent_chars` are refused; intents are logged with
+control and bidi characters escaped.
 
 Output frame: poses are in the cloud's frame unless `output_frame` names another frame; then
 `output_from_input` = [x, y, z, qx, qy, qz, qw] is the static transform of the input frame in it
@@ -42,11 +49,22 @@ from dataclasses import dataclass
 import numpy as np
 import rclpy
 from compass_perception.ros import qos
-from compass_perception.ros.common import LatestWorker, check_values, declare_and_validate, parse_cli, spin
+from compass_perception.ros.common import (
+    LatestWorker,
+    LostMessages,
+    check_intent,
+    check_values,
+    clamp_wait,
+    declare_and_validate,
+    parse_cli,
+    printable,
+    spin,
+)
 from compass_perception.ros.conversions import msg_to_cloud
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Vector3
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
+from rclpy.task import Future
 from rclpy.time import Time
 from std_msgs.msg import ColorRGBA, Header, String
 from visualization_msgs.msg import Marker, MarkerArray
@@ -67,6 +85,9 @@ NODE_DEFAULTS: dict[str, object] = {
     "use_scene": True,
     "top_k_markers": 5,
     "service_timeout_s": 2.0,
+    "service_max_timeout_s": 60.0,
+    "max_pending_requests": 16,
+    "max_intent_chars": 300,
     "service_sets_intent": True,
     "status_period": 5.0,
 }
@@ -81,6 +102,10 @@ PARAMETERS: dict[str, tuple[str, object]] = {
     "use_scene": ("use AffordanceCloud.scene (objects + table) for collision checks", None),
     "top_k_markers": ("grippers drawn in the MarkerArray (best first)", (0, 100)),
     "service_timeout_s": ("default wait (s) of /compass/get_grasp for a result of the asked intent", (0.0, 600.0)),
+    "service_max_timeout_s": ("longest wait (s) a GetGrasp request may ask; larger (inf, 1e12) are capped",
+                              (0.1, 3600.0)),
+    "max_pending_requests": ("GetGrasp requests waiting at once; more are answered ERROR (busy)", (1, 10000)),
+    "max_intent_chars": ("longest intent (characters) a GetGrasp request may carry", (1, 100000)),
     "service_sets_intent": ("a GetGrasp request for another intent than the current one publishes it on /intent", None),
     "status_period": ("seconds between status lines (cloud, result and drop counts)", (0.1, 3600.0)),
     "backend": ("grasp candidate generator", ("antipodal", "anygrasp")),
@@ -153,6 +178,9 @@ class NodeSettings:
     use_scene: bool
     top_k_markers: int
     service_timeout_s: float
+    service_max_timeout_s: float
+    max_pending_requests: int
+    max_intent_chars: int
     service_sets_intent: bool
     status_period: float
 
@@ -188,6 +216,9 @@ def validate_parameters(values: dict[str, object]) -> NodeSettings:
         use_scene=bool(merged["use_scene"]),
         top_k_markers=int(merged["top_k_markers"]),
         service_timeout_s=float(merged["service_timeout_s"]),
+        service_max_timeout_s=float(merged["service_max_timeout_s"]),
+        max_pending_requests=int(merged["max_pending_requests"]),
+        max_intent_chars=int(merged["max_intent_chars"]),
         service_sets_intent=bool(merged["service_sets_intent"]),
         status_period=float(merged["status_period"]),
     )
@@ -309,6 +340,12 @@ def result_of(
     return result
 
 
+def replace_result(msg: GraspResult, intent: str) -> GraspResult:
+    """A copy of an ERROR result from upstream, for `intent` (the header and reason kept)."""
+    return GraspResult(header=msg.header, status=GraspResult.ERROR, reason=msg.reason or "frame rejected upstream",
+                       intent=intent, target_instance=-1, has_grasp=False)
+
+
 class GraspNode(Node):
     """The grasp node (see the module docstring for topics, service and parameters)."""
 
@@ -323,6 +360,10 @@ class GraspNode(Node):
             "no_target": 0,
             "no_grasp": 0,
             "error": 0,
+            "rejected_frames": 0,
+            "requests": 0,
+            "refused_requests": 0,
+            "timeouts": 0,
         }
         self._last_status: tuple | None = None
         self.settings: NodeSettings | None
@@ -343,18 +384,20 @@ class GraspNode(Node):
         self.result_pub = self.create_publisher(GraspResult, topics.GRASP_RESULT, qos.RESULTS)
         self.pose_pub = self.create_publisher(PoseStamped, topics.GRASP_POSE, qos.RESULTS)
         self.markers_pub = self.create_publisher(MarkerArray, topics.GRASP_MARKERS, qos.RESULTS)
-        # The subscription only stores the latest cloud; planning runs on the worker thread. The service
-        # may block waiting for a result, so it gets a reentrant group of its own and never stalls the rest.
-        self.create_subscription(
-            AffordanceCloud,
-            topics.AFFORDANCE,
-            self._on_cloud,
-            qos.RESULTS,
-            callback_group=MutuallyExclusiveCallbackGroup(),
-        )
-        self.create_service(
-            GetGrasp, topics.GET_GRASP_SERVICE, self._on_get_grasp, callback_group=ReentrantCallbackGroup()
-        )
+        # The subscriptions only store or forward; planning runs on the worker thread. Service requests
+        # wait asynchronously (a coroutine awaiting a future the worker or a timer completes), so they
+        # hold no executor thread; their group is reentrant so requests and timeouts interleave freely.
+        self.lost = LostMessages(self, settings.status_period)
+        inputs = MutuallyExclusiveCallbackGroup()
+        self.create_subscription(AffordanceCloud, topics.AFFORDANCE, self._on_cloud, qos.RESULTS,
+                                 callback_group=inputs, event_callbacks=self.lost.callbacks(topics.AFFORDANCE))
+        self.create_subscription(GraspResult, topics.PERCEPTION_REJECTED, self._on_rejected, qos.RESULTS,
+                                 callback_group=inputs,
+                                 event_callbacks=self.lost.callbacks(topics.PERCEPTION_REJECTED))
+        self._service_group = ReentrantCallbackGroup()
+        self.create_service(GetGrasp, topics.GET_GRASP_SERVICE, self._on_get_grasp,
+                            callback_group=self._service_group)
+        self._waiting: list[tuple[str, Future]] = []  # (intent, future) of the GetGrasp requests waiting
         # The service alone can drive the stack: a request for a new intent is published on /intent.
         self._current_intent = ""
         self.intent_pub = self.create_publisher(String, topics.INTENT, qos.LATCHED)
@@ -386,6 +429,18 @@ class GraspNode(Node):
     def _on_cloud(self, msg: AffordanceCloud) -> None:
         self.counts["received"] += 1
         self.worker.submit(msg)
+
+    def _on_rejected(self, msg: GraspResult) -> None:
+        """A frame perception refused: an ERROR result for the current intent and for every waiting request."""
+        self.counts["rejected_frames"] += 1
+        result = replace_result(msg, self._current_intent)
+        self.result_pub.publish(result)
+        with self._results_cond:
+            self._sequence += 1
+            if self._current_intent:
+                self._results[self._current_intent] = (self._sequence, result)
+            for intent, waiter in self._waiting:
+                self._finish(waiter, replace_result(msg, intent))
 
     def _output_transform(self, header: Header) -> tuple[Header, np.ndarray | None, np.ndarray | None]:
         """Header of the outputs and the rotation / translation into the output frame (None = identity)."""
@@ -444,7 +499,7 @@ class GraspNode(Node):
                 markers_of(out_header, grasps, self.settings.grasp, self.settings.top_k_markers, walls)
             )
             self.counts[decision.status] += 1
-            self.get_logger().info(f"'{intent}': {decision.reason} [{elapsed * 1000:.0f} ms]")
+            self.get_logger().info(f"'{printable(intent)}': {decision.reason} [{elapsed * 1000:.0f} ms]")
         except Exception as exc:  # noqa: BLE001 - one bad cloud must not stop the node
             self.counts["error"] += 1
             detail = str(exc) if isinstance(exc, ValueError | RuntimeError) else f"{exc}\n{traceback.format_exc()}"
@@ -455,58 +510,105 @@ class GraspNode(Node):
         with self._results_cond:
             self._sequence += 1
             self._results[intent.strip()] = (self._sequence, result)
-            self._results_cond.notify_all()
+            for waiting_for, waiter in self._waiting:
+                if waiting_for == intent.strip():
+                    self._finish(waiter, result)
 
     # ----------------------------------------------------------------------- service
 
-    def _on_get_grasp(self, request: GetGrasp.Request, response: GetGrasp.Response) -> GetGrasp.Response:
-        intent = request.intent.strip()
-        if not intent:
-            response.result = GraspResult(
-                status=GraspResult.ERROR, reason="the request's intent is empty", target_instance=-1
-            )
-            return response
-        default = self.settings.service_timeout_s if self.settings else NODE_DEFAULTS["service_timeout_s"]
-        timeout = float(request.timeout_s) if request.timeout_s > 0 else float(default)
-        if intent != self._current_intent and (self.settings is None or self.settings.service_sets_intent):
-            self.intent_pub.publish(String(data=intent))
-        self.get_logger().info(f"GetGrasp '{intent}': waiting up to {timeout:.1f} s for a new result")
+    def _finish(self, waiter: Future, result: GraspResult | None) -> None:
+        """Complete a waiting request once (the worker, a rejected frame and its timer race for it).
+
+        Call with _results_cond held. Completing the future from the worker thread wakes the executor
+        through the done callback, which resumes the request's coroutine.
+        """
+        if not waiter.done():
+            waiter.set_result(result)
+
+    def _refuse(self, response: GetGrasp.Response, intent: str, reason: str) -> GetGrasp.Response:
+        self.counts["refused_requests"] += 1
+        self.get_logger().warning(f"GetGrasp '{printable(intent)}' refused: {reason}")
+        response.result = GraspResult(status=GraspResult.ERROR, reason=f"request refused: {reason}",
+                                      intent=intent[: self._max_intent_chars()], target_instance=-1)
+        return response
+
+    def _max_intent_chars(self) -> int:
+        return self.settings.max_intent_chars if self.settings else int(NODE_DEFAULTS["max_intent_chars"])
+
+    async def _on_get_grasp(self, request: GetGrasp.Request, response: GetGrasp.Response) -> GetGrasp.Response:
+        self.counts["requests"] += 1
+        settings = self.settings or validate_parameters({})
+        intent, refused = check_intent(request.intent, settings.max_intent_chars)
+        if refused:
+            return self._refuse(response, intent, refused)
         with self._results_cond:
-            # Prefer a result computed after the request arrived (the scene may have changed); after the
-            # timeout fall back to the latest one for this intent (its header stamp tells its age).
+            pending = len(self._waiting)
+        if pending >= settings.max_pending_requests:
+            return self._refuse(response, intent, f"busy: {pending} requests are already waiting "
+                                                  f"(max_pending_requests {settings.max_pending_requests})")
+        timeout, note = clamp_wait(float(request.timeout_s), settings.service_timeout_s,
+                                   settings.service_max_timeout_s)
+        if intent != self._current_intent and settings.service_sets_intent:
+            self.intent_pub.publish(String(data=intent))
+            self._current_intent = intent
+        self.get_logger().info(f"GetGrasp '{printable(intent)}': waiting up to {timeout:.1f} s{note} for a new result")
+        waiter = Future(executor=self.executor)
+        waiter.add_done_callback(lambda _future: None)  # makes set_result wake the executor
+        with self._results_cond:
             asked_at = self._sequence
-            self._results_cond.wait_for(
-                lambda: intent in self._results and self._results[intent][0] > asked_at, timeout=timeout
-            )
-            if intent in self._results:
-                response.result = self._results[intent][1]
-                return response
-            known = ", ".join(f"'{k}'" for k in self._results) or "none"
+            self._waiting.append((intent, waiter))
+
+        def expire() -> None:
+            with self._results_cond:
+                self._finish(waiter, None)
+
+        timer = self.create_timer(timeout, expire, callback_group=self._service_group)
+        try:
+            result = await waiter
+        finally:
+            self.destroy_timer(timer)
+            with self._results_cond:
+                self._waiting = [(i, w) for i, w in self._waiting if w is not waiter]
+                latest = self._results.get(intent)
+        if result is not None:
+            response.result = result
+            return response
+        self.counts["timeouts"] += 1
+        older = ""
+        if latest is not None and latest[0] <= asked_at:
+            stamp = latest[1].header.stamp
+            older = f"; an older result for it (stamp {stamp.sec}.{stamp.nanosec:09d}) is not returned as new"
+        known = ", ".join(f"'{printable(k, 40)}'" for k in self._results) or "none"
         response.result = GraspResult(
             status=GraspResult.ERROR,
-            intent=request.intent,
+            intent=intent,
             target_instance=-1,
-            reason=f"no cloud for intent '{intent}' was processed within {timeout:.1f} s (intents seen: {known})",
+            reason=f"timed out: no cloud for intent '{printable(intent)}' was processed within {timeout:.1f} s"
+                   f"{note}{older} (intents seen: {known})",
         )
         return response
 
     def _status(self) -> None:
         if self.error is not None:
             self.get_logger().error(f"grasp planning is not running: {self.error}")
-        snapshot = (*self.counts.values(), self.worker.superseded)
+        snapshot = (*self.counts.values(), self.worker.superseded, self.lost.total, len(self._waiting))
         if snapshot != self._last_status:
             self._last_status = snapshot
             c = self.counts
             self.get_logger().info(
                 f"clouds: received {c['received']}, processed {c['processed']}, dropped {self.worker.superseded}; "
-                f"results: ok {c['ok']}, no_target {c['no_target']}, no_grasp {c['no_grasp']}, error {c['error']}"
+                f"results: ok {c['ok']}, no_target {c['no_target']}, no_grasp {c['no_grasp']}, error {c['error']}; "
+                f"frames rejected upstream {c['rejected_frames']}; lost {self.lost.total}; GetGrasp: requests "
+                f"{c['requests']}, refused {c['refused_requests']}, timed out {c['timeouts']}, "
+                f"waiting {len(self._waiting)}"
             )
 
     def destroy_node(self) -> None:
         """Stop the worker thread, then the node."""
         self.worker.stop()
         with self._results_cond:
-            self._results_cond.notify_all()
+            for _intent, waiter in self._waiting:
+                self._finish(waiter, None)
         super().destroy_node()
 
 
@@ -518,8 +620,8 @@ def main(args: list[str] | None = None) -> None:
               f"{topics.GRASP_CANDIDATES}, {topics.GRASP_RESULT}, {topics.GRASP_POSE}, {topics.GRASP_MARKERS}; "
               f"service {topics.GET_GRASP_SERVICE}.", default_parameters(), PARAMETERS, "config/grasp_node.yaml")
     rclpy.init(args=argv)
-    # Several threads: service calls may wait for a result while the subscription and timer keep running.
-    spin(GraspNode(), threads=4)
+    # Service waits hold no thread; two threads let a service answer while a subscription callback runs.
+    spin(GraspNode, threads=2)
 
 
 if __name__ == "__main__":

@@ -1,15 +1,32 @@
-"""Pieces every Compass node shares: parameter specs, `--help`, the spin idiom and a latest-only worker."""
+"""Pieces every Compass node shares: parameter specs, `--help`, the spin idiom, a latest-only worker, guards.
+
+The guards are for what comes in from the ROS graph: intent text, service timeouts, lost messages.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
+import sys
 import threading
+import time
+import unicodedata
 from collections.abc import Callable, Sequence
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.utilities import remove_ros_args
+
+#: Exit status of a node or the stack that refused its parameters.
+EXIT_BAD_PARAMETERS = 2
+#: How long shutdown waits for a worker's item in progress before leaving it (daemon thread) behind.
+WORKER_STOP_TIMEOUT_S = 1.0
+
+
+class ParameterError(ValueError):
+    """The parameters of a node are unknown or invalid: the node must not start."""
 
 # A parameter spec: name -> (description, bound); bound is (low, high) for numbers, a tuple of allowed
 # strings, or None (any value of the default's type).
@@ -58,10 +75,7 @@ def check_values(values: dict[str, object], specs: Specs, defaults: dict[str, ob
 
 
 def declare_all(node, defaults: dict[str, object], specs: Specs) -> tuple[dict[str, object], str | None]:
-    """Declare every parameter on `node`; returns (values in effect, first error or None).
-
-    A bad override does not raise: the node reports it and stays up instead of dying at start.
-    """
+    """Declare every parameter on `node`; returns (values in effect, first error or None)."""
     values, error = {}, None
     for name, default in defaults.items():
         description, bound = specs[name]
@@ -73,16 +87,30 @@ def declare_all(node, defaults: dict[str, object], specs: Specs) -> tuple[dict[s
     return values, error
 
 
-def declare_and_validate(node, defaults: dict[str, object], specs: Specs, validate: Callable[[dict], object]):
-    """Declare every parameter, then validate; returns (settings or None, first error or None).
+def unknown_overrides(node) -> list[str]:
+    """Names given to `node` (parameter file, -p) that it never declared: misspelled keys such as 'segmentr'."""
+    overrides = getattr(node, "_parameter_overrides", {})  # rclpy keeps the node's overrides here (Jazzy)
+    return sorted(name for name in overrides if not node.has_parameter(name))
 
-    Neither step raises: a node with bad parameters stays up and reports why.
+
+def declare_and_validate(node, defaults: dict[str, object], specs: Specs, validate: Callable[[dict], object]):
+    """Declare every parameter, refuse unknown names, then validate; returns (settings, None).
+
+    Raises ParameterError (after logging it as FATAL) on an unknown name, a value of the wrong type, out of
+    range or inconsistent: a node must not run half-configured. `spin` turns it into exit status 2.
     """
     values, error = declare_all(node, defaults, specs)
-    try:
-        return validate(values), error
-    except ValueError as exc:
-        return None, error or f"invalid parameters: {exc}"
+    unknown = unknown_overrides(node)
+    if error is None and unknown:
+        error = (f"unknown parameter(s) {', '.join(repr(u) for u in unknown)} for {node.get_name()} "
+                 f"(run it with --help for the list)")
+    if error is None:
+        try:
+            return validate(values), None
+        except ValueError as exc:
+            error = f"invalid parameters: {exc}"
+    node.get_logger().fatal(f"{error}; not starting")
+    raise ParameterError(error)
 
 
 def parse_cli(argv: Sequence[str], prog: str, summary: str, defaults: dict[str, object], specs: Specs,
@@ -99,8 +127,19 @@ def parse_cli(argv: Sequence[str], prog: str, summary: str, defaults: dict[str, 
     parser.parse_args(remove_ros_args(list(argv))[1:])
 
 
-def spin(node, threads: int = 2) -> None:
-    """Spin `node` on a multi-threaded executor until Ctrl-C or shutdown, then clean up (ros2/demos idiom)."""
+def spin(make_node: Callable[[], object], threads: int = 2) -> None:
+    """Build the node and spin it on a multi-threaded executor until SIGINT / SIGTERM (ros2/demos idiom).
+
+    rclpy's signal handlers shut the context down on SIGINT and SIGTERM, which ends `spin`; nothing the
+    node does may hold an executor thread for long (service waits are asynchronous), and the workers are
+    left after WORKER_STOP_TIMEOUT_S, so the process ends within about a second in every state.
+    Parameters the node refuses end the process with EXIT_BAD_PARAMETERS.
+    """
+    try:
+        node = make_node()
+    except ParameterError:
+        rclpy.try_shutdown()
+        sys.exit(EXIT_BAD_PARAMETERS)
     executor = MultiThreadedExecutor(num_threads=threads)
     executor.add_node(node)
     try:
@@ -110,6 +149,101 @@ def spin(node, threads: int = 2) -> None:
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
+
+
+# --------------------------------------------------------------------------- input guards
+
+
+def printable(text: str, limit: int = 80) -> str:
+    """`text` safe for one log line: control, format (bidi) and separator characters escaped, cut at `limit`."""
+    out = []
+    for ch in text[:limit]:
+        if unicodedata.category(ch) in ("Cc", "Cf", "Cs", "Co", "Cn", "Zl", "Zp"):
+            out.append(ch.encode("unicode_escape", "backslashreplace").decode("ascii"))
+        else:
+            out.append(ch)
+    shown = "".join(out)
+    return shown + f"... ({len(text)} characters)" if len(text) > limit else shown
+
+
+def check_intent(text: str, max_chars: int) -> tuple[str, str | None]:
+    """(stripped intent, None) or (stripped intent, why it is refused): empty, or longer than `max_chars`."""
+    intent = text.strip()
+    if not intent:
+        return intent, "the intent is empty"
+    if len(intent) > max_chars:
+        return intent, f"the intent has {len(intent)} characters, more than max_intent_chars {max_chars}"
+    return intent, None
+
+
+def clamp_wait(requested: float, default: float, maximum: float) -> tuple[float, str]:
+    """Seconds to wait for a request asking `requested`: <= 0 or NaN -> `default`, capped at `maximum`.
+
+    Returns (seconds, note); the note says how the request was changed ('' when it was used as is).
+    inf and 1e12 are capped, never passed on to a timer or a condition wait (OverflowError).
+    """
+    if math.isnan(requested) or requested <= 0:
+        return min(float(default), maximum), ""
+    if requested > maximum:
+        return float(maximum), f" (asked {requested:g} s, capped at {maximum:g} s)"
+    return float(requested), ""
+
+
+def sample_size_limit() -> tuple[int, str]:
+    """(bytes, sentence): the largest sample the shared-memory transport of the Fast DDS profile carries.
+
+    Read from FASTRTPS_DEFAULT_PROFILES_FILE (the project's config/fastdds_localhost.xml: 10 MB); (0, '')
+    when no profile or no SHM segment size is set. Larger samples are not delivered between processes:
+    the subscriber sees them only as lost messages.
+    """
+    import os
+    import re
+
+    path = os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE", "")
+    try:
+        match = re.search(r"<segment_size>\s*(\d+)\s*</segment_size>", open(path).read()) if path else None
+    except OSError:
+        match = None
+    if match is None:
+        return 0, ""
+    size = int(match.group(1))
+    side = int((size / 3) ** 0.5)
+    return size, (f"samples larger than the {size / 2**20:.0f} MiB shared-memory segment of {path} are not "
+                  f"delivered (rgb8 up to about {side}x{side} px fits; 4000x3000 rgb8 is 34 MiB): they show "
+                  f"up as lost messages")
+
+
+class LostMessages:
+    """Counts the messages the middleware lost before a subscription saw them, per topic.
+
+    Causes: a sample too large for the transport, queue overflow, gaps. Each topic's losses are logged
+    at most once per `period` seconds.
+    """
+
+    def __init__(self, node, period: float):
+        self._node, self._period = node, period
+        self.counts: dict[str, int] = {}
+        self._logged: dict[str, float] = {}
+
+    def callbacks(self, topic: str, hint: str = "") -> SubscriptionEventCallbacks:
+        """Event callbacks for create_subscription(..., event_callbacks=...) on `topic`."""
+        self.counts[topic] = 0
+
+        def lost(info) -> None:
+            self.counts[topic] += int(info.total_count_change)
+            now = time.monotonic()
+            if now - self._logged.get(topic, -1e9) >= self._period:
+                self._logged[topic] = now
+                self._node.get_logger().warning(
+                    f"{info.total_count_change} message(s) on {topic} lost before delivery "
+                    f"({self.counts[topic]} so far){hint}")
+
+        return SubscriptionEventCallbacks(message_lost=lost)
+
+    @property
+    def total(self) -> int:
+        """Messages lost on all topics so far."""
+        return sum(self.counts.values())
 
 
 class LatestWorker:
@@ -151,8 +285,8 @@ class LatestWorker:
             finally:
                 self.busy = False
 
-    def stop(self, timeout: float = 10.0) -> None:
-        """Stop after the item in progress."""
+    def stop(self, timeout: float = WORKER_STOP_TIMEOUT_S) -> None:
+        """Stop after the item in progress, waiting for it at most `timeout` s (the thread is a daemon)."""
         with self._cond:
             self._stopping = True
             self._cond.notify()

@@ -1,8 +1,10 @@
 """compassnet_node: per-object clouds + an intent -> per-point affordance, per-instance scores, a target or abstention.
 
 Subscriptions: /compass/objects (compass_msgs/ObjectCloudArray, reliable) and /intent (std_msgs/String,
-transient local, so a node started late still gets the last intent). An empty or whitespace intent is
-refused with a log line and the previous intent stays in force.
+transient local, so a node started late still gets the last intent). An empty or whitespace intent, or
+one longer than ``max_intent_chars``, is refused with a log line and the previous intent stays in force;
+intents are logged with control and bidi characters escaped. Messages the middleware lost on either
+input are counted and logged.
 Publications (reliable, depth 10): /compass/affordance (compass_msgs/AffordanceCloud: camera-frame points
 with fields affordance and instance, instance ids/scores/labels, target instance or -1, the scene cloud
 passed through) and /compass/affordance_cloud (sensor_msgs/PointCloud2 coloured by affordance, for RViz).
@@ -33,7 +35,17 @@ from compass_msgs.msg import AffordanceCloud, ObjectCloudArray
 from compass_perception import topics
 from compass_perception.affordance import AffordanceConfig, AffordanceResult, AffordanceStage, ObjectInput
 from compass_perception.ros import qos
-from compass_perception.ros.common import LatestWorker, Specs, check_values, declare_and_validate, parse_cli, spin
+from compass_perception.ros.common import (
+    LatestWorker,
+    LostMessages,
+    Specs,
+    check_intent,
+    check_values,
+    declare_and_validate,
+    parse_cli,
+    printable,
+    spin,
+)
 from compass_perception.ros.conversions import ConversionError, cloud_to_msg, msg_to_cloud
 from compass_perception.visualize import heat_colors
 
@@ -48,6 +60,7 @@ DEFAULTS: dict[str, object] = {
     "gravity_alignment": "scene_plane",
     "up_vector": [0.0, -1.0, 0.0],
     "min_object_points": 10,
+    "max_intent_chars": 300,
     "status_period": 5.0,
 }
 
@@ -65,6 +78,7 @@ PARAMETERS: Specs = {
                           "up_vector), always up_vector, or no rotation", ("scene_plane", "fixed", "none")),
     "up_vector": ("up direction in the camera frame when fixed or when no plane is visible", None),
     "min_object_points": ("objects with fewer finite points are ignored", (1, 1000000)),
+    "max_intent_chars": ("longer intents are refused (the previous one stays in force)", (1, 100000)),
     "status_period": ("seconds between status lines (inputs, results, drops, errors)", (0.1, 3600.0)),
 }
 
@@ -75,6 +89,7 @@ class Settings:
 
     stage: AffordanceConfig
     torch_threads: int
+    max_intent_chars: int
     status_period: float
 
 
@@ -82,7 +97,7 @@ def validate_parameters(values: dict[str, object]) -> Settings:
     """Check every parameter (range, choice, shape) and build Settings; ValueError names the problem."""
     merged = {**DEFAULTS, **values}
     check_values(merged, PARAMETERS)
-    node_keys = ("torch_threads", "status_period")
+    node_keys = ("torch_threads", "max_intent_chars", "status_period")
     stage = {k: v for k, v in merged.items() if k not in node_keys}
     stage["up_vector"] = tuple(float(v) for v in np.asarray(stage["up_vector"], dtype=np.float64).reshape(-1))
     return Settings(stage=AffordanceConfig(**stage), **{k: merged[k] for k in node_keys})
@@ -120,9 +135,11 @@ class CompassNetNode(Node):
         # Both inputs only store the latest message and wake the worker; they share one group so the
         # (objects, intent) pair handed to the worker is consistent. Inference runs on the worker thread.
         inputs = MutuallyExclusiveCallbackGroup()
+        self.lost = LostMessages(self, self.settings.status_period)
         self.create_subscription(ObjectCloudArray, topics.OBJECTS, self._on_objects, qos.RESULTS,
-                                 callback_group=inputs)
-        self.create_subscription(String, topics.INTENT, self._on_intent, qos.LATCHED, callback_group=inputs)
+                                 callback_group=inputs, event_callbacks=self.lost.callbacks(topics.OBJECTS))
+        self.create_subscription(String, topics.INTENT, self._on_intent, qos.LATCHED, callback_group=inputs,
+                                 event_callbacks=self.lost.callbacks(topics.INTENT))
         self.create_timer(self.settings.status_period, self._status, callback_group=MutuallyExclusiveCallbackGroup())
         self.worker = LatestWorker(self._process, "compassnet_worker")
         state = "ready" if self.error is None else f"NOT READY ({self.error})"
@@ -155,16 +172,17 @@ class CompassNetNode(Node):
         self._wake()
 
     def _on_intent(self, msg: String) -> None:
-        text = msg.data.strip()
-        if not text:
+        text, refused = check_intent(msg.data, self.settings.max_intent_chars)
+        if refused:
             self.counts["refused_intents"] += 1
             self.get_logger().warning(
-                f"empty intent refused; keeping the previous intent {self._intent!r}" if self._intent
-                else "empty intent refused; waiting for an intent")
+                f"intent refused: {refused} ({printable(text, 60)!r}); "
+                + (f"keeping the previous intent '{printable(self._intent)}'" if self._intent
+                   else "waiting for an intent"))
             return
         self.counts["intents"] += 1
         self._intent = text
-        self.get_logger().info(f"intent: {text!r}")
+        self.get_logger().info(f"intent: '{printable(text)}'")
         self._wake()
 
     def _wake(self) -> None:
@@ -200,12 +218,12 @@ class CompassNetNode(Node):
             self.get_logger().warning(f"{reason}; ignored")
         header = objects.header
         if not res.instance_ids:
-            self.get_logger().info(f"no usable object in the frame; abstaining for {intent!r}")
+            self.get_logger().info(f"no usable object in the frame; abstaining for '{printable(intent)}'")
         else:
             self.get_logger().info(
-                f"{intent!r}: target {res.target_instance} ({res.target_label or 'abstain'}), max affordance "
-                f"{res.max_affordance:.2f} (threshold {res.threshold:.2f}), {len(res.instance_ids)} objects, "
-                f"{len(res.points)} points, {res.infer_ms:.0f} ms")
+                f"'{printable(intent)}': target {res.target_instance} ({res.target_label or 'abstain'}), "
+                f"max affordance {res.max_affordance:.2f} (threshold {res.threshold:.2f}), "
+                f"{len(res.instance_ids)} objects, {len(res.points)} points, {res.infer_ms:.0f} ms")
         if self.cloud_pub.get_subscription_count() and len(res.points):
             self.cloud_pub.publish(cloud_to_msg(header, res.points, {"affordance": res.affordance},
                                                 rgb=heat_colors(res.affordance)))
@@ -214,14 +232,14 @@ class CompassNetNode(Node):
     def _status(self) -> None:
         if self.error is not None:
             self.get_logger().error(f"CompassNet is not running: {self.error}")
-        snapshot = (*self.counts.values(), self.worker.superseded)
+        snapshot = (*self.counts.values(), self.worker.superseded, self.lost.total)
         if snapshot != self._last_status:
             self._last_status = snapshot
             c = self.counts
             self.get_logger().info(
                 f"inputs: objects {c['objects']}, intents {c['intents']} (refused {c['refused_intents']}); "
                 f"results {c['results']} (abstained {c['abstained']}), dropped {self.worker.superseded}, "
-                f"failed {c['failed']}, non-finite points dropped {c['dropped_points']}")
+                f"failed {c['failed']}, non-finite points dropped {c['dropped_points']}, lost {self.lost.total}")
 
     def destroy_node(self) -> None:
         """Stop the worker thread, then the node."""
@@ -235,7 +253,7 @@ def main(args: list[str] | None = None) -> None:
     parse_cli(argv, NODE_NAME, f"CompassNet node: {topics.OBJECTS} + {topics.INTENT} -> {topics.AFFORDANCE}.",
               DEFAULTS, PARAMETERS, "config/compassnet_node.yaml")
     rclpy.init(args=argv)
-    spin(CompassNetNode())
+    spin(CompassNetNode)
 
 
 if __name__ == "__main__":

@@ -176,17 +176,22 @@ def msg_to_cloud(msg: PointCloud2) -> dict[str, np.ndarray]:
 # --------------------------------------------------------------------------- Image
 
 
-def image_to_array(msg: Image) -> np.ndarray:
+#: Encodings a colour image may have (the depth encodings are not colour).
+COLOR_ENCODINGS = ("rgb8", "bgr8", "rgba8", "bgra8", "mono8")
+
+
+def image_to_array(msg: Image, allowed: tuple[str, ...] | None = None) -> np.ndarray:
     """Convert an Image to an array in a fixed layout for each encoding.
 
     rgb8/bgr8/rgba8/bgra8 -> (H, W, 3) uint8 in RGB order, mono8 (H, W) uint8, 16UC1/mono16 (H, W)
-    uint16, 32FC1 (H, W) float32. Strict: an unknown encoding, a step smaller than a row, or data of
-    the wrong length raise ConversionError.
+    uint16, 32FC1 (H, W) float32. Strict: an encoding outside `allowed` (default: all of these), a step
+    smaller than a row, or data of the wrong length raise ConversionError.
     """
     encoding = msg.encoding
-    if encoding not in IMAGE_ENCODINGS:
+    allowed = tuple(IMAGE_ENCODINGS) if allowed is None else allowed
+    if encoding not in allowed:
         raise ConversionError(
-            f"unsupported image encoding {encoding!r}; supported: {', '.join(sorted(IMAGE_ENCODINGS))}"
+            f"unsupported image encoding {encoding!r}; supported: {', '.join(sorted(allowed))}"
         )
     dtype, channels = IMAGE_ENCODINGS[encoding]
     h, w = int(msg.height), int(msg.width)

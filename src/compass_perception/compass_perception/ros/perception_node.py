@@ -10,8 +10,13 @@ Only the latest matched frame is processed, on a worker thread of its own, so su
 never wait for inference; frames superseded or unmatched are counted as dropped and the counts are
 logged every ``status_period`` seconds. A frame that cannot be used (CameraInfo of another size, an
 unknown encoding, depth with no valid pixel, an empty image) is logged with the reason, counted and
-skipped. When the configuration or the models cannot be loaded, the node stays up, processes nothing
-and logs why every ``status_period`` seconds, instead of exiting into a restart loop.
+skipped, and published as an ERROR GraspResult with the reason on /compass/perception/rejected (grasp_node
+forwards it), so a refused frame is never read as an abstention. Depth whose median valid value lies
+outside ``depth_median_range`` metres is refused with the likely unit mistake named
+(compass_perception.depth.sanity). Messages the middleware lost (a frame larger than the shared-memory
+segment, said at start-up) are counted and logged. Unknown or invalid parameters end the process with
+status 2. When the models cannot be loaded, the node stays up, processes nothing and logs why every
+``status_period`` seconds, instead of exiting into a restart loop.
 
 Parameters: every PerceptionConfig setting under its dotted name (segmenter, depth_source,
 points_per_object, geometric.*, grounded_sam.*, depth_anything.*, workspace.*, outliers.*, ...) and the
@@ -34,13 +39,23 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
 
-from compass_msgs.msg import ObjectCloud, ObjectCloudArray
+from compass_msgs.msg import GraspResult, ObjectCloud, ObjectCloudArray
 from compass_perception import topics
+from compass_perception.depth.sanity import check_depth_units
 from compass_perception.overlay import draw_overlay
 from compass_perception.perception import Perceiver, PerceptionConfig, PerceptionResult
 from compass_perception.ros import qos
-from compass_perception.ros.common import LatestWorker, check_values, declare_and_validate, parse_cli, spin
+from compass_perception.ros.common import (
+    LatestWorker,
+    LostMessages,
+    check_values,
+    declare_and_validate,
+    parse_cli,
+    sample_size_limit,
+    spin,
+)
 from compass_perception.ros.conversions import (
+    COLOR_ENCODINGS,
     array_to_image,
     camera_info_to_intrinsics,
     cloud_to_msg,
@@ -59,6 +74,7 @@ NODE_DEFAULTS: dict[str, object] = {
     "publish_debug_image": False,
     "publish_scene": True,
     "status_period": 5.0,
+    "depth_median_range": [0.1, 10.0],
 }
 
 # name -> (description, range): range is (low, high) for numbers, a tuple of choices for strings, or None.
@@ -69,6 +85,8 @@ PARAMETERS: dict[str, tuple[str, object]] = {
     "publish_debug_image": ("publish the colour image with masks and boxes drawn", None),
     "publish_scene": ("fill ObjectCloudArray.scene with the down-sampled scene cloud", None),
     "status_period": ("seconds between status lines (frame and drop counts, errors)", (0.1, 3600.0)),
+    "depth_median_range": ("[low, high] m the median valid depth must fall in; outside, the frame is refused "
+                           "as a likely unit error (mm as m)", (0.0, 100000.0)),
     "segmenter": ("segmentation backend", ("geometric", "grounded_sam")),
     "depth_source": ("depth source", ("sensor", "depth_anything")),
     "points_per_object": ("farthest-point samples per object cloud", (1, 100000)),
@@ -128,6 +146,7 @@ class NodeSettings:
     publish_debug_image: bool
     publish_scene: bool
     status_period: float
+    depth_median_range: tuple[float, float]
 
 
 def default_parameters() -> dict[str, object]:
@@ -138,8 +157,12 @@ def default_parameters() -> dict[str, object]:
 def validate_parameters(values: dict[str, object]) -> NodeSettings:
     """Check parameter values (ranges, choices, consistency) and build NodeSettings; ValueError names the problem."""
     merged = {**default_parameters(), **values}
-    check_values(merged, PARAMETERS)
+    check_values(merged, PARAMETERS, default_parameters())
     node = {k: merged[k] for k in NODE_DEFAULTS}
+    low_high = tuple(float(v) for v in node["depth_median_range"])
+    if len(low_high) != 2 or not low_high[0] < low_high[1]:
+        raise ValueError(f"parameter 'depth_median_range' must be [low, high] with low < high, got {low_high}")
+    node["depth_median_range"] = low_high
     perception = PerceptionConfig.from_flat({k: v for k, v in merged.items() if k not in NODE_DEFAULTS})
     if perception.depth_source == "sensor" and not node["use_depth"]:
         raise ValueError("depth_source 'sensor' needs use_depth true (or set depth_source 'depth_anything')")
@@ -157,7 +180,7 @@ class PerceptionNode(Node):
         super().__init__(NODE_NAME)
         self.error: str | None = None
         self.perceiver: Perceiver | None = None
-        self.counts = {"received": 0, "processed": 0, "unmatched": 0, "rejected": 0,
+        self.counts = {"received": 0, "processed": 0, "unmatched": 0, "rejected": 0, "depth_units": 0,
                        "failed": 0}
         self._last_status: tuple | None = None
         self._matched = self._matched_at_status = 0  # matched frames, and their count at the last status
@@ -181,13 +204,15 @@ class PerceptionNode(Node):
         # Input callbacks only queue messages (cheap); they share one group. Inference runs on the worker
         # thread, the status timer in a group of its own, so neither waits for the other.
         inputs = MutuallyExclusiveCallbackGroup()
-        self.create_subscription(Image, topics.COLOR_IMAGE, lambda m: self._on("color", m), qos.SENSOR,
-                                 callback_group=inputs)
-        self.create_subscription(CameraInfo, topics.CAMERA_INFO, lambda m: self._on("info", m), qos.SENSOR,
-                                 callback_group=inputs)
-        if settings.use_depth:
-            self.create_subscription(Image, topics.DEPTH_IMAGE, lambda m: self._on("depth", m), qos.SENSOR,
-                                     callback_group=inputs)
+        self.rejected_pub = self.create_publisher(GraspResult, topics.PERCEPTION_REJECTED, qos.RESULTS)
+        limit, limit_note = sample_size_limit()
+        self.lost = LostMessages(self, settings.status_period)
+        hint = f"; {limit_note}" if limit else ""
+        for stream, topic, kind in (("color", topics.COLOR_IMAGE, Image), ("info", topics.CAMERA_INFO, CameraInfo),
+                                    ("depth", topics.DEPTH_IMAGE, Image)):
+            if stream != "depth" or settings.use_depth:
+                self.create_subscription(kind, topic, lambda m, s=stream: self._on(s, m), qos.SENSOR,
+                                         callback_group=inputs, event_callbacks=self.lost.callbacks(topic, hint))
         self.create_timer(settings.status_period, self._status, callback_group=MutuallyExclusiveCallbackGroup())
         self.worker = LatestWorker(self._process, "perception_worker")
         cfg = settings.perception
@@ -195,6 +220,8 @@ class PerceptionNode(Node):
             f"{NODE_NAME} {'ready' if self.error is None else 'NOT READY'}: segmenter={cfg.segmenter} "
             f"depth_source={cfg.depth_source} inputs={streams} slop={settings.slop}s -> {topics.OBJECTS}"
         )
+        if limit:
+            self.get_logger().info(f"transport: {limit_note}")
 
     def _log_once_per_period(self, key: str, text: str, error: bool = False) -> None:
         """Log text now unless the same key was logged within status_period (bad frames repeat at 30 Hz)."""
@@ -223,14 +250,21 @@ class PerceptionNode(Node):
                                       error=True)
             return
         try:
-            rgb = image_to_array(color)
+            rgb = image_to_array(color, COLOR_ENCODINGS)
             if rgb.ndim == 2:
                 rgb = np.repeat(rgb[..., None], 3, axis=2)
             intrinsics = camera_info_to_intrinsics(match.messages["info"])
             depth = depth_to_metres(match.messages["depth"]) if "depth" in match.messages else None
+            if depth is not None:
+                verdict = check_depth_units(depth, self.settings.depth_median_range)
+                if not verdict.ok:
+                    self.counts["depth_units"] += 1
+                    raise ValueError(f"depth unit error: {verdict.message}")
             result = self.perceiver.process(rgb, depth, intrinsics)
         except ValueError as exc:  # ConversionError and every input check of the core
             self.counts["rejected"] += 1
+            self.rejected_pub.publish(GraspResult(header=color.header, status=GraspResult.ERROR, target_instance=-1,
+                                                  reason=f"frame rejected by perception_node: {exc}"))
             self._log_once_per_period(f"bad:{type(exc).__name__}:{str(exc)[:40]}",
                                       f"frame at {_stamp_ns(color) / 1e9:.3f} s rejected: {exc}")
             return
@@ -263,7 +297,7 @@ class PerceptionNode(Node):
     def _status(self) -> None:
         if self.error is not None:
             self.get_logger().error(f"perception is not running: {self.error}")
-        snapshot = (*self.counts.values(), self.worker.superseded)
+        snapshot = (*self.counts.values(), self.worker.superseded, self.lost.total)
         if snapshot != self._last_status:
             previous = dict(zip(self.counts, self._last_status or (0,) * len(self.counts), strict=False))
             self._last_status = snapshot
@@ -275,7 +309,8 @@ class PerceptionNode(Node):
                 f"frames: received {c['received']}, processed {c['processed']}, dropped "
                 f"{c['unmatched'] + self.worker.superseded} (unmatched {c['unmatched']}, superseded "
                 f"{self.worker.superseded}), "
-                f"rejected {c['rejected']}, failed {c['failed']}"
+                f"rejected {c['rejected']} (depth unit {c['depth_units']}), failed {c['failed']}, "
+                f"lost {self.lost.total}"
             )
 
     def _explain_no_match(self) -> None:
@@ -304,10 +339,11 @@ class PerceptionNode(Node):
 def main(args: list[str] | None = None) -> None:
     """Run the node (ros2 run compass_perception perception_node [--ros-args ...])."""
     argv = sys.argv if args is None else args
-    parse_cli(argv, NODE_NAME, f"Compass perception node: colour (+ depth) -> compass_msgs/ObjectCloudArray on "
+    parse_cli(argv, NODE_NAME, f"Compass perception node: {topics.COLOR_IMAGE} + {topics.CAMERA_INFO} "
+              f"[+ {topics.DEPTH_IMAGE}] -> compass_msgs/ObjectCloudArray on "
               f"{topics.OBJECTS}.", default_parameters(), PARAMETERS, "config/perception_node.yaml")
     rclpy.init(args=argv)
-    spin(PerceptionNode())
+    spin(PerceptionNode)
 
 
 if __name__ == "__main__":
