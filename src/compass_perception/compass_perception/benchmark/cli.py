@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from compass_perception.benchmark.generate import SIZES, SPLITS, RealConfig, generate, split_stats
+from compass_perception.benchmark.laso import SETTINGS, UP_AXES, import_laso, setting_warning
 
 
 def stats(root: str | Path) -> dict:
@@ -124,6 +125,18 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--query", required=True, help="query id, e.g. q0000003")
     w.add_argument("--out", required=True, help="PNG path")
     w.add_argument("--view", choices=("full", "partial"), default="full")
+    la = sub.add_parser("import-laso", help="convert a LASO release (Li et al., CVPR 2024) into this format, "
+                        "for compass-train / compass-eval (docs/benchmark.md, LASO data)")
+    la.add_argument("--laso", required=True, metavar="DIR",
+                    help="one setting's release folder: anno_{train,val,test}.pkl, objects_{train,val,test}.pkl, "
+                         "Affordance-Question.csv (splits whose pickles are absent are skipped)")
+    la.add_argument("--setting", choices=SETTINGS, required=True,
+                    help="which setting DIR holds: its test split becomes test_seen or test_unseen")
+    la.add_argument("--out", required=True, help="output directory (replaced if it holds a benchmark)")
+    la.add_argument("--up-axis", choices=UP_AXES, default="y",
+                    help="the release clouds' up axis, turned to z (default y: the ShapeNet/PartNet convention)")
+    la.add_argument("--no-progress", action="store_true", help="no progress bar")
+    la.add_argument("--json", action="store_true", help="print the manifest as JSON")
     return p
 
 
@@ -162,6 +175,20 @@ def main(argv: list[str] | None = None) -> int:
                     d = st["splits"][sp]
                     print(f"  {sp:12s} {d['compositions']:6d} compositions {d['queries']:7d} queries "
                           f"{d['negatives']:6d} negatives  {d['pairs']} pairs")
+        elif args.cmd == "import-laso":
+            m = import_laso(args.laso, args.setting, args.out, args.up_axis, progress=not args.no_progress)
+            warning = setting_warning(m)
+            if warning:
+                print(warning, file=sys.stderr)
+            if args.json:
+                print(json.dumps(m, indent=1))
+            else:
+                c = m["counts"]
+                print(f"wrote {args.out}: {c['compositions']} shapes, {c['queries']} queries "
+                      f"({', '.join(f'{k}: {v}' for k, v in m['settings']['splits'].items())}); outside the "
+                      f"vocabulary (category label -1 / affordance index -1): categories "
+                      f"{c['categories_outside_vocabulary'] or 'none'}, affordances "
+                      f"{c['affordances_outside_vocabulary'] or 'none'}")
         else:
             print(show(args.dir, args.query, args.out, args.view))
     except (ValueError, FileNotFoundError) as e:

@@ -396,6 +396,19 @@ def _check_output(final: Path) -> None:
                          "refusing to replace it; move them or choose another --out")
 
 
+def publish(partial: Path, final: Path) -> None:
+    """Swap a finished benchmark folder in for `final`, so readers never see a half-written one."""
+    if final.exists():
+        stale = final.with_name(f".{final.name}.old")
+        if stale.exists():
+            shutil.rmtree(stale)
+        os.replace(final, stale)
+        os.replace(partial, final)
+        shutil.rmtree(stale)
+    else:
+        os.replace(partial, final)
+
+
 def generate(size: str, seed: int, out: str | Path, workers: int | None = None, progress: bool = True,
              compositions: int | None = None, real: RealConfig | None = None) -> dict:
     """Generate benchmark `size` into `out` (replaced if it holds a previous benchmark); returns the manifest.
@@ -506,13 +519,5 @@ def generate(size: str, seed: int, out: str | Path, workers: int | None = None, 
     }
     with open(out / "manifest.json", "w") as f:
         json.dump(manifest, f, indent=1)
-    if final.exists():
-        stale = final.with_name(f".{final.name}.old")
-        if stale.exists():
-            shutil.rmtree(stale)
-        os.replace(final, stale)
-        os.replace(out, final)
-        shutil.rmtree(stale)
-    else:
-        os.replace(out, final)
+    publish(out, final)
     return manifest
