@@ -38,8 +38,9 @@ ABLATIONS = {
     "global_baseline": "global-fusion baseline (without ICI and BCR)",
     "intent_match": "with the project's intent matching (config/compassnet.yaml)",
 }
-FIG = re.compile(r"<!--fig:([\w.]+)-->(.*?)<!--/fig-->", re.S)
-BLOCK = re.compile(r"<!--block:([\w.]+)-->\n(.*?)<!--/block-->", re.S)
+#: A marker in backticks is the syntax being described (docs/DEVELOPING.md), not a figure.
+FIG = re.compile(r"(?<!`)<!--fig:([\w.]+)-->(.*?)<!--/fig-->", re.S)
+BLOCK = re.compile(r"(?<!`)<!--block:([\w.]+)-->\n(.*?)<!--/block-->", re.S)
 
 
 def _json(path: Path):
