@@ -29,15 +29,15 @@ def pipeline() -> Pipeline:
 def test_the_stacks_grasp_lifts_the_intended_object(tmp_path, pipeline, seed, intent):
     """The stack picks the intended object, and executing its grasp raises that object > 10 cm, held by both fingers."""
     scene = procedural_scene(seed, tmp_path / "scene")
-    world = scene.world
-    hand = FloatingHand(world.client, world.folder, pipeline.config.grasp.gripper)
-    trial = run_trial(scene, intent, pipeline, hand, seed, pictures=False)
+    trial = run_trial(scene, intent, pipeline, seed, pictures=False)
     rec = trial["methods"]["compass"]
     assert trial["status"] == "ok", trial["reason"]
     assert rec["right_object"], trial
+    world = scene.world  # run_trial leaves the scene rebuilt and settled
+    hand = FloatingHand(world.client, world.folder, pipeline.config.grasp.gripper)
     target = world.objects[scene.intents[intent].target].body
     others = [o.body for o in world.objects if o.body != target]
-    rest = world.pose(target)[2, 3]  # run_trial leaves the world in the settled state
+    rest = world.pose(target)[2, 3]
     g = rec["grasp"]
     closing = np.array(g["closing"])
     approach = np.array(g["approach"])
@@ -45,6 +45,7 @@ def test_the_stacks_grasp_lifts_the_intended_object(tmp_path, pipeline, seed, in
     execute(scene, hand, Grasp(np.array(g["centre"]), rotation, g["width"], g["depth"], -1, g["score"]))
     rise = world.pose(target)[2, 3] - rest
     fingers = [len(pb.getContactPoints(hand.body, target, linkIndexA=j, physicsClientId=world.client)) for j in (0, 1)]
+    assert abs(rise - rec["intended_rise"]) < 1e-4, "the same grasp in the rebuilt scene moved differently"
     assert rise > LIFTED, f"intended object rose {rise:.3f} m"
     assert all(n > 0 for n in fingers), f"finger contacts {fingers}"
     assert all(world.on_table(b) for b in others)

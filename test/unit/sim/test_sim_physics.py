@@ -20,12 +20,15 @@ TOP_DOWN = np.column_stack([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]
 
 
 def _cube_scene(tmp_path) -> Scene:
-    world = World(tmp_path / "w", table_half=0.4)
-    cube = box(0.04, 0.04, 0.05, c=(0.0, 0.0, 0.025))
-    world.add_mesh_object("cube", None, [("body", cube.v, cube.f)], [(200, 60, 50)], mass=0.1)
-    world.settle()
+    def build() -> World:
+        world = World(tmp_path / "w", table_half=0.4)
+        cube = box(0.04, 0.04, 0.05, c=(0.0, 0.0, 0.025))
+        world.add_mesh_object("cube", None, [("body", cube.v, cube.f)], [(200, 60, 50)], mass=0.1)
+        world.settle()
+        return world
+
     cam = look_at(np.array([0.5, 0.0, 0.5]), np.array([0.0, 0.0, 0.02]))
-    return Scene(world, cam, INTR, [Intent("pick it up", 0, "grasp")], {})
+    return Scene(build, cam, INTR, [Intent("pick it up", 0, "grasp")], {}, build())
 
 
 def _finger_contacts(world: World, hand: FloatingHand, body: int) -> list[int]:

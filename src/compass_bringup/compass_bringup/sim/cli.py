@@ -30,7 +30,6 @@ from tqdm import tqdm
 from compass_bringup.paths import config_file
 from compass_bringup.pipeline import Pipeline, PipelineConfig
 from compass_bringup.pipeline_cli import picture
-from compass_bringup.sim.gripper import FloatingHand
 from compass_bringup.sim.scenes import folder_scene, procedural_scene, scan_objects
 from compass_bringup.sim.trial import run_trial, summarize
 
@@ -86,13 +85,18 @@ def checkpoint_hash(name: str) -> str:
 
 def provenance(config: PipelineConfig) -> dict:
     """Commit, checkpoint and machine load, for results files."""
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                                cwd=Path(__file__).parent, check=False).stdout.strip() or "unknown"
-    except OSError:
-        commit = "unknown"
+    def git(*cmd: str) -> str:
+        try:
+            return subprocess.run(["git", *cmd], capture_output=True, text=True, cwd=Path(__file__).parent,
+                                  check=False).stdout.strip()
+        except OSError:
+            return ""
+
+    commit = git("rev-parse", "--short", "HEAD") or "unknown"
+    dirty = [ln[3:] for ln in git("status", "--porcelain", "--untracked-files=no").splitlines()]
     ckpt = config.affordance.checkpoint
-    return {"commit": commit, "checkpoint": ckpt or "shipped default", "checkpoint_hash": checkpoint_hash(ckpt),
+    return {"commit": commit, "uncommitted_changes_in": dirty, "checkpoint": ckpt or "shipped default",
+            "checkpoint_hash": checkpoint_hash(ckpt),
             "load_average_at_start": [round(v, 2) for v in os.getloadavg()], "cpu_count": os.cpu_count()}
 
 
@@ -142,14 +146,13 @@ def run(args: argparse.Namespace) -> dict:
         while len(trials) < want:
             t0 = time.perf_counter()
             scene = _scene(kind, seed, work, entries, args.n_objects)
-            hand = FloatingHand(scene.world.client, scene.world.folder, config.grasp.gripper)
             indices = [replay[2]] if replay else range(len(scene.intents))
             if replay and replay[2] >= len(scene.intents):
                 raise ValueError(f"scene {seed} has {len(scene.intents)} intents; {args.replay} does not exist")
             for k in indices:
                 if len(trials) >= want:
                     break
-                t = run_trial(scene, k, pipeline, hand, seed, pictures=not args.no_pictures)
+                t = run_trial(scene, k, pipeline, seed, pictures=not args.no_pictures)
                 t["id"] = trial_id(kind, seed, k)
                 t["scene"] = scene.description
                 if not args.no_pictures and (replay or not t["methods"]["compass"]["success"]):

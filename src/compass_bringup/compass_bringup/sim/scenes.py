@@ -10,11 +10,13 @@ category's seen purposes, and place them at random on the table.
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import open3d as o3d
+import pybullet as pb
 from compass_perception.benchmark.generate import compose_scene
 from compass_perception.benchmark.queries import ACTION_TEMPLATES, default_filter, render
 from compass_perception.benchmark.real_objects import DEFAULT_ANNOTATIONS, RealObject, build_real, load_annotations
@@ -43,13 +45,24 @@ class Intent:
 
 @dataclass
 class Scene:
-    """A settled world, its camera (camera-to-world, OpenCV axes) and intrinsics, and its intents."""
+    """A settled world, its camera (camera-to-world, OpenCV axes) and intrinsics, and its intents.
 
-    world: World
+    `build` makes the settled world anew: bullet's saveState/restoreState leaves contact caches behind,
+    so every grasp runs in a world rebuilt by the same calls (the same seed gives the same physics).
+    """
+
+    build: Callable[[], World]
     camera: np.ndarray
     intrinsics: Intrinsics
     intents: list[Intent]
     description: dict
+    world: World
+
+    def reset(self) -> World:
+        """Close the world and build it again, settled, exactly as it was first built."""
+        self.world.close()
+        self.world = self.build()
+        return self.world
 
 
 def mass_of(vertices: np.ndarray) -> float:
@@ -95,18 +108,22 @@ def procedural_scene(seed: int, folder: Path, intr: Intrinsics = DEFAULT_INTRINS
     plan = choose_plan(seed)
     layout = compose_scene(plan)
     half = float(np.abs(layout.xy - layout.xy.mean(0)).max() + layout.radii.max() + 0.25)
-    world = World(folder, table_half=half, table_centre=layout.xy.mean(0), table_colour=TABLE_COLOUR)
-    for cat, parts in zip(layout.categories, layout.world, strict=True):
-        names = list(CATEGORIES[cat].parts)
-        allv = np.concatenate([m.v for m in parts])
-        world.add_mesh_object(cat, cat, [(n, m.v + [0, 0, 0.001], m.f) for n, m in zip(names, parts, strict=True)],
-                              [part_colour(cat, n) for n in names], mass_of(allv))
-    world.settle()
+
+    def build() -> World:
+        world = World(folder, table_half=half, table_centre=layout.xy.mean(0), table_colour=TABLE_COLOUR)
+        for cat, parts in zip(layout.categories, layout.world, strict=True):
+            names = list(CATEGORIES[cat].parts)
+            world.add_mesh_object(cat, cat, [(n, m.v + [0, 0, 0.001], m.f) for n, m in zip(names, parts, strict=True)],
+                                  [part_colour(cat, n) for n in names], mass_of(np.concatenate([m.v for m in parts])))
+        world.settle()
+        return world
+
+    world = build()
     intents = [Intent(i.text, i.target_instance, i.affordance) for i in scene_intents(plan, layout)
                if i.target_instance >= 0]
     desc = {"kind": "procedural", "seed": seed, "composition": plan.index, "pair": plan.pair,
             "objects": layout.categories}
-    return Scene(world, frame_scene(world, seed, intr), intr, intents, desc)
+    return Scene(build, frame_scene(world, seed, intr), intr, intents, desc, world)
 
 
 # ---------------------------------------------------------------------- folders of real objects
@@ -158,6 +175,16 @@ def scan_objects(folder: Path, annotations: Path = DEFAULT_ANNOTATIONS) -> list[
 
 def load_mesh_parts(entry: ObjectEntry) -> list[tuple[str, np.ndarray, np.ndarray]]:
     """Parts (name, V, F) of a mesh object in metres, resting on z = 0: the annotation's parts, else one."""
+    key = str(entry.path)
+    if key not in _MESH_PARTS:
+        _MESH_PARTS[key] = _read_mesh_parts(entry)
+    return _MESH_PARTS[key]
+
+
+_MESH_PARTS: dict[str, list] = {}  # per process: scenes are rebuilt for every grasp
+
+
+def _read_mesh_parts(entry: ObjectEntry) -> list[tuple[str, np.ndarray, np.ndarray]]:
     if entry.annotation is not None:
         root = entry.path.parents[len(Path(entry.annotation.path).parts) - 1]
         if (root / entry.annotation.path).is_file():
@@ -201,32 +228,35 @@ def folder_scene(seed: int, entries: list[ObjectEntry], folder: Path, n_objects:
     first = with_cat[rng.integers(len(with_cat))]
     rest = [e for e in entries if e.name != first.name]
     chosen = [first] + [rest[i] for i in rng.choice(len(rest), min(n_objects - 1, len(rest)), replace=False)]
-    world = World(folder, table_half=0.6, table_colour=TABLE_COLOUR)
     colours = rng.integers(60, 230, size=(len(chosen), 3))
-    for k, e in enumerate(chosen):
-        far = [3.0 * (k + 1), 0.0, 0.5]
-        if e.path.suffix.lower() == ".urdf":
-            obj = world.add_urdf_object(e.name, e.category, e.path, far, _yaw_quat(rng.uniform(0, 2 * np.pi)))
-        else:
-            parts, mass = load_mesh_parts(e), _mass_file(e)
-            yaw = rng.uniform(0, 2 * np.pi)
-            rot = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
-            parts = [(n, pv @ rot.T, pf) for n, pv, pf in parts]
-            allv = np.concatenate([p[1] for p in parts])
-            obj = world.add_mesh_object(e.name, e.category, parts, [colours[k]] * len(parts),
-                                        mass or mass_of(allv), position=far)
-        del obj
-    boxes = [world.aabb(o.body) for o in world.objects]
-    radii = [float(np.linalg.norm(hi[:2] - lo[:2]) / 2) for lo, hi in boxes]
-    xy = place(radii, rng, gap=0.03)
-    import pybullet as pb
+    yaws = rng.uniform(0, 2 * np.pi, size=len(chosen))
+    place_seed = int(rng.integers(2**31))
 
-    for o, (lo, hi), p in zip(world.objects, boxes, xy, strict=True):
-        pos, quat = pb.getBasePositionAndOrientation(o.body, physicsClientId=world.client)
-        centre = (lo + hi) / 2
-        new = np.array(pos) + [p[0] - centre[0], p[1] - centre[1], 0.002 - lo[2]]
-        pb.resetBasePositionAndOrientation(o.body, list(new), quat, physicsClientId=world.client)
-    world.settle()
+    def build() -> World:
+        world = World(folder, table_half=0.6, table_colour=TABLE_COLOUR)
+        for k, e in enumerate(chosen):
+            far = [3.0 * (k + 1), 0.0, 0.5]
+            if e.path.suffix.lower() == ".urdf":
+                world.add_urdf_object(e.name, e.category, e.path, far, _yaw_quat(yaws[k]))
+                continue
+            c, s_ = np.cos(yaws[k]), np.sin(yaws[k])
+            rot = np.array([[c, -s_, 0], [s_, c, 0], [0, 0, 1]])
+            parts = [(n, pv @ rot.T, pf) for n, pv, pf in load_mesh_parts(e)]
+            allv = np.concatenate([p[1] for p in parts])
+            world.add_mesh_object(e.name, e.category, parts, [colours[k]] * len(parts),
+                                  _mass_file(e) or mass_of(allv), position=far)
+        boxes = [world.aabb(o.body) for o in world.objects]
+        radii = [float(np.linalg.norm(hi[:2] - lo[:2]) / 2) for lo, hi in boxes]
+        xy = place(radii, np.random.default_rng(place_seed), gap=0.03)
+        for o, (lo, hi), p in zip(world.objects, boxes, xy, strict=True):
+            pos, quat = pb.getBasePositionAndOrientation(o.body, physicsClientId=world.client)
+            centre = (lo + hi) / 2
+            new = np.array(pos) + [p[0] - centre[0], p[1] - centre[1], 0.002 - lo[2]]
+            pb.resetBasePositionAndOrientation(o.body, list(new), quat, physicsClientId=world.client)
+        world.settle()
+        return world
+
+    world = build()
     cats = [o.category for o in world.objects]
     leak = default_filter()
     intents = []
@@ -242,4 +272,4 @@ def folder_scene(seed: int, entries: list[ObjectEntry], folder: Path, n_objects:
                 intents.append(Intent(text, k, aff))
                 break
     desc = {"kind": "folder", "seed": seed, "objects": [e.name for e in chosen], "categories": cats}
-    return Scene(world, frame_scene(world, seed, intr), intr, intents, desc)
+    return Scene(build, frame_scene(world, seed, intr), intr, intents, desc, world)

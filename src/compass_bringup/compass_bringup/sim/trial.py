@@ -139,9 +139,12 @@ def on_region(scene: Scene, obj_index: int, affordance: str, grasp: Grasp) -> bo
     return name in region
 
 
-def run_trial(scene: Scene, intent_index: int, pipeline: Pipeline, hand: FloatingHand, seed: int,
-              pictures: bool = True) -> dict:
-    """Everything about one (scene, intent): the stack's decision and each method's physical outcome."""
+def run_trial(scene: Scene, intent_index: int, pipeline: Pipeline, seed: int, pictures: bool = True) -> dict:
+    """Everything about one (scene, intent): the stack's decision and each method's physical outcome.
+
+    Every grasp runs in the scene rebuilt from scratch, so a trial's outcome does not depend on the
+    trials before it (--replay gives the same physics); the scene is left rebuilt and settled.
+    """
     world = scene.world
     intent = scene.intents[intent_index]
     frame = observe(scene, seed)
@@ -152,7 +155,6 @@ def run_trial(scene: Scene, intent_index: int, pipeline: Pipeline, hand: Floatin
     index_of = {o.body: k for k, o in enumerate(world.objects)}
     chosen_body = body_of.get(int(result.affordance.target_instance), -1)
     grasps = choose_grasps(pipeline, result, scene.camera)
-    state = world.save()
     methods = {}
     closing_picture = None
     for name in METHODS:
@@ -164,7 +166,8 @@ def run_trial(scene: Scene, intent_index: int, pipeline: Pipeline, hand: Floatin
         rec = {"chosen_object": index_of.get(chosen, -1), "right_object": chosen == intended.body,
                "has_grasp": g is not None}
         if g is not None:
-            world.restore(state)
+            world = scene.reset()
+            hand = FloatingHand(world.client, world.folder, pipeline.config.grasp.gripper)
             out = execute(scene, hand, g, snapshot=pictures and name == "compass")
             if name == "compass":
                 closing_picture = out["picture"]
@@ -185,7 +188,7 @@ def run_trial(scene: Scene, intent_index: int, pipeline: Pipeline, hand: Floatin
             rec.update({"lifted_intended": False, "wrong_object_lifted": False, "knocked_off": [], "success": False,
                         "on_region": None})
         methods[name] = rec
-    world.restore(state)
+    scene.reset()
     return {
         "intent": intent.text, "affordance": intent.affordance, "intended_object": intent.target,
         "intended_category": intended.category, "intended_name": intended.name,

@@ -1,4 +1,4 @@
-"""A pybullet tabletop: table, objects from meshes or URDFs, settling, RGB-D camera, saved states.
+"""A pybullet tabletop: table, objects from meshes or URDFs, settling, an RGB-D camera.
 
 World frame = the benchmark's table frame: z up, table top at z = 0. Meshes become dynamic bodies made
 of convex pieces (each part cut into clusters of faces, one convex hull each), since bullet's dynamic
@@ -203,14 +203,6 @@ class World:
         """Number of contact points between bodies a and b (optionally only a's link `link_a`)."""
         kw = {} if link_a is None else {"linkIndexA": link_a}
         return len(pb.getContactPoints(a, b, physicsClientId=self.client, **kw))
-
-    def save(self) -> int:
-        """Snapshot of the whole state (restore with `restore`)."""
-        return pb.saveState(physicsClientId=self.client)
-
-    def restore(self, state: int) -> None:
-        """Go back to a snapshot."""
-        pb.restoreState(stateId=state, physicsClientId=self.client)
 
     # ------------------------------------------------------------------ camera
     def render(self, cam_to_world: np.ndarray, intr: Intrinsics, light=(0.3, 0.2, 1.0)) -> RenderedFrame:
