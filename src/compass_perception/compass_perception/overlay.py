@@ -1,4 +1,4 @@
-"""Drawing of perception results on the colour image (masks, boxes, labels) for debug images and files."""
+"""Drawing of perception results on the colour image (masks, outlines, ids, sizes) for debug images and files."""
 
 from __future__ import annotations
 
@@ -15,10 +15,22 @@ COLOURS = np.array(
 )
 
 
-def draw_overlay(rgb: np.ndarray, objects: Sequence, alpha: float = 0.45) -> np.ndarray:
-    """A copy of rgb (H, W, 3) uint8 with each object's mask tinted, its box outlined and labelled.
+def object_size_text(obj) -> str:
+    """"N px, W x H x D cm": the mask's valid-depth pixel count and the extent of its points (camera axes)."""
+    pixels = int(getattr(obj, "n_mask_pixels", int(np.count_nonzero(obj.mask))))
+    points = getattr(obj, "points", None)
+    if points is None or len(points) == 0:
+        return f"{pixels} px"
+    extent = (points.max(axis=0) - points.min(axis=0)) * 100.0
+    return f"{pixels} px, {extent[0]:.0f}x{extent[1]:.0f}x{extent[2]:.0f} cm"
 
-    ``objects`` are DetectedObject-like: instance_id, label, score, bbox (u0, v0, u1, v1), mask (H, W).
+
+def draw_overlay(rgb: np.ndarray, objects: Sequence, alpha: float = 0.45) -> np.ndarray:
+    """A copy of rgb (H, W, 3) uint8 with each object's mask tinted and outlined, its box and a label.
+
+    The label is "#id label score | pixels, extent": touching instances are told apart by their
+    outlines and ids. ``objects`` are DetectedObject-like: instance_id, label, score, bbox
+    (u0, v0, u1, v1), mask (H, W), and optionally n_mask_pixels and points (M, 3).
     """
     out = rgb.astype(np.float32).copy()
     for obj in objects:
@@ -29,9 +41,11 @@ def draw_overlay(rgb: np.ndarray, objects: Sequence, alpha: float = 0.45) -> np.
     scale = 0.4 * thickness
     for obj in objects:
         colour = tuple(int(c) for c in COLOURS[obj.instance_id % len(COLOURS)])
+        contours, _ = cv2.findContours(obj.mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        cv2.drawContours(out, contours, -1, colour, thickness)
         u0, v0, u1, v1 = (int(x) for x in obj.bbox)
-        cv2.rectangle(out, (u0, v0), (u1 - 1, v1 - 1), colour, thickness)
-        text = f"{obj.instance_id} {obj.label} {obj.score:.2f}"
+        cv2.rectangle(out, (u0, v0), (u1 - 1, v1 - 1), colour, max(1, thickness // 2))
+        text = f"#{obj.instance_id} {obj.label} {obj.score:.2f} | {object_size_text(obj)}"
         (tw, th), base = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, thickness)
         top = max(0, v0 - th - base - 2)
         cv2.rectangle(out, (u0, top), (u0 + tw + 2, top + th + base + 2), colour, -1)

@@ -12,6 +12,7 @@ import numpy as np
 import yaml
 
 from compass_perception.camera import Intrinsics
+from compass_perception.depth.sanity import check_depth_units
 from compass_perception.depth.sensor import raw_depth_to_metres
 from compass_perception.overlay import draw_overlay
 from compass_perception.perception import (
@@ -76,7 +77,11 @@ def read_color(path: Path) -> np.ndarray:
 
 
 def read_depth(path: Path, scale: float | None) -> np.ndarray:
-    """Metric depth (H, W) float32 (NaN invalid) from a 16-bit PNG or a .npy file."""
+    """Metric depth (H, W) float32 (NaN invalid) from a 16-bit PNG or a .npy file.
+
+    ValueError, naming the scale used and the likely fix, when no pixel is valid or the median valid
+    depth is outside 0.1-10 m (depth/sanity.py).
+    """
     if path.suffix.lower() == ".npy":
         if not path.is_file():
             raise ValueError(f"cannot read depth '{path}': no such file")
@@ -87,7 +92,57 @@ def read_depth(path: Path, scale: float | None) -> np.ndarray:
             raise ValueError(f"cannot read depth image '{path}' (missing or not an image)")
         if raw.ndim == 3:
             raise ValueError(f"depth image '{path}' has {raw.shape[2]} channels; expected one (16-bit PNG)")
-    return raw_depth_to_metres(raw, scale)
+    depth = raw_depth_to_metres(raw, scale)
+    used = scale if scale is not None else (0.001 if np.issubdtype(raw.dtype, np.integer) else 1.0)
+    default = "" if scale is not None else f", the default for {raw.dtype}"
+    assumed = f"--depth-scale {used:g} (metres per unit{default})"
+    if not np.isfinite(depth).any():
+        raise ValueError(f"depth '{path}' has no valid pixel (every value is 0 or NaN); with {assumed}: check "
+                         "that it is the depth image and not empty")
+    verdict = check_depth_units(depth)
+    if not verdict.ok:
+        inverted = 0.1 <= verdict.median_m / used**2 <= 10.0  # units per metre given (Open3D's depth_scale)
+        if inverted and used != 1.0:
+            fix = (f"; the scale looks inverted (--depth-scale is metres per unit, not units per metre as "
+                   f"Open3D's depth_scale): try --depth-scale {1 / used:g}")
+        elif verdict.likely != "unknown unit":
+            fix = f"; try --depth-scale {used * verdict.fix_factor:g}"
+        else:
+            fix = "; pass the --depth-scale (metres per unit) that turns its values into metres"
+        raise ValueError(f"depth '{path}' read with {assumed}: {verdict.message}{fix}")
+    return depth
+
+
+def check_frame(rgb: np.ndarray, depth: np.ndarray | None, intrinsics: tuple[float, float, float, float]
+                ) -> Intrinsics:
+    """The frame's Intrinsics; ValueError when depth and colour differ in size or intrinsics are unusable."""
+    if depth is not None and depth.shape != rgb.shape[:2]:
+        raise ValueError(f"depth is {depth.shape[1]}x{depth.shape[0]} but colour is {rgb.shape[1]}x{rgb.shape[0]}: "
+                         "the depth must be registered to the colour image (same size, e.g. the driver's "
+                         "aligned_depth_to_color stream)")
+    fx, fy, cx, cy = intrinsics
+    try:
+        return Intrinsics(fx, fy, cx, cy, rgb.shape[1], rgb.shape[0])
+    except ValueError as exc:
+        raise ValueError(f"--intrinsics FX FY CX CY: {exc} (take them from the colour stream's CameraInfo K: "
+                         "fx = K[0], fy = K[4], cx = K[2], cy = K[5])") from exc
+
+
+def empty_result_warning(result: PerceptionResult, perceiver: Perceiver) -> str | None:
+    """Why no object came out, in one line, or None when some did."""
+    if result.objects:
+        return None
+    depth = result.depth_m
+    median = float(np.nanmedian(depth)) if depth is not None and np.isfinite(depth).any() else float("nan")
+    seg = perceiver.segmenter
+    plane = getattr(seg, "last_plane", None)
+    where = ("no support plane was found" if plane is None else
+             f"the support plane is {abs(float(plane[3])):.3f} m from the camera"
+             + ("" if getattr(seg, "last_upright", True) else
+                " and none of the planes faces up (geometric.up_hint, geometric.max_tilt_deg)"))
+    return (f"no object was segmented: median valid depth {median:.3f} m, {where}, {len(result.scene_points)} scene "
+            "points in the workspace; check --depth-scale, the camera-frame box workspace.* and the table box "
+            "geometric.box_*, and geometric.plane_distance")
 
 
 def summary(result: PerceptionResult) -> dict[str, object]:
@@ -96,8 +151,9 @@ def summary(result: PerceptionResult) -> dict[str, object]:
         "objects": [
             {
                 "instance_id": o.instance_id, "label": o.label, "score": round(o.score, 4),
-                "bbox": list(o.bbox), "n_points": int(o.points.shape[0]),
+                "bbox": list(o.bbox), "n_points": int(o.points.shape[0]), "n_mask_pixels": o.n_mask_pixels,
                 "centroid": [round(float(c), 5) for c in o.centroid],
+                "extent": [round(float(e), 4) for e in o.points.max(axis=0) - o.points.min(axis=0)],
             }
             for o in result.objects
         ],
@@ -116,10 +172,12 @@ def run(args: argparse.Namespace) -> dict[str, object]:
     config = PerceptionConfig.from_flat(settings)
     rgb = read_color(args.color)
     depth = read_depth(args.depth, args.depth_scale) if args.depth is not None else None
-    fx, fy, cx, cy = args.intrinsics
-    intrinsics = Intrinsics(fx, fy, cx, cy, rgb.shape[1], rgb.shape[0])
-    result = Perceiver(config).process(rgb, depth, intrinsics)
+    intrinsics = check_frame(rgb, depth, tuple(args.intrinsics))
+    perceiver = Perceiver(config)
+    result = perceiver.process(rgb, depth, intrinsics)
     out = summary(result)
+    warning = empty_result_warning(result, perceiver)
+    out["warnings"] = [warning] if warning else []
     args.out.mkdir(parents=True, exist_ok=True)
     overlay_path = args.out / "overlay.png"
     cv2.imwrite(str(overlay_path), cv2.cvtColor(draw_overlay(rgb, result.objects), cv2.COLOR_RGB2BGR))
@@ -142,13 +200,16 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError) as exc:
         print(f"compass-perceive: error: {exc}", file=sys.stderr)
         return 2
+    for warning in out["warnings"]:
+        print(f"compass-perceive: warning: {warning}", file=sys.stderr)
     if args.json:
         print(json.dumps(out))
     else:
         print(f"{len(out['objects'])} object(s); overlay: {out['overlay']}; clouds: {out['clouds']}")
         for o in out["objects"]:
+            size = " x ".join(f"{100 * e:.1f}" for e in o["extent"])
             print(f"  #{o['instance_id']} {o['label']} score {o['score']:.2f} bbox {o['bbox']} "
-                  f"{o['n_points']} points, centroid {o['centroid']}")
+                  f"{o['n_mask_pixels']} mask pixels, {o['n_points']} points, size {size} cm, centroid {o['centroid']}")
         print("  timings (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in out["timings_ms"].items()))
     return 0
 

@@ -36,7 +36,9 @@ def test_json_output_and_files(files, capsys):
     out = json.loads(capsys.readouterr().out)
     assert len(out["objects"]) == frame.n_objects
     for obj in out["objects"]:
-        assert set(obj) == {"instance_id", "label", "score", "bbox", "n_points", "centroid"}
+        assert set(obj) == {"instance_id", "label", "score", "bbox", "n_points", "n_mask_pixels", "centroid",
+                            "extent"}
+        assert obj["n_mask_pixels"] >= obj["n_points"] and all(0.01 < e < 0.5 for e in obj["extent"])
         assert len(obj["bbox"]) == 4 and len(obj["centroid"]) == 3 and obj["n_points"] > 0
         assert 0.3 < obj["centroid"][2] < 1.2
     overlay = cv2.imread(out["overlay"])
@@ -85,3 +87,37 @@ def test_help_runs_as_a_command():
     out = subprocess.run([sys.executable, "-m", "compass_perception.perceive_cli", "--help"],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 0 and "--intrinsics" in out.stdout and "--json" in out.stdout
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--depth-scale", "1000"], "the scale looks inverted"),  # units per metre, Open3D's convention
+    (["--depth-scale", "1000"], "try --depth-scale 0.001"),
+    (["--depth-scale", "1"], "likely millimetres read as metres"),
+    (["--depth-scale", "1"], "--depth-scale 1 (metres per unit)"),
+    (["--intrinsics", "nan", "1", "2", "3"], "--intrinsics FX FY CX CY"),
+])
+def test_implausible_depth_scale_and_intrinsics_are_explained(files, capsys, extra, message):
+    """A scale that puts the median depth outside 0.1-10 m, or unusable intrinsics: exit 2 naming the fix."""
+    root, intr, _ = files
+    assert main(_args(root, intr, "depth.png", *extra)) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_depth_of_another_size_or_without_valid_pixels_is_refused(files, capsys):
+    """Depth not registered to colour, or all zero: exit 2 with the sizes / the scale assumed."""
+    root, intr, frame = files
+    cv2.imwrite(str(root / "small.png"), np.full((200, 320), 700, np.uint16))
+    cv2.imwrite(str(root / "zero.png"), np.zeros((240, 320), np.uint16))
+    assert main(_args(root, intr, "small.png")) == 2
+    assert "depth is 320x200 but colour is 320x240" in capsys.readouterr().err
+    assert main(_args(root, intr, "zero.png")) == 2
+    assert "no valid pixel" in (err := capsys.readouterr().err) and "--depth-scale 0.001" in err
+
+
+def test_an_empty_result_comes_with_a_warning(files, capsys):
+    """No object segmented (a workspace that ends before the table): exit 0, and a warning saying why."""
+    root, intr, _ = files
+    assert main(_args(root, intr, "depth.png", "--set", "workspace.z_max=0.3", "--json")) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["objects"] == []
+    assert "warning: no object was segmented" in captured.err and "workspace" in captured.err
