@@ -154,6 +154,8 @@ def test_unseen_setting_fills_test_unseen_and_warns_on_a_folder_that_looks_seen(
     captured = capsys.readouterr()
     assert "warning" not in captured.err and "categories ['bag']" in captured.out
     assert {q["split"] for q in BenchmarkDir(tmp_path / "u").queries} == {"train", "val", "test_unseen"}
+    assert dataset_main(["stats", str(tmp_path / "u"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["splits"]["test_unseen"]["queries"] == 3
     assert dataset_main(["import-laso", "--laso", str(folder), "--setting", "seen", "--out",
                          str(tmp_path / "s"), "--no-progress"]) == 0
     assert "is this the unseen setting's folder?" in capsys.readouterr().err
