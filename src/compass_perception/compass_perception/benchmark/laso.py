@@ -192,6 +192,80 @@ def _cloud(split: str, sid: str, value: Any) -> np.ndarray:
     return pts
 
 
+def read_split(root: Path, split: str) -> tuple[dict[str, list[tuple[str, str, np.ndarray]]], dict[str, Any]]:
+    """One split's annotations by shape id ([(class, affordance, mask)]) and its point clouds by shape id."""
+    anno, objects = load_pickle(root / f"anno_{split}.pkl"), load_pickle(root / f"objects_{split}.pkl")
+    if not isinstance(anno, list) or not isinstance(objects, dict):
+        raise ValueError(f"{root}: anno_{split}.pkl must hold a list and objects_{split}.pkl a dict "
+                         f"(hold {type(anno).__name__} and {type(objects).__name__})")
+    objects = {str(k): v for k, v in objects.items()}
+    by_shape: dict[str, list[tuple[str, str, np.ndarray]]] = defaultdict(list)
+    for entry in anno:
+        sid, cls, aff, mask = _check_sample(split, entry, objects)
+        by_shape[sid].append((cls, aff, mask))
+    return by_shape, objects
+
+
+def _question_numbers(split: str, combos: set[tuple[str, str]],
+                      questions: dict[tuple[str, str], dict[int, str]]) -> dict[tuple[str, str], list[int]]:
+    """The question numbers each (class, affordance) of `split` gets: the training ones, or Question0."""
+    out = {}
+    for c, a in sorted(combos):
+        have = questions.get((c, a), {})
+        out[(c, a)] = ([k for k in sorted(have) if k != EVAL_QUESTION] if split == "train"
+                       else [EVAL_QUESTION] if EVAL_QUESTION in have else [])
+        if not out[(c, a)]:
+            which = "training question (Question1, ...)" if split == "train" else f"Question{EVAL_QUESTION}"
+            raise ValueError(f"{QUESTION_FILE} has no {which} for class {c!r}, affordance {a!r} "
+                             f"(used in anno_{split}.pkl)")
+    return out
+
+
+def _shape_composition(cid: str, laso_split: str, split: str, partition: str, sid: str,
+                       rows: list[tuple[str, str, np.ndarray]], cloud: tuple[np.ndarray, np.ndarray],
+                       questions: dict[tuple[str, str], dict[int, str]],
+                       numbers: dict[tuple[str, str], list[int]]) -> tuple[dict[str, np.ndarray], dict, list[dict]]:
+    """(shard arrays, composition record, queries) of one shape: `rows` are its (class, affordance, mask)."""
+    classes = {c for c, _, _ in rows}
+    if len(classes) > 1:
+        raise ValueError(f"anno_{laso_split}.pkl: shape {sid} is annotated as several classes {sorted(classes)}")
+    cls = rows[0][0]
+    category = compass_category(cls)
+    regions, queries = [], []
+    for r, (_, aff, _) in enumerate(rows):
+        name = compass_affordance(aff)
+        regions.append({"instance": 0, "affordance": name, "laso_affordance": aff, "parts": ["whole"], "sigma": None})
+        queries += [{
+            "composition": cid, "split": split, "text": questions[(cls, aff)][k], "affordance": name,
+            "target_instance": 0, "kind": "positive", "region": r, "target_category": category,
+            "target_parts": ["whole"], "pair": "", "source": "laso", "style": "laso_question",
+            "partition": partition, "purpose": None, "purpose_category": None, "template": f"Question{k}",
+            "laso_class": cls, "laso_affordance": aff, "shape_id": sid,
+        } for k in numbers[(cls, aff)]]
+    pts, pose = cloud
+    n = len(pts)
+    points = pts.astype(np.float16)
+    instance, part = np.zeros(n, np.uint8), np.zeros(n, np.uint8)
+    gt = np.stack([m for _, _, m in rows]).astype(np.float16)
+    arrays = {
+        "points": points, "instance": instance, "part": part, "gt": gt,
+        "region_instance": np.zeros(len(rows), np.int16),
+        "region_affordance": np.array([AFFORDANCE_INDEX.get(r["affordance"], -1) for r in regions], np.int16),
+        "pv_points": points, "pv_instance": instance, "pv_part": part, "pv_gt": gt,  # no views in LASO
+        "poses": pose[None].astype(np.float32),
+    }
+    record = {
+        "id": cid, "split": split, "pair": "", "affordance": None, "scene": "object", "shape_id": sid,
+        "laso_split": laso_split,
+        "instances": [{"slot": 0, "category": category, "role": "target", "scale": 1.0, "yaw": 0.0,
+                       "xy": [0.0, 0.0], "parts": ["whole"], "n_points": n, "n_partial": n,
+                       "source": f"laso:{sid}", "laso_class": cls}],
+        "regions": regions,
+        "n_queries": len(queries),
+    }
+    return arrays, record, queries
+
+
 def import_laso(laso: str | Path, setting: str, out: str | Path, up_axis: str = "y", progress: bool = True,
                 shard_size: int = SHARD_SIZE) -> dict:
     """Convert the LASO release folder `laso` of `setting` into a benchmark folder `out`; returns its manifest.
@@ -229,73 +303,22 @@ def import_laso(laso: str | Path, setting: str, out: str | Path, up_axis: str = 
 
     try:
         for split in splits:
-            anno_path, obj_path = root / f"anno_{split}.pkl", root / f"objects_{split}.pkl"
-            files[anno_path.name], files[obj_path.name] = _sha256(anno_path), _sha256(obj_path)
-            anno, objects = load_pickle(anno_path), load_pickle(obj_path)
-            if not isinstance(anno, list) or not isinstance(objects, dict):
-                raise ValueError(f"{root}: anno_{split}.pkl must hold a list and objects_{split}.pkl a dict "
-                                 f"(hold {type(anno).__name__} and {type(objects).__name__})")
-            objects = {str(k): v for k, v in objects.items()}
-            by_shape: dict[str, list[tuple[str, str, np.ndarray]]] = defaultdict(list)
-            for entry in anno:
-                sid, cls, aff, mask = _check_sample(split, entry, objects)
-                by_shape[sid].append((cls, aff, mask))
+            for kind in ("anno", "objects"):
+                files[f"{kind}_{split}.pkl"] = _sha256(root / f"{kind}_{split}.pkl")
+            by_shape, objects = read_split(root, split)
             combos[split] = {(c, a) for rows in by_shape.values() for c, a, _ in rows}
-            numbers = {}
-            for c, a in sorted(combos[split]):
-                have = questions.get((c, a), {})
-                numbers[(c, a)] = ([k for k in sorted(have) if k != EVAL_QUESTION] if split == "train"
-                                   else [EVAL_QUESTION] if EVAL_QUESTION in have else [])
-                if not numbers[(c, a)]:
-                    which = "training question (Question1, ...)" if split == "train" else f"Question{EVAL_QUESTION}"
-                    raise ValueError(f"{QUESTION_FILE} has no {which} for class {c!r}, affordance {a!r} "
-                                     f"(used in anno_{split}.pkl)")
+            numbers = _question_numbers(split, combos[split], questions)
             for j, (sid, rows) in enumerate(tqdm(by_shape.items(), desc=f"import LASO {split}",
                                                  disable=not progress, unit="shape")):
                 cid = f"laso_{split}_{j:06d}"
-                pts, pose = to_table_frame(_cloud(split, sid, objects[sid]), up_axis)
-                classes = {c for c, _, _ in rows}
-                if len(classes) > 1:
-                    raise ValueError(f"anno_{split}.pkl: shape {sid} is annotated as several classes {classes}")
-                cls = rows[0][0]
-                category = compass_category(cls)
-                regions = []
-                for r, (_, aff, _) in enumerate(rows):
-                    name = compass_affordance(aff)
-                    regions.append({"instance": 0, "affordance": name, "laso_affordance": aff, "parts": ["whole"],
-                                    "sigma": None})
-                    for k in numbers[(cls, aff)]:
-                        queries.append({
-                            "composition": cid, "split": target[split], "text": questions[(cls, aff)][k],
-                            "affordance": name, "target_instance": 0, "kind": "positive", "region": r,
-                            "target_category": category, "target_parts": ["whole"], "pair": "", "source": "laso",
-                            "style": "laso_question", "partition": partition[split], "purpose": None,
-                            "purpose_category": None, "template": f"Question{k}",
-                            "laso_class": cls, "laso_affordance": aff, "shape_id": sid,
-                        })
-                n = len(pts)
-                points = pts.astype(np.float16)
-                instance, part = np.zeros(n, np.uint8), np.zeros(n, np.uint8)
-                gt = np.stack([m for _, _, m in rows]).astype(np.float16)
-                arrays = {
-                    "points": points, "instance": instance, "part": part, "gt": gt,
-                    "region_instance": np.zeros(len(rows), np.int16),
-                    "region_affordance": np.array([AFFORDANCE_INDEX.get(r["affordance"], -1) for r in regions],
-                                                  np.int16),
-                    "pv_points": points, "pv_instance": instance, "pv_part": part, "pv_gt": gt,
-                    "poses": pose[None].astype(np.float32),
-                }
+                cloud = to_table_frame(_cloud(split, sid, objects[sid]), up_axis)
+                arrays, record, qs = _shape_composition(cid, split, target[split], partition[split], sid, rows,
+                                                        cloud, questions, numbers)
                 for key, val in arrays.items():
                     shard[f"{cid}/{key}"] = val
-                compositions.append({
-                    "id": cid, "split": target[split], "pair": "", "affordance": None, "scene": "object",
-                    "shard": f"shards/shard_{len(shard_names):05d}.npz", "shape_id": sid, "laso_split": split,
-                    "instances": [{"slot": 0, "category": category, "role": "target", "scale": 1.0, "yaw": 0.0,
-                                   "xy": [0.0, 0.0], "parts": ["whole"], "n_points": n, "n_partial": n,
-                                   "source": f"laso:{sid}", "laso_class": cls}],
-                    "regions": regions,
-                    "n_queries": sum(len(numbers[(cls, a)]) for _, a, _ in rows),
-                })
+                record["shard"] = f"shards/shard_{len(shard_names):05d}.npz"
+                compositions.append(record)
+                queries.extend(qs)
                 if (j + 1) % shard_size == 0:
                     flush()
             flush()
