@@ -220,3 +220,21 @@ def test_compass_train_and_eval_run_on_the_imported_release(seen, tmp_path, caps
     res = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert res["n_positive"] == 3 and res["n_negative"] == 0 and 0 <= res["aiou"] <= 1
     assert set(res["per_affordance"]) == {"grasp", "pour", "lift"}
+
+
+@pytest.mark.parametrize("protocol", [2, 4, 5])
+def test_release_pickles_of_numpy_1_and_2_load(tmp_path, protocol):
+    """Arrays pickled under numpy 2.x (numpy._core.*) at any protocol, or 1.x (numpy.core.*), load as written.
+
+    (The numpy 1.x names are written into a protocol-2 pickle, whose globals are plain text lines.)
+    """
+    from compass_perception.benchmark.laso import load_pickle
+
+    value = {"1b12": np.arange(6, dtype=np.float32).reshape(2, 3), "c623": np.float32(0.5)}
+    data = pickle.dumps(value, protocol=protocol)
+    assert b"numpy._core" in data
+    for blob in (data, data.replace(b"numpy._core", b"numpy.core")) if protocol == 2 else (data,):
+        (tmp_path / "objects_test.pkl").write_bytes(blob)
+        got = load_pickle(tmp_path / "objects_test.pkl")
+        np.testing.assert_array_equal(got["1b12"], value["1b12"])
+        assert got["c623"] == value["c623"]
