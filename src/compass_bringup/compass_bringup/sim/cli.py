@@ -103,7 +103,10 @@ def provenance(config: PipelineConfig) -> dict:
 def failure_picture(trial: dict, config: PipelineConfig, intr) -> np.ndarray:
     """The stack's view (affordance heat map, chosen gripper) beside physics at the moment the hand closed."""
     left = picture(trial["_frame"].rgb, intr, trial["_result"], trial["intent"], config)
-    right = trial["_closing"] if trial["_closing"] is not None else np.full_like(trial["_frame"].rgb, 255)
+    right = trial["_closing"]
+    if right is None:  # nothing was executed: the scene, faded, with the reason
+        right = (trial["_frame"].rgb // 2 + 127).astype(np.uint8)
+        cv2.putText(right, "no grasp executed", (8, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 1, cv2.LINE_AA)
     h = left.shape[0]
     right = cv2.resize(right, (right.shape[1] * h // right.shape[0], h))
     m = trial["methods"]["compass"]
