@@ -136,6 +136,7 @@ def run(args: argparse.Namespace) -> dict:
     if replay and replay[0] != kind:
         raise ValueError(f"trial {args.replay} is a {replay[0]} trial: " +
                          ("pass --objects" if replay[0] == "folder" else "drop --objects"))
+    prov = provenance(config)  # at the start: the code that runs, not what was committed meanwhile
     pipeline = Pipeline(config)
     args.out.mkdir(parents=True, exist_ok=True)
     if not args.no_pictures:
@@ -178,7 +179,7 @@ def run(args: argparse.Namespace) -> dict:
     finally:
         bar.close()
         shutil.rmtree(work, ignore_errors=True)
-    doc = {"command": "compass-sim-grasp " + " ".join(sys.argv[1:]), **provenance(config),
+    doc = {"command": "compass-sim-grasp " + " ".join(sys.argv[1:]), **prov,
            "scenes": kind, "objects_folder": str(args.objects) if args.objects else None,
            "seconds_per_trial": {"mean": round(float(np.mean(seconds)), 2), "max": round(float(np.max(seconds)), 2)},
            **summarize(trials), "trials_detail": trials}
