@@ -9,13 +9,29 @@ figures come from the same frames in the same run. A mask belongs to the ground-
 least 10% of its pixels. Counted per setting: scenes with exactly one mask per visible object (and no
 other mask), objects split over several masks, masks covering two objects, masks on no object (table or
 background), objects with no mask. --plane-distance adds settings with other plane distances.
+
+With --clutter DATA_DIR (a folder holding household/ and tools_parts/, or "none" for procedural objects
+only), it measures cluttered frames instead (compass_perception.clutter: 4-8 touching objects, 1280x720,
+D435-like depth noise, a wall or a robot arm in two thirds of them), through the whole Perceiver with
+config/perception_node.yaml's settings (plus --set overrides):
+
+    .venv/bin/python benchmarks/bench_segmentation.py --clutter /path/to/data --first-seed 1000 --frames 60 \
+        --out benchmarks/results/segmentation_clutter.json
+
+It prints mean IoU of matched instances, objects found, frames with a merge or a split (definitions in
+compass_perception.segmentation.scoring) and the perception latency (p50, p90) per frame. Parameters
+are chosen on tuning seeds (0-29); seeds 1000 and up are the frozen evaluation set.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import platform
+import subprocess
 import sys
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -41,14 +57,80 @@ def score(masks, truth: np.ndarray, categories: list[str]) -> dict:
             "spurious_masks": spurious, "exact": not split and not missed and not merged and not spurious}
 
 
+def clutter(args: argparse.Namespace) -> int:
+    """The cluttered-frame benchmark: whole-Perceiver masks and latency on rendered piles."""
+    import numpy as np
+    from compass_perception.clutter import find_meshes, render_clutter
+    from compass_perception.perceive_cli import load_settings
+    from compass_perception.perception import Perceiver, PerceptionConfig
+    from compass_perception.segmentation.scoring import score_frame, summarise
+
+    meshes = [] if str(args.clutter) == "none" else find_meshes(args.clutter)
+    if str(args.clutter) != "none" and not meshes:
+        raise SystemExit(f"bench_segmentation: no household/*/textured.obj or tools_parts/*/mesh.ply under "
+                         f"{args.clutter}")
+    config = PerceptionConfig.from_flat(load_settings(args.params_file, args.set))
+    perceiver = Perceiver(config)
+    scores, rows, total_ms, seg_ms = [], [], [], []
+    load_before = os.getloadavg()[0]
+    for seed in tqdm(range(args.first_seed, args.first_seed + args.frames), desc="frames", unit="frame"):
+        frame = render_clutter(seed, meshes)
+        start = time.perf_counter()
+        result = perceiver.process(frame.rgb, frame.depth_m, frame.intrinsics)
+        total_ms.append((time.perf_counter() - start) * 1e3)
+        seg_ms.append(result.timings["segmentation_ms"])
+        s = score_frame([o.mask for o in result.objects], frame.instance)
+        scores.append(s)
+        rows.append({"seed": seed, "objects": s.objects, "masks": s.masks, "found": s.found,
+                     "ious": [round(i, 3) for i in s.ious], "merges": s.merges, "splits": s.splits,
+                     "names": frame.names, "wall": frame.wall, "arm": frame.arm,
+                     "perception_ms": round(total_ms[-1], 1)})
+    summary = summarise(scores)
+    summary.update({
+        "perception_ms_p50": float(np.median(total_ms)), "perception_ms_p90": float(np.percentile(total_ms, 90)),
+        "segmentation_ms_p50": float(np.median(seg_ms)),
+    })
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                            cwd=Path(__file__).resolve().parents[1]).stdout.strip()
+    doc = {"command": " ".join(["python", *sys.argv]), "commit": commit,
+           "machine": f"{platform.machine()}, {os.cpu_count()} CPUs",
+           "load_average_1min_before": round(load_before, 2), "load_average_1min_after": round(os.getloadavg()[0], 2),
+           "image": "1280x720", "mesh_files": len(meshes), "first_seed": args.first_seed, "frames": args.frames,
+           "settings": {k: v for k, v in config.flat().items() if k.startswith(("geometric.", "segmenter"))},
+           "summary": summary, "per_frame": rows}
+    print(f"[clutter] {summary['frames']} frames, {summary['objects']} objects: mean IoU of matched instances "
+          f"{summary['mean_iou_matched']:.3f}; objects found {summary['objects_found']}/{summary['objects']} "
+          f"({100 * summary['found_share']:.1f}%); frames with a merge {summary['frames_with_merge']}, with a split "
+          f"{summary['frames_with_split']}, with neither {100 * summary['clean_frame_share']:.1f}%; perception "
+          f"p50 {summary['perception_ms_p50']:.0f} ms, p90 {summary['perception_ms_p90']:.0f} ms (segmentation "
+          f"p50 {summary['segmentation_ms_p50']:.0f} ms); load {load_before:.2f}", flush=True)
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(doc, indent=1) + "\n")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point."""
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--scenes", type=int, default=40, help="scene seeds 0 .. N-1 (default 40)")
     p.add_argument("--plane-distance", type=float, nargs="*", default=[], metavar="M",
                    help="also segment with geometric.plane_distance set to each of these (metres)")
+    p.add_argument("--clutter", type=Path, default=None, metavar="DATA_DIR",
+                   help="measure cluttered frames instead, with real meshes from DATA_DIR (household/, "
+                        "tools_parts/) or 'none' for procedural objects only")
+    p.add_argument("--first-seed", type=int, default=1000, help="clutter: first frame seed (default 1000, the "
+                                                                 "evaluation set; tune on 0-29)")
+    p.add_argument("--frames", type=int, default=60, help="clutter: frames (default 60)")
+    p.add_argument("--params-file", type=Path, default=None,
+                   help="clutter: perception settings from a perception_node YAML (default: the code's defaults, "
+                        "= config/perception_node.yaml)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="clutter: override one perception setting, e.g. --set geometric.plane_distance=0.003")
     p.add_argument("--out", type=Path, default=None, help="write the figures as JSON here")
     args = p.parse_args(argv)
+    if args.clutter is not None:
+        return clutter(args)
     perception = PipelineConfig.from_params_file(config_file("stack.yaml")).perception
     settings = {"configured": perception.geometric, "overhang_height_0": replace(perception.geometric,
                                                                                   overhang_height=0.0)}

@@ -32,16 +32,30 @@ perception_node:
       radius: 0.01  # radius filter: radius (m)
       min_neighbors: 5  # radius filter: neighbours needed within the radius
     geometric:
-      pixel_stride: 0  # clustering pixel stride; 0 = width // 320
-      plane_distance: 0.01  # RANSAC plane inlier distance (m); higher points are objects
+      pixel_stride: 0  # region-growing pixel stride; 0 = width // 320
+      plane_distance: 0.004  # RANSAC plane inlier distance (m); higher points are objects
       plane_iterations: 200  # RANSAC iterations
       plane_max_points: 30000  # RANSAC runs on at most this many points
-      cluster_eps: 0.02  # DBSCAN radius (m)
-      cluster_min_neighbors: 10  # DBSCAN neighbours of a core point
-      min_cluster_pixels: 200  # clusters covering fewer pixels are dropped
+      plane_candidates: 3  # planes peeled off; the table is the largest upright one
+      up_hint: [0.0, -0.7071, -0.7071]  # camera-frame direction the table normal is expected near (x, y, z)
+      max_tilt_deg: 60.0  # largest angle (deg) between a table's normal and up_hint
+      box_x_min: -0.6  # table box (m), table frame: x min (x along the camera's x)
+      box_x_max: 0.6  # table box (m), table frame: x max
+      box_y_min: -0.6  # table box (m), table frame: y min (y away from the camera)
+      box_y_max: 0.6  # table box (m), table frame: y max
+      box_height: 0.4  # regions reaching higher (m) above the table are not on it (an arm)
+      cluster_eps: 0.004  # largest gap (m) between neighbouring points of one surface, plus gap_spacings
+      gap_spacings: 2.0  # grid spacings added to cluster_eps at each point's depth
+      concave_deg: 25.0  # concave creases sharper than this (deg) separate objects
+      colour_distance: 20.0  # Lab colour edge that separates on the table plane or at gentle folds; 0 = off
+      colour_concave_deg: 10.0  # fold (deg) that separates across a colour edge
+      crease_chroma: 5.0  # a crease is cut only where hue changes by more (Lab a-b); 0 = always
+      table_chroma: 12.0  # on-plane points of another hue than the table's are object points; 0 = off
+      absorb_pixels: 800  # smaller regions join the neighbour they border most
+      min_cluster_pixels: 200  # regions covering fewer pixels are dropped
       max_clusters: 32  # at most this many objects per frame (largest first)
       seed: 0  # RANSAC seed
-      overhang_height: 0.02  # a cluster this high (m) above the plane, free space seen beneath, joins its nearest cluster; 0 = off
+      overhang_height: 0.02  # a region this high above the plane with free space seen beneath it is a part (a handle) and joins its nearest region (m; 0 = off)
       attach_distance: 0.05  # farthest gap (m) from an overhanging part to the object it joins
     grounded_sam:
       grounding_dino_path: ""  # local GroundingDINO directory (save_pretrained layout)

@@ -185,4 +185,4 @@ def test_help_lists_parameters():
     """--help works without a ROS graph and lists the parameters with defaults."""
     out = subprocess.run(NODE + ["--help"], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0
-    assert "geometric.cluster_eps (0.02)" in out.stdout and "slop (0.05)" in out.stdout
+    assert "geometric.cluster_eps (0.004)" in out.stdout and "slop (0.05)" in out.stdout

@@ -61,7 +61,7 @@ class GeometricConfig:
     # 0 picks width // 320 (4 at 1280x720, 2 at 640x480), which bounds its cost.
     pixel_stride: int = 0
     # RANSAC inlier distance of the support plane; points higher than this above it are object points.
-    plane_distance: float = 0.01
+    plane_distance: float = 0.004
     plane_iterations: int = 200
     # RANSAC scores its hypotheses on at most this many points (a seeded subset) to bound its cost.
     plane_max_points: int = 30000
@@ -79,15 +79,23 @@ class GeometricConfig:
     box_y_min: float = -0.6
     box_y_max: float = 0.6
     box_height: float = 0.4
-    # Two neighbouring grid points are one surface when closer than cluster_eps plus
-    # gap_spacings times the grid spacing at their depth and not folded inwards (concave) by more
-    # than concave_deg; across a colour edge (Lab distance > colour_distance, 0 = no colour cue) a fold of
-    # colour_concave_deg, or half the gap, separates them.
+    # Two neighbouring grid points are one surface when closer than cluster_eps plus gap_spacings
+    # times the grid spacing at their depth and not folded inwards (concave) by more than concave_deg.
+    # Across a colour edge (Lab distance > colour_distance; 0 = no colour cue) a fold of
+    # colour_concave_deg separates them, and on the table's plane (the points table_chroma adds) the
+    # colour edge alone does.
     cluster_eps: float = 0.004
     gap_spacings: float = 2.0
     concave_deg: float = 25.0
-    colour_distance: float = 0.0
+    colour_distance: float = 20.0
     colour_concave_deg: float = 10.0
+    # A concave crease is cut only where the hue changes across it by more than this (Lab a-b distance;
+    # 0 = cut every crease): a handle of its mug's colour stays on the mug.
+    crease_chroma: float = 5.0
+    # Points within plane_distance of the table whose hue differs from the table's (Lab a-b distance
+    # from its median) by more than this are object points too: the flat blade of a spatula, a fork
+    # lying flat, thinner than the depth noise (0 = depth only).
+    table_chroma: float = 12.0
     # Regions covering fewer than absorb_pixels full-resolution pixels join the neighbour they border
     # most (the thin bands left at creases); regions under min_cluster_pixels are dropped as noise.
     absorb_pixels: int = 800
@@ -106,7 +114,8 @@ class GeometricConfig:
         for name in ("plane_distance", "cluster_eps", "box_height"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
-        for name in ("overhang_height", "attach_distance", "gap_spacings", "colour_distance"):
+        for name in ("overhang_height", "attach_distance", "gap_spacings", "colour_distance", "crease_chroma",
+                     "table_chroma"):
             if not (np.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ValueError(f"{name} must be >= 0 (0 = off), got {getattr(self, name)}")
         for name in ("max_tilt_deg", "concave_deg", "colour_concave_deg"):
@@ -207,6 +216,82 @@ def attach_overhangs(labels: np.ndarray, points: np.ndarray, plane: np.ndarray, 
     return out
 
 
+def merge_contained(labels: np.ndarray, points: np.ndarray, pixels: np.ndarray, table: TableFrame,
+                    share: float = 0.5, margin: float = 0.01, cell: float = 0.005, lift: float = 0.02,
+                    border: float = 0.3) -> np.ndarray:
+    """Labels (P,) where a region that is part of a larger one's volume joins it.
+
+    The inner wall and bottom of a cup, a vase or a pot are cut from the outer wall wherever the rim is
+    thinner than the grid or lost at the depth edge, and small pieces of an object's top or side are
+    cut off at creases. Two objects cannot share table space unless one stands on the other, and a
+    container's inside is seen through its opening. So a region joins a larger one when, for at least
+    `share` of its points, either
+      - its footprint (laid straight down onto the table, `cell`-metre raster) is inside the larger
+        one's footprint hull and it reaches lower than the larger one's top by `margin` (one standing
+        on top of another reaches no lower and stays apart), or
+      - it is inside the larger one's convex hull in the image, farther from the camera (median depth)
+        and no higher than its top plus `margin` (an object behind another one shows above it in the
+        image, not inside it), or
+      - it does not reach the table (its lowest point is more than `lift` above it), is farther from
+        the camera, its top is level with the larger one's (within `margin`), and at least `border` of
+        its outline runs along the larger one: a container's far inner wall, held up by the container
+        and ending at the same rim.
+
+    Args:
+        labels: (P,) region labels of `points` (-1 none).
+        points: (P, 3) foreground points, camera frame.
+        pixels: (P, 2) their (row, column) on the grid.
+        table: the support plane's frame.
+        share: share of a region's points that must lie inside the larger one's hull.
+        margin: height margin (m) of the tops' comparisons.
+        cell: footprint raster cell (m).
+        lift: height (m) above which a region does not reach the table.
+        border: share of the outline that must run along the larger region.
+    """
+    ids, counts = np.unique(labels[labels >= 0], return_counts=True)
+    if len(ids) < 2:
+        return labels
+    height = table.height(points)
+    x, y = table.local(points)
+    foot = np.stack([(y - y.min()) / cell, (x - x.min()) / cell], axis=1).astype(np.int32)  # (row, col)
+    views = [(pixels.astype(np.int32), (int(pixels[:, 0].max()) + 1, int(pixels[:, 1].max()) + 1)),
+             (foot, (int(foot[:, 0].max()) + 1, int(foot[:, 1].max()) + 1))]
+    order = ids[np.argsort(-counts, kind="stable")]  # largest first: hosts before their contents
+    stats = {}
+    kernel = np.ones((5, 5), np.uint8)  # "along": within two grid cells
+    for k in order:
+        member = labels == k
+        hulls = []
+        for coords, shape in views:
+            hull = np.zeros(shape, np.uint8)
+            cv2.fillConvexPoly(hull, cv2.convexHull(coords[member][:, ::-1]), 1)
+            hulls.append(hull)
+        area = np.zeros(views[0][1], np.uint8)
+        area[pixels[member, 0], pixels[member, 1]] = 1
+        outline = area & ~cv2.erode(area, np.ones((3, 3), np.uint8))
+        stats[int(k)] = (member, hulls, float(np.median(points[member, 2])), float(height[member].min()),
+                         float(height[member].max()), cv2.dilate(area, kernel), outline)
+    host_of = {int(k): int(k) for k in ids}
+    for rank, k in enumerate(order[1:], start=1):
+        member, _, depth, low, top, _, outline = stats[int(k)]
+        for host in order[:rank]:
+            _, (image_hull, foot_hull), host_depth, _, host_top, host_near, _ = stats[int(host)]
+            seen_inside = (image_hull[pixels[member, 0], pixels[member, 1]].mean() >= share
+                           and depth > host_depth and top <= host_top + margin)
+            stands_inside = (foot_hull[foot[member, 0], foot[member, 1]].mean() >= share
+                             and low < host_top - margin)
+            held_inside = (low > lift and depth > host_depth and abs(top - host_top) <= margin
+                           and (outline & host_near).sum() >= border * max(int(outline.sum()), 1))
+            if seen_inside or stands_inside or held_inside:
+                host_of[int(k)] = host_of[int(host)]
+                break
+    out = labels.copy()
+    for k, host in host_of.items():
+        if host != k:
+            out[labels == k] = host
+    return out
+
+
 class GeometricSegmenter:
     """Weight-free segmenter: one mask per surface region standing on the table, inside the table box."""
 
@@ -218,12 +303,22 @@ class GeometricSegmenter:
         self.last_plane: np.ndarray | None = None
         self.last_upright = True
 
-    def _foreground(self, xyz: np.ndarray, table: TableFrame) -> np.ndarray:
-        """Boolean (...,): point xyz (..., 3) is in the camera workspace, above the plane and in the table box."""
+    def _foreground(self, xyz: np.ndarray, table: TableFrame, lab: np.ndarray | None = None,
+                    table_ab: np.ndarray | None = None) -> np.ndarray:
+        """Boolean (...,): point xyz (..., 3) is an object point.
+
+        It is in the camera workspace and the table box, and above the plane or (with lab (..., 3) and
+        the table's median a-b) on it with another hue than the table's.
+        """
         cfg = self.config
         with np.errstate(invalid="ignore"):
             x, y = table.local(xyz)
-            return (self.workspace.contains(xyz) & (table.height(xyz) > cfg.plane_distance)
+            height = table.height(xyz)
+            above = height > cfg.plane_distance
+            if lab is not None and table_ab is not None:
+                hue = np.linalg.norm(lab[..., 1:] - table_ab, axis=-1) > cfg.table_chroma
+                above |= (height > -cfg.plane_distance) & hue
+            return (self.workspace.contains(xyz) & above
                     & (x >= cfg.box_x_min) & (x <= cfg.box_x_max) & (y >= cfg.box_y_min) & (y <= cfg.box_y_max))
 
     def segment(
@@ -247,19 +342,27 @@ class GeometricSegmenter:
             cfg.plane_candidates, np.asarray(cfg.up_hint), cfg.max_tilt_deg)
         self.last_plane = plane
         table = table_frame(plane)
-        fg = self._foreground(grid, table)
+        colour = cfg.colour_distance > 0 or cfg.crease_chroma > 0 or cfg.table_chroma > 0
+        lab = grid_lab(rgb, grid.shape[:2], s) if colour else None
+        table_ab = None
+        if cfg.table_chroma > 0:
+            with np.errstate(invalid="ignore"):
+                on_plane = np.abs(table.height(grid)) <= cfg.plane_distance
+            table_ab = np.median(lab[on_plane][:, 1:], axis=0) if on_plane.any() else None
+        fg = self._foreground(grid, table, lab, table_ab)
         if fg.sum() < min_points:
             return []
-        labels = self._regions(rgb, grid, fg, table, intrinsics, s, min_points)
+        labels = self._regions(lab, grid, fg, table, intrinsics, s, min_points)
         fg_points = grid[fg]
         point_labels = labels[fg.ravel()]
         merged = attach_overhangs(np.where(point_labels >= 0, point_labels, -1), fg_points, plane, grid[..., 2],
                                   intrinsics, s, cfg)
-        labels[fg.ravel()] = merged
+        labels[fg.ravel()] = merge_contained(merged, fg_points, np.argwhere(fg), table,
+                                             lift=max(cfg.overhang_height, cfg.plane_distance))
         low = self._keep(labels.reshape(fg.shape), grid, table, min_points, intrinsics, s)
-        return self._full_resolution(low, depth_m, intrinsics, table, s)
+        return self._full_resolution(low, rgb, depth_m, intrinsics, table, s, table_ab)
 
-    def _regions(self, rgb: np.ndarray, grid: np.ndarray, fg: np.ndarray, table: TableFrame,
+    def _regions(self, lab: np.ndarray | None, grid: np.ndarray, fg: np.ndarray, table: TableFrame,
                  intrinsics: Intrinsics, s: int, min_points: int) -> np.ndarray:
         """Flat region labels (h * w,) of the foreground grid points (-1 elsewhere)."""
         cfg = self.config
@@ -270,10 +373,12 @@ class GeometricSegmenter:
         both = fg.ravel()[a] & fg.ravel()[b]
         a, b = a[both], b[both]
         spacing = points[a, 2] * s / intrinsics.fx  # grid spacing at the pair's depth
-        lab = grid_lab(rgb, (h, w), s).reshape(-1, 3) if cfg.colour_distance > 0 else None
+        lab = lab.reshape(-1, 3) if lab is not None else None
+        with np.errstate(invalid="ignore"):
+            flat = (np.abs(table.height(grid)) <= cfg.plane_distance).ravel()
         near, joined = edge_tests(points, np.nan_to_num(normals.reshape(-1, 3)), normal_ok.ravel(), lab, a, b,
                                   cfg.cluster_eps + cfg.gap_spacings * spacing, cfg.concave_deg,
-                                  cfg.colour_distance, cfg.colour_concave_deg)
+                                  cfg.colour_distance, cfg.colour_concave_deg, cfg.crease_chroma, flat)
         labels = absorb_small(region_labels(h * w, a, b, joined), fg.ravel(), max(1, cfg.absorb_pixels // (s * s)),
                               a, b, near)
         ids, inverse, counts = np.unique(labels, return_inverse=True, return_counts=True)
@@ -319,8 +424,8 @@ class GeometricSegmenter:
             low[labels == k] = rank + 1
         return low
 
-    def _full_resolution(self, low: np.ndarray, depth_m: np.ndarray, intrinsics: Intrinsics, table: TableFrame,
-                         s: int) -> list[SegmentMask]:
+    def _full_resolution(self, low: np.ndarray, rgb: np.ndarray, depth_m: np.ndarray, intrinsics: Intrinsics,
+                         table: TableFrame, s: int, table_ab: np.ndarray | None) -> list[SegmentMask]:
         """Full-resolution masks of the regions of `low` (h, w).
 
         A pixel joins region k when its own point is foreground and its strided cell, or a neighbouring
@@ -342,7 +447,9 @@ class GeometricSegmenter:
             crop = depth_m[v0:v1, u0:u1]
             sub = Intrinsics(intrinsics.fx, intrinsics.fy, intrinsics.cx - u0, intrinsics.cy - v0,
                              u1 - u0, v1 - v0)
-            fg = self._foreground(backproject_image(crop, sub), table)
+            lab = (cv2.cvtColor(rgb[v0:v1, u0:u1].astype(np.float32) / 255.0, cv2.COLOR_RGB2LAB)
+                   if table_ab is not None else None)
+            fg = self._foreground(backproject_image(crop, sub), table, lab, table_ab)
             own_c, near_c = own[v0:v1, u0:u1], near[v0:v1, u0:u1]
             label = np.where(own_c > 0, own_c, near_c)
             mask = np.zeros((height, width), dtype=bool)

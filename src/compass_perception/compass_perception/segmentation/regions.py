@@ -82,9 +82,13 @@ def neighbour_pairs(shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
 
 def edge_tests(points: np.ndarray, normals: np.ndarray, normal_ok: np.ndarray, lab: np.ndarray | None,
                a: np.ndarray, b: np.ndarray, gap: np.ndarray, concave_deg: float, colour_distance: float,
-               colour_concave_deg: float) -> tuple[np.ndarray, np.ndarray]:
+               colour_concave_deg: float, crease_chroma: float = 0.0,
+               flat: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """For pairs (a, b) of flat grid points: (near (E,) bool: within 3 `gap` (E,) metres; joined (E,) bool).
 
+    With `crease_chroma` > 0, a concave crease is cut only where the hue changes across it (Lab a, b
+    distance above it; lightness is left out, as shading changes it at every crease). Points marked
+    `flat` (P,) lie on the table plane, where a colour edge alone separates them.
     Pairs near but not joined are where small regions may be absorbed (`absorb_small`).
 
     points (P, 3), normals (P, 3), normal_ok (P,), lab (P, 3) or None (no colour cue).
@@ -98,9 +102,13 @@ def edge_tests(points: np.ndarray, normals: np.ndarray, normal_ok: np.ndarray, l
     cos = np.einsum("ij,ij->i", normals[a], normals[b])
     concave = both & (convexity < 0)
     cut = concave & (cos < np.cos(np.radians(concave_deg)))
+    if lab is not None and crease_chroma > 0:  # a crease with no change of hue is inside one object
+        cut &= np.linalg.norm(lab[a, 1:] - lab[b, 1:], axis=1) > crease_chroma
     if lab is not None and colour_distance > 0:
         colour_edge = np.linalg.norm(lab[a] - lab[b], axis=1) > colour_distance
-        weak = (concave & (cos < np.cos(np.radians(colour_concave_deg)))) | (dist > 0.5 * gap)
+        weak = concave & (cos < np.cos(np.radians(colour_concave_deg)))
+        if flat is not None:  # on the table's plane, depth tells nothing: colour alone separates
+            weak |= flat[a] | flat[b]
         cut |= colour_edge & weak
     return near, (dist <= gap) & ~cut
 
