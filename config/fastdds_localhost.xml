@@ -5,7 +5,9 @@
        36 MB) is not delivered over SHM; perception_node says so at start-up and counts it when it shows.
      - UDPv4 only on 127.0.0.1 (interfaceWhiteList), for discovery and what SHM cannot carry.
      - Discovery is unicast to 127.0.0.1 (initial peers, up to 32 participants a domain), no multicast, so
-       no socket is bound on 0.0.0.0, a multicast group or an external interface.
+       no socket is bound on 0.0.0.0, a multicast group or an external interface. Only the discovery
+       (metatraffic) locators are set: user data keeps the default locators of both transports, so it
+       goes over shared memory (setting a UDP default locator would send every image over UDP).
      Use it with ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT (or SUBNET): with LOCALHOST, rmw_fastrtps
      appends a UDP transport of its own without the whitelist, which binds send sockets on 0.0.0.0 and on
      every interface (README, "What the stack binds"). Every command of the project points
@@ -28,9 +30,6 @@
   </transport_descriptors>
   <participant profile_name="compass_participant" is_default_profile="true">
     <rtps>
-      <defaultUnicastLocatorList>
-        <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
-      </defaultUnicastLocatorList>
       <builtin>
         <metatrafficUnicastLocatorList>
           <locator><udpv4><address>127.0.0.1</address></udpv4></locator>

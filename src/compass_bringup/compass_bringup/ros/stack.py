@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 
 import rclpy
-from compass_perception.ros.common import EXIT_BAD_PARAMETERS, ParameterError
+from compass_perception.ros.common import EXIT_BAD_PARAMETERS, ParameterError, exit_now
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.utilities import remove_ros_args
 
@@ -143,6 +143,7 @@ def main(argv: list[str] | None = None) -> int:
         for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
+    exit_now(0)
     return 0
 
 

@@ -131,8 +131,9 @@ def spin(make_node: Callable[[], object], threads: int = 2) -> None:
     """Build the node and spin it on a multi-threaded executor until SIGINT / SIGTERM (ros2/demos idiom).
 
     rclpy's signal handlers shut the context down on SIGINT and SIGTERM, which ends `spin`; nothing the
-    node does may hold an executor thread for long (service waits are asynchronous), and the workers are
-    left after WORKER_STOP_TIMEOUT_S, so the process ends within about a second in every state.
+    node does may hold an executor thread for long (service waits are asynchronous), the workers are
+    left after WORKER_STOP_TIMEOUT_S and `exit_now` skips the module teardown, so the process ends
+    within about a second in every state.
     Parameters the node refuses end the process with EXIT_BAD_PARAMETERS.
     """
     try:
@@ -149,6 +150,20 @@ def spin(make_node: Callable[[], object], threads: int = 2) -> None:
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
+    exit_now(0)
+
+
+def exit_now(code: int) -> None:
+    """End the process at once after a clean ROS shutdown, skipping the interpreter's module teardown.
+
+    Tearing down torch, transformers and open3d took 3.4 s after compassnet_node had shut down (measured
+    on the 2-core machine), past the 2 s a SIGTERM may take; nothing is left to write but stdio.
+    """
+    import os
+
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 # --------------------------------------------------------------------------- input guards
