@@ -93,6 +93,8 @@ def execute(scene: Scene, hand: FloatingHand, grasp: Grasp, snapshot: bool = Fal
     """Run one grasp from the current state; returns what physics says happened (and a picture at closing)."""
     world = scene.world
     rest = {o.body: world.pose(o.body)[:3, 3].copy() for o in world.objects}
+    # an object counts as fallen when its lowest point sinks 3 cm below where it rested (or it leaves the table)
+    floor = {o.body: min(float(world.aabb(o.body)[0][2]), 0.0) - 0.03 for o in world.objects}
     pos, quat = hand_pose(grasp.centre, grasp.rotation, grasp.depth, back_off=PRE_GRASP)
     hand.teleport(pos, quat)
     world.step(24)
@@ -116,7 +118,7 @@ def execute(scene: Scene, hand: FloatingHand, grasp: Grasp, snapshot: bool = Fal
         touching = bool(world.contacts(hand.body, o.body))
         per_object[o.body] = {"rise": round(rise, 4), "touching": touching,
                               "lifted": rise > LIFTED and touching, "held_after_hold": held_after_hold[o.body],
-                              "on_table": world.on_table(o.body)}
+                              "on_table": world.on_table(o.body, floor[o.body])}
     return {"objects": per_object, "opening_at_end": round(hand.opening(), 4), "picture": picture}
 
 

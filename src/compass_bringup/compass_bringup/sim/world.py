@@ -76,7 +76,17 @@ def convex_pieces(v: np.ndarray, f: np.ndarray, k: int, seed: int = 0) -> list[t
         idx, inverse = np.unique(faces, return_inverse=True)
         if len(idx) >= 4:
             out.append((v[idx], inverse.reshape(-1, 3)))
-    return out or [(v, f)]
+    return [_thicken(pv, pf) for pv, pf in out] or [_thicken(v, f)]
+
+
+def _thicken(v: np.ndarray, f: np.ndarray, min_thickness: float = 0.002) -> tuple[np.ndarray, np.ndarray]:
+    """A flat piece (a dart's flights, a blade's facet) gets `min_thickness`: a flat hull collides with nothing."""
+    centred = v - v.mean(axis=0)
+    thin = np.linalg.svd(centred, full_matrices=False)[2][-1]
+    if np.ptp(centred @ thin) >= min_thickness:
+        return v, f
+    offset = thin * min_thickness / 2
+    return np.concatenate([v - offset, v + offset]), np.concatenate([f, f + len(v)])
 
 
 class World:
@@ -192,12 +202,12 @@ class World:
                     return n
         return max_steps
 
-    def on_table(self, body: int) -> bool:
-        """The body's lowest point is still near the table top and inside its edges."""
+    def on_table(self, body: int, floor: float = -0.03) -> bool:
+        """The body's centre is over the table and its lowest point above `floor` (world z)."""
         lo, hi = self.aabb(body)
         centre = (lo + hi) / 2
         inside = (np.abs(centre[:2] - self.table_centre) <= self.table_half).all()
-        return bool(inside and lo[2] > -0.03)
+        return bool(inside and lo[2] > floor)
 
     def contacts(self, a: int, b: int, link_a: int | None = None) -> int:
         """Number of contact points between bodies a and b (optionally only a's link `link_a`)."""
