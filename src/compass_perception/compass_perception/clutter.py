@@ -255,7 +255,8 @@ def render_clutter(seed: int, meshes: list[Path] | None = None, intr: Intrinsics
         elif kind == 2:
             arm = True
             side = np.array([-away[1], away[0]]) * (1 if rng.random() < 0.5 else -1)
-            extra.append(robot_arm(centre, side, float(rng.uniform(0.1, 0.2))))
+            top = float(allv[:, 2].max())  # the hand hovers above the pile, it does not pass through it
+            extra.append(robot_arm(centre, side, top + float(rng.uniform(0.03, 0.1))))
             extra_colours.append(ARM_COLOUR)
     hit, depth, gid, pid, normals = raycast([*world, table, *extra], cam, intr)
     n_obj = len(world)

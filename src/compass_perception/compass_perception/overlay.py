@@ -37,8 +37,8 @@ def draw_overlay(rgb: np.ndarray, objects: Sequence, alpha: float = 0.45) -> np.
         colour = COLOURS[obj.instance_id % len(COLOURS)].astype(np.float32)
         out[obj.mask] = (1 - alpha) * out[obj.mask] + alpha * colour
     out = np.clip(out, 0, 255).astype(np.uint8)
-    thickness = max(1, round(rgb.shape[1] / 640))
-    scale = 0.4 * thickness
+    thickness = max(1, round(rgb.shape[1] / 960))
+    scale = 0.35 * max(1.0, rgb.shape[1] / 800)
     for obj in objects:
         colour = tuple(int(c) for c in COLOURS[obj.instance_id % len(COLOURS)])
         contours, _ = cv2.findContours(obj.mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)

@@ -337,7 +337,7 @@ class GeometricSegmenter:
         self.last_plane = None
         if inside.sum() < 3:
             return []
-        plane, self.last_upright = select_support_plane(
+        plane, self.last_upright, walls = select_support_plane(
             grid[inside], cfg.plane_distance, cfg.plane_iterations, cfg.seed, cfg.plane_max_points,
             cfg.plane_candidates, np.asarray(cfg.up_hint), cfg.max_tilt_deg)
         self.last_plane = plane
@@ -350,6 +350,9 @@ class GeometricSegmenter:
                 on_plane = np.abs(table.height(grid)) <= cfg.plane_distance
             table_ab = np.median(lab[on_plane][:, 1:], axis=0) if on_plane.any() else None
         fg = self._foreground(grid, table, lab, table_ab)
+        with np.errstate(invalid="ignore"):
+            for wall in walls:  # the other large planes in view are no objects
+                fg &= ~(np.abs(grid @ wall[:3].astype(np.float32) + np.float32(wall[3])) <= 2 * cfg.plane_distance)
         if fg.sum() < min_points:
             return []
         labels = self._regions(lab, grid, fg, table, intrinsics, s, min_points)
@@ -389,11 +392,18 @@ class GeometricSegmenter:
         """Low-resolution label image (h, w) uint16: 0 none, k + 1 the k-th kept region (largest first).
 
         Kept: at least min_points points, no point above box_height, and a base (its points within
-        2 cm of its lowest) lying over table seen in the frame for at least half of it.
+        2 cm of its lowest) lying over table seen in the frame for at least half of it. A region that
+        does not reach the table (lowest point above overhang_height) and comes within attach_distance
+        of a region reaching above box_height, or borders it in the image, is part of that (a robot's
+        hand hanging from its arm).
         """
         cfg = self.config
         ids, counts = np.unique(labels[labels >= 0], return_counts=True)
         height = table.height(grid)
+        with np.errstate(invalid="ignore"):
+            tall = np.isin(labels, [k for k in ids if height[labels == k].max() > cfg.box_height])
+        tall_tree = cKDTree(grid[tall]) if tall.any() else None
+        tall_near = cv2.dilate(tall.astype(np.uint8), np.ones((7, 7), np.uint8)) > 0
         on_table = np.abs(height) <= cfg.plane_distance
         table_hull = np.zeros(labels.shape, np.uint8)
         tv, tu = np.nonzero(on_table)
@@ -408,6 +418,10 @@ class GeometricSegmenter:
             hk = height[member]
             if hk.max() > cfg.box_height:
                 continue  # reaches above the box: an arm, a person, a shelf
+            if (tall_tree is not None and hk.min() > cfg.overhang_height
+                    and (tall_near[member].any() or tall_tree.query(
+                        grid[member], k=1, distance_upper_bound=cfg.attach_distance)[0].min() <= cfg.attach_distance)):
+                continue  # hangs from something that is not on the table
             base = grid[member][hk <= hk.min() + 0.02]
             foot = base - (table.height(base))[:, None] * normal  # straight down onto the plane
             with np.errstate(invalid="ignore", divide="ignore"):

@@ -59,11 +59,13 @@ def table_frame(plane: np.ndarray) -> TableFrame:
 
 def select_support_plane(points: np.ndarray, distance: float, iterations: int, seed: int, max_points: int,
                          candidates: int, up_hint: np.ndarray, max_tilt_deg: float,
-                         min_share: float = 0.05) -> tuple[np.ndarray, bool]:
+                         min_share: float = 0.05) -> tuple[np.ndarray, bool, list[np.ndarray]]:
     """The table plane (4,) (unit normal towards the camera) among up to `candidates` sequential RANSAC planes.
 
-    Returns (plane, upright): upright is False when no candidate is within `max_tilt_deg` of `up_hint`
-    and the largest plane was taken instead. A candidate needs `min_share` of the points as inliers.
+    Returns (plane, upright, walls): upright is False when no candidate is within `max_tilt_deg` of
+    `up_hint` and the largest plane was taken instead; walls are the candidates that are not upright
+    (a wall, a cabinet's side), whose points are no objects. A candidate needs `min_share` of the points
+    as inliers; the fit uses at most `max_points` of them.
     """
     up = np.asarray(up_hint, np.float64)
     up = up / np.linalg.norm(up)
@@ -82,6 +84,7 @@ def select_support_plane(points: np.ndarray, distance: float, iterations: int, s
         found.append((plane, int(inliers.sum())))
         remaining = remaining[~inliers]
     upright = [(p, n) for p, n in found if p[:3] @ up >= cos_tilt]
+    walls = [p for p, _ in found if p[:3] @ up < cos_tilt]
     if upright:
-        return max(upright, key=lambda c: c[1])[0], True
-    return found[0][0], False
+        return max(upright, key=lambda c: c[1])[0], True, walls
+    return found[0][0], False, walls[1:]
