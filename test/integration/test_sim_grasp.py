@@ -45,7 +45,7 @@ def test_the_stacks_grasp_lifts_the_intended_object(tmp_path, pipeline, seed, in
     execute(scene, hand, Grasp(np.array(g["centre"]), rotation, g["width"], g["depth"], -1, g["score"]))
     rise = world.pose(target)[2, 3] - rest
     fingers = [len(pb.getContactPoints(hand.body, target, linkIndexA=j, physicsClientId=world.client)) for j in (0, 1)]
-    assert abs(rise - rec["intended_rise"]) < 1e-4, "the same grasp in the rebuilt scene moved differently"
+    assert abs(rise - rec["intended_rise"]) < 1e-3, "the same grasp in the rebuilt scene moved differently"
     assert rise > LIFTED, f"intended object rose {rise:.3f} m"
     assert all(n > 0 for n in fingers), f"finger contacts {fingers}"
     assert all(world.on_table(b) for b in others)

@@ -116,7 +116,7 @@ def execute(scene: Scene, hand: FloatingHand, grasp: Grasp, snapshot: bool = Fal
     for o in world.objects:
         rise = float(world.pose(o.body)[2, 3] - rest[o.body][2])
         touching = bool(world.contacts(hand.body, o.body))
-        per_object[o.body] = {"rise": round(rise, 4), "touching": touching,
+        per_object[o.body] = {"rise": round(rise, 5), "touching": touching,
                               "lifted": rise > LIFTED and touching, "held_after_hold": held_after_hold[o.body],
                               "on_table": world.on_table(o.body, floor[o.body])}
     return {"objects": per_object, "opening_at_end": round(hand.opening(), 4), "picture": picture}
@@ -178,9 +178,9 @@ def run_trial(scene: Scene, intent_index: int, pipeline: Pipeline, seed: int, pi
             lifted = objs[intended.body]["lifted"]
             knocked = [index_of[b] for b in others if not objs[b]["on_table"] and not objs[b]["lifted"]]
             rec.update({
-                "grasp": {"centre": np.round(g.centre, 4).tolist(), "approach": np.round(g.rotation[:, 0], 4).tolist(),
-                          "closing": np.round(g.rotation[:, 1], 4).tolist(), "width": round(g.width, 4),
-                          "depth": round(g.depth, 4), "score": round(g.score, 4)},
+                "grasp": {"centre": np.round(g.centre, 6).tolist(), "approach": np.round(g.rotation[:, 0], 6).tolist(),
+                          "closing": np.round(g.rotation[:, 1], 6).tolist(), "width": round(g.width, 6),
+                          "depth": round(g.depth, 6), "score": round(g.score, 4)},
                 "lifted_intended": bool(lifted), "intended_rise": objs[intended.body]["rise"],
                 "wrong_object_lifted": any(objs[b]["lifted"] for b in others),
                 "knocked_off": knocked, "success": bool(lifted and not knocked),
