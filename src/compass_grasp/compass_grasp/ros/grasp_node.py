@@ -64,6 +64,7 @@ from compass_perception.ros.conversions import msg_to_cloud
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Vector3
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from rclpy.time import Time
 from std_msgs.msg import ColorRGBA, Header, String
@@ -77,6 +78,7 @@ from compass_msgs.srv import GetGrasp
 from compass_perception import topics
 
 NODE_NAME = "grasp_node"
+SERVICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 NODE_DEFAULTS: dict[str, object] = {
     "output_frame": "",
@@ -395,7 +397,9 @@ class GraspNode(Node):
                                  callback_group=inputs,
                                  event_callbacks=self.lost.callbacks(topics.PERCEPTION_REJECTED))
         self._service_group = ReentrantCallbackGroup()
-        self.create_service(GetGrasp, topics.GET_GRASP_SERVICE, self._on_get_grasp,
+        # The default service queue (10) let a burst of 40 requests lose 6 in the middleware, unanswered and
+        # unseen; 100 keeps them until the busy check answers the excess.
+        self.create_service(GetGrasp, topics.GET_GRASP_SERVICE, self._on_get_grasp, qos_profile=SERVICE_QOS,
                             callback_group=self._service_group)
         self._waiting: list[tuple[str, Future]] = []  # (intent, future) of the GetGrasp requests waiting
         # The service alone can drive the stack: a request for a new intent is published on /intent.
