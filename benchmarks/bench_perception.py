@@ -126,6 +126,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="learned path with random-weight full-size architectures (slow on CPU)")
     parser.add_argument("--device", default="cpu", help="torch device of the learned path (cpu, cuda)")
     parser.add_argument("--json", action="store_true", help="print one JSON document instead of a table")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="also write the JSON document (with commit and command) here")
     args = parser.parse_args(argv)
 
     frame = render_table_scene(args.width, args.height)
@@ -147,6 +149,14 @@ def main(argv: list[str] | None = None) -> int:
             report["results"].append(run(Perceiver(learned_config(paths, args.device)), frame, args.repeats,
                                          args.warmup, name, use_sensor_depth=False))
     report["load_after"] = round(os.getloadavg()[0], 2)
+    if args.out:
+        import subprocess
+
+        report["commit"] = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True,
+                                          text=True).stdout.strip()
+        report["command"] = " ".join(["python", *sys.argv])
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(report, indent=1) + "\n")
     if args.json:
         print(json.dumps(report, indent=1))
         return 0

@@ -169,7 +169,6 @@ def attach_overhangs(labels: np.ndarray, points: np.ndarray, plane: np.ndarray, 
     normal, offset = plane[:3].astype(np.float64), float(plane[3])
     height = points.astype(np.float64) @ normal + offset
     ids = np.unique(labels[labels >= 0])
-    trees: dict[int, cKDTree] = {}  # built only when a floating cluster needs its gaps (rare)
     host_of: dict[int, int] = {}
     h, w = seen_depth.shape
     for k in ids:
@@ -189,13 +188,13 @@ def attach_overhangs(labels: np.ndarray, points: np.ndarray, plane: np.ndarray, 
             hidden = seen < mid[ok, 2] - config.cluster_eps / 2
         if past.sum() <= hidden.sum():
             continue  # the space below is hidden by something nearer: maybe an occluded object
-        for j in ids:
-            if j not in trees:
-                trees[j] = cKDTree(points[labels == j])
-        gaps = {j: float(trees[j].query(points[member], k=1)[0].min()) for j in ids if j != k}
-        host = min(gaps, key=gaps.get, default=None)
-        if host is not None and gaps[host] <= config.attach_distance:
-            host_of[int(k)] = int(host)
+        others = (labels >= 0) & ~member
+        if not others.any():
+            continue
+        # the cluster holding the point nearest to this one, if within attach_distance
+        gap, idx = cKDTree(points[others]).query(points[member], k=1, distance_upper_bound=config.attach_distance)
+        if np.isfinite(gap).any():
+            host_of[int(k)] = int(labels[others][idx[int(np.argmin(gap))]])
     if not host_of:
         return labels
     # Each part and its host are one object: union-find over the joins (chains and mutual joins included).

@@ -53,15 +53,19 @@ def grid_normals(grid: np.ndarray, reach: int = 2) -> tuple[np.ndarray, np.ndarr
         du[:, r:-r] = grid[:, 2 * r :] - grid[:, : -2 * r]
         dv[r:-r] = grid[2 * r :] - grid[: -2 * r]
         n = np.cross(dv, du)  # x right, y down: du x dv points away from the camera, so dv x du faces it
-        length = np.linalg.norm(n, axis=2, keepdims=True)
         with np.errstate(invalid="ignore", divide="ignore"):
-            n = n / length
+            n = n / _length(n)[..., None]
             # a difference across a depth step is not a surface: reject steps much longer than the other side
-            step = np.maximum(np.linalg.norm(du, axis=2), np.linalg.norm(dv, axis=2))
+            step = np.maximum(_length(du), _length(dv))
             ok = np.isfinite(n).all(axis=2) & (step < 0.05 * r)
         normals[ok] = n[ok]
     valid = np.isfinite(normals).all(axis=2)
     return normals, valid
+
+
+def _length(v: np.ndarray) -> np.ndarray:
+    """Euclidean length (...,) of vectors v (..., 3) (faster than np.linalg.norm on large grids)."""
+    return np.sqrt(np.einsum("...k,...k->...", v, v))
 
 
 def grid_lab(rgb: np.ndarray, shape: tuple[int, int], stride: int) -> np.ndarray:
@@ -94,7 +98,7 @@ def edge_tests(points: np.ndarray, normals: np.ndarray, normal_ok: np.ndarray, l
     points (P, 3), normals (P, 3), normal_ok (P,), lab (P, 3) or None (no colour cue).
     """
     d = points[a] - points[b]
-    dist = np.linalg.norm(d, axis=1)
+    dist = _length(d)
     near = dist <= 3 * gap
     dn = normals[a] - normals[b]
     both = normal_ok[a] & normal_ok[b]
