@@ -9,7 +9,9 @@ AffordanceCloud and ObjectCloudArray, colour in yuv422, depth in millimetres as 
 minute: colour frames seen, results answered (a GraspResult for a frame), frames rejected (ERROR
 results from /compass/perception/rejected) and GetGrasp answers, and samples the stack's resident memory
 (all its processes) every 5 s. Dropped = frames seen - answered - rejected (the stack keeps to the
-latest frame). Prints one line per minute and writes the JSON (commit, command, load) to --out.
+latest frame, so most bad camera frames are superseded before perception sees them); the nodes' own
+counts (rejected frames, refused intents and requests, lost messages) come from their last status
+lines. Prints one line per minute and writes the JSON (commit, command, load) to --out.
 The targets (issue 30): memory growth <= 1 MB/min after warm-up, results in every window.
 """
 
@@ -20,6 +22,7 @@ import json
 import math
 import os
 import platform
+import re
 import signal
 import subprocess
 import sys
@@ -107,20 +110,20 @@ class SoakClient(BackgroundNode):
             self._futures.append(self.service.call_async(t["GetGrasp"].Request(intent=INTENTS[0],
                                                                                 timeout_s=math.inf)))
         elif kind in ("affordance_no_fields", "objects_bad_steps"):
-            cloud = self._cloud_to_msg(None, np.zeros((16, 3), np.float32))
-            cloud.header.stamp = stamp
-            if kind == "objects_bad_steps":
-                from compass_msgs.msg import ObjectCloud
+            from std_msgs.msg import Header
 
+            from compass_msgs.msg import ObjectCloud
+
+            h = Header(stamp=stamp, frame_id="camera_color_optical_frame")
+            cloud = self._cloud_to_msg(h, np.zeros((16, 3), np.float32))
+            if kind == "objects_bad_steps":
                 cloud.row_step = 3
-                msg = t["ObjectCloudArray"](objects=[ObjectCloud(cloud=cloud)], scene=self._cloud_to_msg(
-                    None, np.zeros((0, 3), np.float32)))
-                msg.header.stamp = stamp
-                self.pubs["objects"].publish(msg)
+                self.pubs["objects"].publish(t["ObjectCloudArray"](
+                    header=h, objects=[ObjectCloud(header=h, cloud=cloud)],
+                    scene=self._cloud_to_msg(h, np.zeros((0, 3), np.float32))))
             else:
-                msg = t["AffordanceCloud"](intent=INTENTS[0], cloud=cloud, target_instance=0)
-                msg.header.stamp = stamp
-                self.pubs["affordance"].publish(msg)
+                self.pubs["affordance"].publish(t["AffordanceCloud"](header=h, intent=INTENTS[0], cloud=cloud,
+                                                                     target_instance=0))
         else:
             intr = Intrinsics(300.0, 300.0, 159.5, 119.5, 320, 240)
             depth_m = np.full((240, 320), 0.7, np.float32)
@@ -221,6 +224,11 @@ def run(minutes: float, processes: bool, window_s: float = 60.0) -> dict:
             code = "killed after 30 s"
         stop_s = time.monotonic() - t_stop
         log.close()
+    text = (work / "stack.log").read_text(errors="replace")
+    node_status = {name: (re.findall(pattern, text) or [""])[-1] for name, pattern in (
+        ("perception_node", r"\[perception_node\]: (frames: received .*)"),
+        ("compassnet_node", r"\[compassnet_node\]: (inputs: objects .*)"),
+        ("grasp_node", r"\[grasp_node\]: (clouds: received .*)"))}
     t, m = np.array(rss).T
     warm = t >= min(120.0, t[-1] / 5)  # after two minutes (or the first fifth of a shorter run)
     slope = float(np.polyfit(t[warm], m[warm], 1)[0]) * 60 if warm.sum() >= 3 else float("nan")
@@ -234,6 +242,7 @@ def run(minutes: float, processes: bool, window_s: float = 60.0) -> dict:
                    "slope_mb_per_min_after_warmup": round(slope, 3),
                    "samples": [[round(float(a), 1), round(float(b), 1)] for a, b in rss]},
         "stack_exit": {"code": code, "seconds_after_sigterm": round(stop_s, 2)},
+        "last_status_lines": node_status,
         "stack_log": str(work / "stack.log"),
     }
 
