@@ -33,7 +33,7 @@ def test_the_stacks_grasp_lifts_the_intended_object(tmp_path, pipeline, seed, in
     rec = trial["methods"]["compass"]
     assert trial["status"] == "ok", trial["reason"]
     assert rec["right_object"], trial
-    world = scene.world  # run_trial leaves the scene rebuilt and settled
+    world = scene.settled()
     hand = FloatingHand(world.client, world.folder, pipeline.config.grasp.gripper)
     target = world.objects[scene.intents[intent].target].body
     others = [o.body for o in world.objects if o.body != target]

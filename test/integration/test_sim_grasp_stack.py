@@ -59,7 +59,7 @@ def test_grasp_from_the_stack_on_a_replayed_physics_scene_lifts_the_object(tmp_p
     cam = scene.camera
     rot = cam[:3, :3] @ quaternion_to_rotation(np.array([[q.x, q.y, q.z, q.w]]))[0]
     centre = cam[:3, :3] @ np.array([p.x, p.y, p.z]) + cam[:3, 3]
-    world = scene.reset()
+    world = scene.settled()
     hand = FloatingHand(world.client, world.folder)
     target = world.objects[intent.target].body
     rest = world.pose(target)[2, 3]

@@ -110,7 +110,9 @@ def failure_picture(trial: dict, config: PipelineConfig, intr) -> np.ndarray:
     h = left.shape[0]
     right = cv2.resize(right, (right.shape[1] * h // right.shape[0], h))
     m = trial["methods"]["compass"]
-    verdict = (f"{trial['id']}: intended {trial['intended_name']}, chose #{m['chosen_object']}; "
+    names = trial["scene"]["objects"]
+    chose = names[m["chosen_object"]] if m["chosen_object"] >= 0 else "nothing"
+    verdict = (f"{trial['id']}: intended {trial['intended_name']}, chose {chose}; "
                f"lifted={m['lifted_intended']} knocked={m['knocked_off']} status={trial['status']}")
     canvas = np.concatenate([left, right], axis=1).copy()
     cv2.putText(canvas, verdict[:110], (8, canvas.shape[0] - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1,

@@ -57,12 +57,18 @@ class Scene:
     intents: list[Intent]
     description: dict
     world: World
+    dirty: bool = False  # the world has been stepped since it settled
 
     def reset(self) -> World:
         """Close the world and build it again, settled, exactly as it was first built."""
         self.world.close()
         self.world = self.build()
+        self.dirty = False
         return self.world
+
+    def settled(self) -> World:
+        """The world as it settled (rebuilt only when something has moved it since)."""
+        return self.reset() if self.dirty else self.world
 
 
 def mass_of(vertices: np.ndarray) -> float:
@@ -232,8 +238,8 @@ def folder_scene(seed: int, entries: list[ObjectEntry], folder: Path, n_objects:
     yaws = rng.uniform(0, 2 * np.pi, size=len(chosen))
     place_seed = int(rng.integers(2**31))
 
-    def build() -> World:
-        world = World(folder, table_half=0.6, table_colour=TABLE_COLOUR)
+    def load(world: World) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Every object into `world`, away from the table; returns their bounds."""
         for k, e in enumerate(chosen):
             far = [3.0 * (k + 1), 0.0, 0.5]
             if e.path.suffix.lower() == ".urdf":
@@ -245,9 +251,20 @@ def folder_scene(seed: int, entries: list[ObjectEntry], folder: Path, n_objects:
             allv = np.concatenate([p[1] for p in parts])
             world.add_mesh_object(e.name, e.category, parts, [colours[k]] * len(parts),
                                   _mass_file(e) or mass_of(allv), position=far)
-        boxes = [world.aabb(o.body) for o in world.objects]
-        radii = [float(np.linalg.norm(hi[:2] - lo[:2]) / 2) for lo, hi in boxes]
-        xy = place(radii, np.random.default_rng(place_seed), gap=0.03)
+        return [world.aabb(o.body) for o in world.objects]
+
+    probe = World(folder / "probe")
+    radii = np.array([float(np.linalg.norm(hi[:2] - lo[:2]) / 2) for lo, hi in load(probe)])
+    probe.close()
+    place_rng = np.random.default_rng(place_seed)
+    # the most compact of several draws: a camera that sees them all stays close enough to see detail
+    xy = min((place(list(radii), place_rng, gap=0.02) for _ in range(20)),
+             key=lambda q: float((np.linalg.norm(q, axis=1) + radii).max()))
+    half = float((np.abs(xy).max(axis=1) + radii).max()) + 0.25
+
+    def build() -> World:
+        world = World(folder, table_half=half, table_colour=TABLE_COLOUR)
+        boxes = load(world)
         for o, (lo, hi), p in zip(world.objects, boxes, xy, strict=True):
             pos, quat = pb.getBasePositionAndOrientation(o.body, physicsClientId=world.client)
             centre = (lo + hi) / 2

@@ -42,7 +42,7 @@ class Grasp:
 
 def observe(scene: Scene, seed: int) -> RenderedFrame:
     """The camera frame the stack sees, with DEPTH_NOISE of depth noise drawn from `seed`."""
-    frame = scene.world.render(scene.camera, scene.intrinsics)
+    frame = scene.settled().render(scene.camera, scene.intrinsics)
     noise = np.random.default_rng([seed, 99]).normal(0, DEPTH_NOISE, frame.depth_m.shape).astype(np.float32)
     return RenderedFrame(frame.rgb, frame.depth_m + noise, frame.body)
 
@@ -144,12 +144,12 @@ def on_region(scene: Scene, obj_index: int, affordance: str, grasp: Grasp) -> bo
 def run_trial(scene: Scene, intent_index: int, pipeline: Pipeline, seed: int, pictures: bool = True) -> dict:
     """Everything about one (scene, intent): the stack's decision and each method's physical outcome.
 
-    Every grasp runs in the scene rebuilt from scratch, so a trial's outcome does not depend on the
-    trials before it (--replay gives the same physics); the scene is left rebuilt and settled.
+    Every grasp runs in the scene as it settled (rebuilt from scratch after anything moved it), so a
+    trial's outcome does not depend on the trials before it and --replay gives the same physics.
     """
-    world = scene.world
     intent = scene.intents[intent_index]
     frame = observe(scene, seed)
+    world = scene.world  # the settled world: its object records (body ids) hold for every rebuild
     result = pipeline.run(frame.rgb, frame.depth_m, scene.intrinsics, intent.text)
     bodies = [o.body for o in world.objects]
     body_of = instance_bodies(result, frame, bodies)
@@ -168,7 +168,9 @@ def run_trial(scene: Scene, intent_index: int, pipeline: Pipeline, seed: int, pi
         rec = {"chosen_object": index_of.get(chosen, -1), "right_object": chosen == intended.body,
                "has_grasp": g is not None}
         if g is not None:
-            world = scene.reset()
+            world = scene.settled()
+            region = on_region(scene, intent.target, intent.affordance, g) if chosen == intended.body else None
+            scene.dirty = True
             hand = FloatingHand(world.client, world.folder, pipeline.config.grasp.gripper)
             out = execute(scene, hand, g, snapshot=pictures and name == "compass")
             if name == "compass":
@@ -184,13 +186,12 @@ def run_trial(scene: Scene, intent_index: int, pipeline: Pipeline, seed: int, pi
                 "lifted_intended": bool(lifted), "intended_rise": objs[intended.body]["rise"],
                 "wrong_object_lifted": any(objs[b]["lifted"] for b in others),
                 "knocked_off": knocked, "success": bool(lifted and not knocked),
-                "on_region": on_region(scene, intent.target, intent.affordance, g) if chosen == intended.body else None,
+                "on_region": region,
             })
         else:
             rec.update({"lifted_intended": False, "wrong_object_lifted": False, "knocked_off": [], "success": False,
                         "on_region": None})
         methods[name] = rec
-    scene.reset()
     return {
         "intent": intent.text, "affordance": intent.affordance, "intended_object": intent.target,
         "intended_category": intended.category, "intended_name": intended.name,
