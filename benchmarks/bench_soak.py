@@ -41,12 +41,19 @@ REPO = Path(__file__).resolve().parents[1]
 INTENTS = ("store homemade jam", "put roses in water", "change the TV channel", "track my steps")
 
 
-def stack_rss_mb(pid: int) -> float:
-    """Resident memory of a process and all its children (MB)."""
+def stack_rss_mb(pid: int) -> dict[str, float]:
+    """Resident memory (MB) of the stack: "total" and each process by its module or command name."""
     import psutil
 
     root = psutil.Process(pid)
-    return sum(p.memory_info().rss for p in [root, *root.children(recursive=True)]) / 1e6
+    out = {}
+    for p in [root, *root.children(recursive=True)]:
+        cmd = p.cmdline()
+        name = cmd[cmd.index("-m") + 1].rsplit(".", 1)[-1] if "-m" in cmd else Path(cmd[1] if len(cmd) > 1
+                                                                                   else cmd[0]).name
+        out[name] = round(p.memory_info().rss / 1e6, 1)
+    out["total"] = round(sum(out.values()), 1)
+    return out
 
 
 class SoakClient(BackgroundNode):
@@ -166,6 +173,7 @@ def run(minutes: float, processes: bool, window_s: float = 60.0) -> dict:
     player = None
     windows: list[dict] = []
     rss: list[tuple[float, float]] = []
+    rss_per_process: list = []
     try:
         deadline = time.monotonic() + 300
         while not all(f"{n} ready" in (work / "stack.log").read_text()
@@ -182,6 +190,20 @@ def run(minutes: float, processes: bool, window_s: float = 60.0) -> dict:
         k_intent = k_bad = 0
         last = dict(client.counts)
         bad_kinds: dict[str, int] = {}
+
+        def close_window(last: dict) -> dict:
+            """Record and print the window since `last` (counts then); returns the counts now."""
+            client.collect_service_answers()
+            counts = dict(client.counts)
+            delta = {k: counts[k] - last[k] for k in counts}
+            delta["dropped"] = max(0, delta["frames"] - delta["answered"] - delta["rejected"])
+            windows.append({"minute": len(windows) + 1, **delta, "seconds": round(time.monotonic() - t0, 1),
+                            "rss_mb": round(rss[-1][1], 1)})
+            print(f"minute {len(windows)}: frames {delta['frames']}, answered {delta['answered']}, "
+                  f"rejected {delta['rejected']}, dropped {delta['dropped']}, GetGrasp answers "
+                  f"{delta['service_answers']}, RSS {rss[-1][1]:.1f} MB", flush=True)
+            return counts
+
         while time.monotonic() - t0 < minutes * 60:
             now = time.monotonic()
             if now >= next_intent:
@@ -194,22 +216,18 @@ def run(minutes: float, processes: bool, window_s: float = 60.0) -> dict:
                 k_bad += 1
                 next_bad += 5.0
             if now >= next_rss:
-                rss.append((now - t0, stack_rss_mb(stack.pid)))
+                per_process = stack_rss_mb(stack.pid)
+                rss.append((now - t0, per_process["total"]))
+                rss_per_process.append([round(now - t0, 1), per_process])
                 next_rss += 5.0
             if now >= window_end:
-                client.collect_service_answers()
-                counts = dict(client.counts)
-                delta = {k: counts[k] - last[k] for k in counts}
-                delta["dropped"] = max(0, delta["frames"] - delta["answered"] - delta["rejected"])
-                windows.append({"minute": len(windows) + 1, **delta, "rss_mb": round(rss[-1][1], 1)})
-                print(f"minute {len(windows)}: frames {delta['frames']}, answered {delta['answered']}, "
-                      f"rejected {delta['rejected']}, dropped {delta['dropped']}, GetGrasp answers "
-                      f"{delta['service_answers']}, RSS {rss[-1][1]:.1f} MB", flush=True)
-                last = counts
+                last = close_window(last)
                 window_end += window_s
             if stack.poll() is not None:
                 raise RuntimeError(f"the stack exited with {stack.returncode}; see {work / 'stack.log'}")
             time.sleep(0.05)
+        if time.monotonic() > window_end - window_s / 2:  # the last, partial window is over half a window long
+            close_window(last)
     finally:
         if player is not None:
             player.send_signal(signal.SIGINT)
@@ -240,7 +258,7 @@ def run(minutes: float, processes: bool, window_s: float = 60.0) -> dict:
         "every_window_answered": bool(windows) and all(w["answered"] > 0 for w in windows),
         "rss_mb": {"first": round(float(m[0]), 1), "last": round(float(m[-1]), 1), "max": round(float(m.max()), 1),
                    "slope_mb_per_min_after_warmup": round(slope, 3),
-                   "samples": [[round(float(a), 1), round(float(b), 1)] for a, b in rss]},
+                   "samples_per_process": rss_per_process},
         "stack_exit": {"code": code, "seconds_after_sigterm": round(stop_s, 2)},
         "last_status_lines": node_status,
         "stack_log": str(work / "stack.log"),

@@ -44,6 +44,7 @@ import sys
 import threading
 import time
 import traceback
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,6 +79,7 @@ from compass_msgs.srv import GetGrasp
 from compass_perception import topics
 
 NODE_NAME = "grasp_node"
+MAX_INTENTS_KEPT = 64
 SERVICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 NODE_DEFAULTS: dict[str, object] = {
@@ -406,7 +408,9 @@ class GraspNode(Node):
         self._current_intent = ""
         self.intent_pub = self.create_publisher(String, topics.INTENT, qos.LATCHED)
         self.create_timer(settings.status_period, self._status, callback_group=MutuallyExclusiveCallbackGroup())
-        self._results: dict[str, tuple[int, GraspResult]] = {}  # latest (sequence number, result) per intent
+        # latest (sequence number, result) per intent, the MAX_INTENTS_KEPT most recent intents only: every
+        # new intent on /intent would otherwise add an entry for ever
+        self._results: OrderedDict[str, tuple[int, GraspResult]] = OrderedDict()
         self._sequence = 0
         self._results_cond = threading.Condition()
         self.worker = LatestWorker(self._process, "grasp_worker")
@@ -442,7 +446,7 @@ class GraspNode(Node):
         with self._results_cond:
             self._sequence += 1
             if self._current_intent:
-                self._results[self._current_intent] = (self._sequence, result)
+                self._keep(self._current_intent, result)
             for intent, waiter in self._waiting:
                 self._finish(waiter, replace_result(msg, intent))
 
@@ -513,12 +517,19 @@ class GraspNode(Node):
         self.counts["processed"] += 1
         with self._results_cond:
             self._sequence += 1
-            self._results[intent.strip()] = (self._sequence, result)
+            self._keep(intent.strip(), result)
             for waiting_for, waiter in self._waiting:
                 if waiting_for == intent.strip():
                     self._finish(waiter, result)
 
     # ----------------------------------------------------------------------- service
+
+    def _keep(self, intent: str, result: GraspResult) -> None:
+        """Store the latest result of `intent` (call with _results_cond held), forgetting the oldest intents."""
+        self._results[intent] = (self._sequence, result)
+        self._results.move_to_end(intent)
+        while len(self._results) > MAX_INTENTS_KEPT:
+            self._results.popitem(last=False)
 
     def _finish(self, waiter: Future, result: GraspResult | None) -> None:
         """Complete a waiting request once (the worker, a rejected frame and its timer race for it).
