@@ -47,7 +47,7 @@ perception_node:
       cluster_eps: 0.004  # largest gap (m) between neighbouring points of one surface, plus gap_spacings
       gap_spacings: 2.0  # grid spacings added to cluster_eps at each point's depth
       concave_deg: 25.0  # concave creases sharper than this (deg) separate objects
-      colour_distance: 20.0  # Lab colour edge that separates on the table plane or at gentle folds; 0 = off
+      colour_distance: 0.0  # Lab colour edge that separates on the table plane or at gentle folds; 0 = off
       colour_concave_deg: 10.0  # fold (deg) that separates across a colour edge
       crease_chroma: 5.0  # a crease is cut only where hue changes by more (Lab a-b); 0 = always
       table_chroma: 12.0  # on-plane points of another hue than the table's are object points; 0 = off

@@ -81,13 +81,14 @@ class GeometricConfig:
     box_height: float = 0.4
     # Two neighbouring grid points are one surface when closer than cluster_eps plus gap_spacings
     # times the grid spacing at their depth and not folded inwards (concave) by more than concave_deg.
-    # Across a colour edge (Lab distance > colour_distance; 0 = no colour cue) a fold of
-    # colour_concave_deg separates them, and on the table's plane (the points table_chroma adds) the
-    # colour edge alone does.
+    # Across a colour edge (Lab distance > colour_distance; 0 = off) a fold of colour_concave_deg
+    # separates them, and on the table's plane (the points table_chroma adds) the colour edge alone
+    # does. Off by default: it splits objects whose parts differ in colour more often than it keeps
+    # flat objects of different colours apart (docs/perception.md).
     cluster_eps: float = 0.004
     gap_spacings: float = 2.0
     concave_deg: float = 25.0
-    colour_distance: float = 20.0
+    colour_distance: float = 0.0
     colour_concave_deg: float = 10.0
     # A concave crease is cut only where the hue changes across it by more than this (Lab a-b distance;
     # 0 = cut every crease): a handle of its mug's colour stays on the mug.
