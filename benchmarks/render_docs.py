@@ -47,6 +47,12 @@ def _json(path: Path):
     return json.loads(path.read_text())
 
 
+def _result(path: Path):
+    """A bench script's stored figures: the "result" of a benchmarks/record.py file, or the file itself."""
+    data = _json(path)
+    return data["result"] if isinstance(data, dict) and "provenance" in data and "result" in data else data
+
+
 def pct(x: float) -> str:
     """A fraction as a percentage with one decimal."""
     return f"{100 * x:.1f}%"
@@ -175,7 +181,7 @@ def stack_agreement_table(results: Path) -> str:
 
 def completion_views_table(results: Path) -> str:
     """Single-view grasps against the true shape (benchmarks/results/completion_views.json)."""
-    c = _json(results / "completion_views.json")
+    c = _result(results / "completion_views.json")
     lines = [f"| object | views with a grasp, of {c['views_per_object']} | grasps | deepest inside the true shape, mm "
              "| parts deeper than the limit | largest contact error, mm |", "|---|---|---|---|---|---|"]
     for name, o in c["objects"].items():
@@ -187,7 +193,7 @@ def completion_views_table(results: Path) -> str:
 
 def grasp_views(results: Path) -> str:
     """Grasp coverage over rendered scenes (benchmarks/results/grasp_views.json)."""
-    g = _json(results / "grasp_views.json")
+    g = _result(results / "grasp_views.json")
     c = g["settings"]["configured"]
     missing = ", ".join(f"{k} {v['with_grasp']}/{v['objects']}" for k, v in sorted(c["per_category"].items())
                         if v["with_grasp"] < v["objects"])
