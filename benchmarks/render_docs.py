@@ -127,11 +127,11 @@ def figures(results: Path = RESULTS) -> dict[str, str]:
     paper = _json(base / "ici_bcr" / "eval_test_unseen.json")["aiou"]
     out["aiou.shipped_vs_baseline"] = _ratio(ship, glob)
     out["aiou.ici_bcr_vs_baseline"] = _ratio(paper, glob)
-    lat = {m["mode"]: m for m in _json(results / "stack_latency.json")}
+    lat = {m["mode"]: m for m in _result(results / "stack_latency.json")}
     for mode, tag in (("stack", "one"), ("processes", "three")):
         for rate in ("5Hz", "30Hz"):
             out[f"stack.p50_{rate}_{tag}"] = f"{lat[mode]['rates'][rate]['end_to_end_p50_ms']:.0f} ms"
-    agree = _json(results / "stack_agreement.json")
+    agree = _result(results / "stack_agreement.json")
     out["agreement.decisions"] = f"{agree['decisions_correct']} of {agree['decisions']}"
     out["agreement.scenes"] = str(len(agree["scenes"]))
     return out
@@ -148,7 +148,7 @@ def stack_latency_table(results: Path) -> str:
     lines = ["| mode | rate | frames answered / dropped | perception p50 | CompassNet p50 | grasp p50 (p95) "
              "| image -> result p50 (p95) | 1-min load average |", "|---|---|---|---|---|---|---|---|"]
     names = {"stack": "compass-stack (one process)", "processes": "compass-stack --processes"}
-    for m in _json(results / "stack_latency.json"):
+    for m in _result(results / "stack_latency.json"):
         for rate, r in m["rates"].items():
             lines.append(
                 f"| {names[m['mode']]} | {rate} | {r['results']} / {r['dropped']} | {r['perception_p50_ms']:.0f} ms | "
@@ -159,7 +159,7 @@ def stack_latency_table(results: Path) -> str:
 
 def stack_soak(results: Path) -> str:
     """The memory figures of a soak run (benchmarks/results/stack_soak.json)."""
-    s = _json(results / "stack_soak.json")[0]["soak"]
+    s = _result(results / "stack_soak.json")[0]["soak"]
     return (f"resident memory of the stack {s['rss_first_mb']:.0f} MB at the start, {s['rss_last_mb']:.0f} MB at the "
             f"end (max {s['rss_max_mb']:.0f} MB) of {s['seconds']:.0f} s of 30 Hz replay, "
             f"{s['slope_mb_per_min_after_warmup']:.1f} MB/min after warm-up\n")
@@ -167,7 +167,7 @@ def stack_soak(results: Path) -> str:
 
 def stack_agreement_table(results: Path) -> str:
     """Per-seed decisions of the stack against ground truth (benchmarks/results/stack_agreement.json)."""
-    a = _json(results / "stack_agreement.json")
+    a = _result(results / "stack_agreement.json")
     lines = [f"{a['decisions_correct']}/{a['decisions']} decisions right: {a['positive_correct']}/{a['positives']} "
              f"grasps on the intended object, {a['abstention_correct']}/{a['negatives']} abstentions, both pair "
              f"intents right in {a['scenes_with_both_pair_intents_right']}/{len(a['scenes'])} scenes "
@@ -343,7 +343,7 @@ def benchmarks_md(results: Path = RESULTS) -> str:
         out.append(f"| {label} | {p2(s['aiou'])} | {p2(u['aiou'])} | {p2(u['auc'])} | {u['sim']:.3f} | "
                    f"{p2(u['target_instance_accuracy'])} | {p2(u['abstention_accuracy'])} | "
                    f"{'-' if ref is None else f'{ref:.2f}'} |")
-    lat = _json(cn / "latency.json")
+    lat = _result(cn / "latency.json")
     out += ["", "## Inference latency and parameters", "",
             f"`benchmarks/bench_compassnet.py --threads {lat['threads']}` through CompassPredictor.predict, "
             f"{lat['reps']} calls per cell, {lat['cpus_visible']} visible CPUs, 1-min load average "
