@@ -52,6 +52,7 @@ perception_node:
       crease_chroma: 5.0  # a crease is cut only where hue changes by more (Lab a-b); 0 = always
       table_chroma: 12.0  # on-plane points of another hue than the table's are object points; 0 = off
       absorb_pixels: 800  # smaller regions join the neighbour they border most
+      fragment_radius: 0.02  # smaller regions bordering none join the nearest within this (m); 0 = off
       min_cluster_pixels: 200  # regions covering fewer pixels are dropped
       max_clusters: 32  # at most this many objects per frame (largest first)
       seed: 0  # RANSAC seed

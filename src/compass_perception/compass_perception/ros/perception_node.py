@@ -131,6 +131,8 @@ PARAMETERS: dict[str, tuple[str, object]] = {
     "geometric.table_chroma": ("on-plane points of another hue than the table's are object points; 0 = off",
                                (0.0, 300.0)),
     "geometric.absorb_pixels": ("smaller regions join the neighbour they border most", (1, 10000000)),
+    "geometric.fragment_radius": ("smaller regions bordering none join the nearest within this (m); 0 = off",
+                                  (0.0, 1.0)),
     "geometric.min_cluster_pixels": ("regions covering fewer pixels are dropped", (1, 10000000)),
     "geometric.max_clusters": ("at most this many objects per frame (largest first)", (1, 1000)),
     "geometric.seed": ("RANSAC seed", (0, 2**31 - 1)),

@@ -17,7 +17,14 @@ from scipy.spatial import cKDTree
 from compass_perception.backproject import backproject_image
 from compass_perception.camera import Intrinsics
 from compass_perception.segmentation.base import SegmentMask
-from compass_perception.segmentation.regions import absorb_small, edge_tests, grid_lab, grid_normals, neighbour_pairs
+from compass_perception.segmentation.regions import (
+    absorb_small,
+    edge_tests,
+    grid_lab,
+    grid_normals,
+    join_fragments,
+    neighbour_pairs,
+)
 from compass_perception.segmentation.regions import regions as region_labels
 from compass_perception.segmentation.support import TableFrame, select_support_plane, table_frame
 from compass_perception.visualize import project
@@ -100,6 +107,9 @@ class GeometricConfig:
     # Regions covering fewer than absorb_pixels full-resolution pixels join the neighbour they border
     # most (the thin bands left at creases); regions under min_cluster_pixels are dropped as noise.
     absorb_pixels: int = 800
+    # Regions under absorb_pixels not bordering a larger one join the larger region with the nearest
+    # point within fragment_radius (pieces cut off at a depth step: a watch's strap). 0 = off.
+    fragment_radius: float = 0.02
     min_cluster_pixels: int = 200
     max_clusters: int = 32
     seed: int = 0
@@ -116,7 +126,7 @@ class GeometricConfig:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         for name in ("overhang_height", "attach_distance", "gap_spacings", "colour_distance", "crease_chroma",
-                     "table_chroma"):
+                     "table_chroma", "fragment_radius"):
             if not (np.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ValueError(f"{name} must be >= 0 (0 = off), got {getattr(self, name)}")
         for name in ("max_tilt_deg", "concave_deg", "colour_concave_deg"):
@@ -382,8 +392,10 @@ class GeometricSegmenter:
         near, joined = edge_tests(points, np.nan_to_num(normals.reshape(-1, 3)), normal_ok.ravel(), lab, a, b,
                                   cfg.cluster_eps + cfg.gap_spacings * spacing, cfg.concave_deg,
                                   cfg.colour_distance, cfg.colour_concave_deg, cfg.crease_chroma, flat)
-        labels = absorb_small(region_labels(h * w, a, b, joined), fg.ravel(), max(1, cfg.absorb_pixels // (s * s)),
-                              a, b, near)
+        small = max(1, cfg.absorb_pixels // (s * s))
+        labels = absorb_small(region_labels(h * w, a, b, joined), fg.ravel(), small, a, b, near)
+        if cfg.fragment_radius > 0:
+            labels = join_fragments(labels, points, small, cfg.fragment_radius)
         ids, inverse, counts = np.unique(labels, return_inverse=True, return_counts=True)
         return np.where((counts[inverse] >= min_points) & (labels >= 0), labels, -1)  # noise out
 

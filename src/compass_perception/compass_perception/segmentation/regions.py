@@ -15,6 +15,7 @@ import cv2
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
 
 def smooth_depth(grid: np.ndarray, step: float = 0.01, size: int = 5) -> np.ndarray:
@@ -156,3 +157,29 @@ def absorb_small(labels: np.ndarray, member: np.ndarray, min_size: int, a: np.nd
     small = (size < min_size) & (host >= 0)
     remap[small] = host[small]
     return np.where(out >= 0, remap[np.maximum(out, 0)], -1)
+
+
+def join_fragments(labels: np.ndarray, points: np.ndarray, max_size: int, radius: float) -> np.ndarray:
+    """Labels (n,) where each region of fewer than `max_size` members joins the nearest larger one.
+
+    Nearest: holding the point closest to the region's points, if within `radius` metres (pieces of an
+    object cut off by a depth step: a watch's strap, a dart's fins). points (n, 3); rows labelled -1
+    are ignored.
+    """
+    ids, counts = np.unique(labels[labels >= 0], return_counts=True)
+    small = ids[counts < max_size]
+    large = np.isin(labels, ids[counts >= max_size])
+    if not small.size or not large.any():
+        return labels
+    tree = cKDTree(points[large])
+    host_labels = labels[large]
+    out = labels.copy()
+    member = np.isin(labels, small)
+    dist, idx = tree.query(points[member], k=1, distance_upper_bound=radius)
+    frag = labels[member]
+    order = np.lexsort((dist, frag))  # per fragment, its nearest point first
+    first = np.r_[True, frag[order][1:] != frag[order][:-1]]
+    for k, d, i in zip(frag[order][first], dist[order][first], idx[order][first], strict=True):
+        if np.isfinite(d):
+            out[labels == k] = host_labels[i]
+    return out
