@@ -93,7 +93,7 @@ def provenance(config: PipelineConfig) -> dict:
             return ""
 
     commit = git("rev-parse", "--short", "HEAD") or "unknown"
-    dirty = [ln[3:] for ln in git("status", "--porcelain", "--untracked-files=no").splitlines()]
+    dirty = [ln.split(maxsplit=1)[1] for ln in git("status", "--porcelain", "--untracked-files=no").splitlines()]
     ckpt = config.affordance.checkpoint
     return {"commit": commit, "uncommitted_changes_in": dirty, "checkpoint": ckpt or "shipped default",
             "checkpoint_hash": checkpoint_hash(ckpt),
