@@ -631,7 +631,8 @@ def main(args: list[str] | None = None) -> None:
     """Run the node (ros2 run compass_grasp grasp_node [--ros-args ...])."""
     argv = sys.argv if args is None else args
     parse_cli(argv, NODE_NAME,
-              f"Compass grasp node: compass_msgs/AffordanceCloud on {topics.AFFORDANCE} -> ranked grasps on "
+              f"Compass grasp node: compass_msgs/AffordanceCloud on {topics.AFFORDANCE} (+ frames refused upstream "
+              f"on {topics.PERCEPTION_REJECTED}) -> ranked grasps on "
               f"{topics.GRASP_CANDIDATES}, {topics.GRASP_RESULT}, {topics.GRASP_POSE}, {topics.GRASP_MARKERS}; "
               f"service {topics.GET_GRASP_SERVICE}.", default_parameters(), PARAMETERS, "config/grasp_node.yaml")
     rclpy.init(args=argv)
