@@ -99,3 +99,35 @@ def test_trial_ids_round_trip_and_bad_ids_are_refused():
     assert parse_trial_id(trial_id("procedural", 12, 1)) == ("procedural", 12, 1)
     with pytest.raises(ValueError, match="KIND-sSEED-iINTENT"):
         parse_trial_id("procedural-12-1")
+
+
+def test_folder_scene_loads_annotated_meshes_and_urdfs_and_asks_for_the_annotated_one(tmp_path):
+    """A folder with an annotated mesh and an unannotated URDF: both rest on the table, the mesh gets the intent."""
+    import json
+
+    from compass_bringup.sim.scenes import folder_scene, scan_objects
+
+    objects = tmp_path / "objects"
+    (objects / "my_bowl").mkdir(parents=True)
+    (objects / "thing").mkdir()
+    bowl = box(0.12, 0.12, 0.05, c=(0.0, 0.0, 0.025))
+    write_obj(objects / "my_bowl" / "mesh.obj", bowl.v, bowl.f)
+    cube = box(0.04, 0.04, 0.04)
+    write_obj(objects / "thing" / "collision.obj", cube.v, cube.f)
+    (objects / "thing" / "model.urdf").write_text(
+        '<robot name="t"><link name="base"><inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" '
+        'ixy="0" ixz="0" iyz="0"/></inertial><visual><geometry><mesh filename="collision.obj"/></geometry></visual>'
+        '<collision><geometry><mesh filename="collision.obj"/></geometry></collision></link></robot>')
+    notes = tmp_path / "annotations.json"
+    notes.write_text(json.dumps({"objects": [{"id": "bowl_1", "path": "my_bowl/mesh.obj", "category": "bowl",
+                                              "split": "heldout", "pose": "upright",
+                                              "rule": {"kind": "whole", "part": "body"}}]}))
+    entries = scan_objects(objects, notes)
+    assert {(e.name, e.category) for e in entries} == {("my_bowl", "bowl"), ("thing", None)}
+    scene = folder_scene(0, entries, tmp_path / "work", n_objects=2, intr=INTR)
+    world = scene.world
+    assert [i.target for i in scene.intents] == [next(k for k, o in enumerate(world.objects) if o.name == "my_bowl")]
+    for o in world.objects:
+        lo, _ = world.aabb(o.body)
+        assert world.on_table(o.body) and lo[2] < 0.01
+    world.close()
