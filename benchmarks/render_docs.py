@@ -22,8 +22,11 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "benchmarks" / "results"
-#: The shipped checkpoints, default first (keys of the figures: "small", "partial").
-SHIPPED = {"small": "compassnet_small", "partial": "compassnet_small_partial"}
+#: Procedural-benchmark checkpoints with stored test_seen / test_unseen results (keys of the figures): the
+#: shipped procedural stage, and the full-view model of the same recipe the same-budget comparison uses
+#: (trained by docs/compassnet.md's recipe, no longer shipped).
+SHIPPED = {"partial": "compassnet_small_partial"}
+FULL_VIEW = "compassnet_small"
 #: The abstention goal on held-out phrasings (target-instance and abstention accuracy).
 GOAL = 0.9
 ABLATIONS = {
@@ -121,16 +124,17 @@ def figures(results: Path = RESULTS) -> dict[str, str]:
         out[f"{key}.best_at_goal"] = (
             f"{pct(best['target_accuracy'])} target accuracy at {pct(best['abstention_accuracy'])} abstention "
             f"(threshold {best['threshold']:.2f})" if best else f"no threshold reaching {out['goal']} abstention")
-    ship = checkpoint_results(results, SHIPPED["small"])["unseen"]["aiou"]
+    ship = checkpoint_results(results, FULL_VIEW)["unseen"]["aiou"]
     base = results / "compassnet" / "baselines"
     glob = _json(base / "global_baseline" / "eval_test_unseen.json")["aiou"]
     paper = _json(base / "ici_bcr" / "eval_test_unseen.json")["aiou"]
-    out["aiou.shipped_vs_baseline"] = _ratio(ship, glob)
+    out["aiou.full_view_vs_baseline"] = _ratio(ship, glob)
     out["aiou.ici_bcr_vs_baseline"] = _ratio(paper, glob)
     lat = {m["mode"]: m for m in _result(results / "stack_latency.json")}
     for mode, tag in (("stack", "one"), ("processes", "three")):
         for rate in ("5Hz", "30Hz"):
             out[f"stack.p50_{rate}_{tag}"] = f"{lat[mode]['rates'][rate]['end_to_end_p50_ms']:.0f} ms"
+    out.update(grounding_figures(results))
     agree = _result(results / "stack_agreement.json")
     out["agreement.decisions"] = f"{agree['decisions_correct']} of {agree['decisions']}"
     out["agreement.scenes"] = str(len(agree["scenes"]))
@@ -241,6 +245,103 @@ def dataset_generation(results: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: benchmarks/bench_grounding.py's rows, in table order.
+GROUNDING_ROWS = {
+    "procedural": "procedural test_unseen (split of its own seed), one camera view",
+    "procedural_people": "the same scenes, people's intents",
+    "real_full": "held-out real objects, full surfaces",
+    "real_view": "held-out real objects, one noisy camera view",
+    "real_people": "held-out real objects, one noisy view, people's intents",
+}
+#: The checkpoints with stored grounding rows (folders of benchmarks/results/grounding/), in table order.
+GROUNDING_MODELS = {
+    "compassnet": "`compassnet` (default)",
+    "compassnet_small_partial": "`compassnet_small_partial` (procedural stage)",
+    "baseline": "global-fusion baseline",
+}
+#: The target of the real-world rows (target-instance accuracy at >= GOAL abstention) and of explicit names.
+REAL_TARGET, NAMES_TARGET = 0.85, 0.95
+
+
+def grounding(results: Path) -> dict[str, dict[str, dict]]:
+    """Stored grounding rows: {model: {row: record file}} for every model folder present."""
+    base = results / "grounding"
+    out = {}
+    for name in GROUNDING_MODELS:
+        files = {row: base / name / f"{row}.json" for row in GROUNDING_ROWS}
+        rows = {row: _json(f) for row, f in files.items() if f.is_file()}
+        if rows:
+            out[name] = rows
+    return out
+
+
+def grounding_section(results: Path) -> list[str]:
+    """BENCHMARKS.md's first section: the default checkpoint where a robot user meets it."""
+    g = grounding(results)
+    if not g:
+        return []
+    out = ["## Where a robot user meets it: real objects, one camera, people's words", "",
+           "`benchmarks/bench_grounding.py` (each row one `compass-eval` run, evenly spaced samples, the checkpoint's",
+           "own abstention threshold chosen on validation data). The held-out real objects (31 meshes, object- and",
+           "shape-disjoint from training) and people's intents (590 positive and 120 negative, written blind and",
+           "frozen before these runs) judged nothing that was chosen. Cells: target-instance accuracy / abstention",
+           "accuracy / aIoU, in percent. Targets: real held-out objects, one view, people's intents: "
+           f"{pct(REAL_TARGET)} target at >= {pct(GOAL)} abstention; explicit object names: {pct(NAMES_TARGET)} "
+           "right object.", "",
+           "Data: `compass-dataset generate --size small --compositions 1000 --seed 2027 --out data/small_s2027`",
+           "(procedural rows) and `compass-dataset generate --size small --compositions 400 --seed 101 --out",
+           "data/real_heldout --real-meshes MESHES --real-split heldout --real-only` (real rows; docs/benchmark.md).",
+           "The global-fusion baseline of these rows (`config/compassnet_default_baseline.yaml`) has not been trained",
+           "yet: the comparison with a baseline at one budget is the procedural table further down.", "",
+           "| rows | " + " | ".join(GROUNDING_MODELS[m] for m in g) + " |", "|---|" + "---|" * len(g)]
+    for row, label in GROUNDING_ROWS.items():
+        cells = []
+        for rows in g.values():
+            r = rows[row]["result"] if row in rows else None
+            cells.append("-" if r is None else f"{p2(r['target_instance_accuracy'])} / "
+                         f"{p2(r['abstention_accuracy'])} / {p2(r['aiou'])}")
+        out.append(f"| {label} | " + " | ".join(cells) + " |")
+    out += ["", "Explicit object names (\"hand me the scissors\"; the `explicit` style of people's intents), right",
+            "object (choice accuracy, abstention aside) / target-instance accuracy:", ""]
+    for name, rows in g.items():
+        parts = []
+        for row in ("procedural_people", "real_people"):
+            st = rows.get(row, {}).get("result", {}).get("per_style", {}).get("explicit")
+            if st:
+                parts.append(f"{GROUNDING_ROWS[row]}: {pct(st['choice_accuracy'])} / "
+                             f"{pct(st['target_instance_accuracy'])} ({st['n_positive']} samples)")
+        if parts:
+            out.append(f"- {GROUNDING_MODELS[name]}: " + "; ".join(parts) + ".")
+    out += ["", "Per model: weights sha256, threshold, samples and the command of every row:", ""]
+    for name, rows in g.items():
+        first = next(iter(rows.values()))
+        r = first["result"]
+        out.append(f"- {GROUNDING_MODELS[name]}: weights sha256 {r['checkpoint_sha256'][:16]}..., abstain_threshold "
+                   f"{r['threshold']:.2f}, rows stored at commit {first['provenance']['commit'][:10]}.")
+        for row, rec in rows.items():
+            r = rec["result"]
+            cmd = rec["provenance"]["command"].split(" -m ", 1)[-1]
+            out.append(f"  - {row} ({r['n_positive']} positives, {r['n_negative']} negatives): `{cmd}`")
+    return out + [""]
+
+
+def grounding_figures(results: Path) -> dict[str, str]:
+    """Inline figures of the default checkpoint's grounding rows (README, docs/compassnet.md)."""
+    out = {"goal.real": f"{100 * REAL_TARGET:.0f}%", "goal.names": f"{100 * NAMES_TARGET:.0f}%"}
+    g = grounding(results)
+    for row, rec in g.get("compassnet_small_partial", {}).items():  # the procedural stage, for comparison
+        out[f"grounding.stage.{row}_target"] = pct(rec["result"]["target_instance_accuracy"])
+    for row, rec in g.get("compassnet", {}).items():
+        r = rec["result"]
+        out[f"grounding.{row}_target"] = pct(r["target_instance_accuracy"])
+        out[f"grounding.{row}_abstention"] = pct(r["abstention_accuracy"])
+        out[f"grounding.{row}_choice"] = pct(r["choice_accuracy"])
+        st = r.get("per_style", {}).get("explicit")
+        if st:
+            out[f"grounding.{row}_explicit"] = pct(st["choice_accuracy"])
+    return out
+
+
 def blocks(results: Path = RESULTS) -> dict[str, str]:
     """Every generated block the Markdown files may hold, by name."""
     return {"stack_latency": stack_latency_table(results), "stack_agreement": stack_agreement_table(results),
@@ -263,9 +364,10 @@ def benchmarks_md(results: Path = RESULTS) -> str:
         "accuracies in percent). Evaluations: evenly spaced samples of each test split at 2048 points per object,",
         "on a 2-core CPU shared with other jobs. Each result folder's `provenance.json` names the commit that",
         "stored it, the commands and, for a shipped checkpoint, the sha256 of its weights.", "",
-        "## Shipped checkpoints", "",
-        "`compassnet_small` (full views, the default) and `compassnet_small_partial` (the partial views a camera",
-        "sees; config/stack.yaml's). test_seen uses the training phrasings on held-out scenes; test_unseen held-out",
+        *grounding_section(results),
+        "## The procedural stage on the procedural benchmark", "",
+        "`compassnet_small_partial`, the default's starting point (shipped), on `small` (seed 0) partial views.",
+        "test_seen uses the training phrasings on held-out scenes; test_unseen held-out",
         "phrasings and verbs. Target-instance accuracy counts a positive as right only when the model picks the",
         "right object and does not abstain; choice accuracy ignores abstention.", "",
         head, "|---|---|---|---|---|---|---|---|---|---|",
@@ -308,13 +410,14 @@ def benchmarks_md(results: Path = RESULTS) -> str:
     def stored(row: str) -> dict:
         return {s: _json(base / row / f"eval_test_{s}.json") for s in ("seen", "unseen")}
 
-    shipped = checkpoint_results(results, SHIPPED["small"])
-    comp = [("compassnet_small (ICI + BCR + the project's intent matching)", shipped),
+    shipped = checkpoint_results(results, FULL_VIEW)
+    comp = [("compassnet_small (ICI + BCR + the project's intent matching; full views)", shipped),
             ("ICI + BCR (the paper's model, no intent matching)", stored("ici_bcr")),
             ("global-fusion baseline (PointRefer-style)", stored("global_baseline"))]
     out += ["", "## Same budget, full views: the model against the paper's model and the baseline", "",
-            f"{_budget([results / 'compassnet' / SHIPPED['small'], base / 'ici_bcr', base / 'global_baseline'])} "
-            "for every row (the shipped recipe, docs/compassnet.md); the two comparison rows are stored under",
+            f"{_budget([results / 'compassnet' / FULL_VIEW, base / 'ici_bcr', base / 'global_baseline'])} "
+            "for every row (the procedural recipe, docs/compassnet.md, full views; `compassnet_small` is not",
+            "shipped); the two comparison rows are stored under",
             "`baselines/` with the config that trained them.", "",
             "| model | seen aIoU | seen target acc. | unseen aIoU | unseen AUC | unseen target acc. "
             "| unseen abstention |",
@@ -324,7 +427,7 @@ def benchmarks_md(results: Path = RESULTS) -> str:
         out.append(f"| {label} | {p2(s['aiou'])} | {p2(s['target_instance_accuracy'])} | {p2(u['aiou'])} | "
                    f"{p2(u['auc'])} | {p2(u['target_instance_accuracy'])} | {p2(u['abstention_accuracy'])} |")
     figs = figures(results)
-    out += ["", f"On test_unseen the shipped model's aIoU is {figs['aiou.shipped_vs_baseline']} the baseline's; the "
+    out += ["", f"On test_unseen this model's aIoU is {figs['aiou.full_view_vs_baseline']} the baseline's; the "
             f"paper's model alone (ICI + BCR) reaches {figs['aiou.ici_bcr_vs_baseline']} of it at this budget.", ""]
     abl = cn / "ablations"
     paper = _json(cn / "paper_reference.json")

@@ -7,7 +7,7 @@ train:
   view: partial
   batch_size: 8
   queries_per_composition: 6
-  max_steps: 1000
+  max_steps: 200
   lr_ici: 5.0e-4
   lr_bcr: 1.5e-4
   warmup_steps: 50

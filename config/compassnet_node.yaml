@@ -3,7 +3,7 @@
 compassnet_node:
   ros__parameters:
     checkpoint: ""  # CompassNet checkpoint directory (compass-train output); empty = the shipped checkpoint
-    text_encoder_path: ""  # text encoder dir of a checkpoint trained with one outside the packages (all-mpnet-base-v2); empty = its config's
+    text_encoder_path: ""  # text encoder dir of a checkpoint trained with one outside the packages (text.kind hf); empty = its config's
     device: "cpu"  # torch device (cpu, cuda, cuda:0)
     torch_threads: 1  # CPU threads of torch inference; 1 unless CompassNet has cores to itself
     abstain_threshold: -1.0  # abstain when the max affordance is below this; -1 = the checkpoint's

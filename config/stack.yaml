@@ -11,9 +11,9 @@ perception_node:
       plane_distance: 0.004
 compassnet_node:
   ros__parameters:
-    # Shipped, fine-tuned on partial camera views (test_seen, partial views: target 46% vs 25%, aIoU 14.5
-    # vs 10.7 for the full-surface compassnet_small; its metrics.json says how it was trained).
-    checkpoint: "compassnet_small_partial"
+    # The default checkpoint (one noisy camera view, real and procedural shapes, people's phrasings;
+    # its README.md and docs/compassnet.md say how it was trained, BENCHMARKS.md how it does).
+    checkpoint: "compassnet"
 grasp_node:
   ros__parameters:
     output_frame: ""  # poses in the camera frame

@@ -29,9 +29,9 @@ def test_a_changed_result_is_caught(tmp_path):
     """A stored figure that moves makes the README, the docs citing it and BENCHMARKS.md disagree."""
     results = tmp_path / "results"
     shutil.copytree(REPO / "benchmarks" / "results", results)
-    path = results / "compassnet" / "compassnet_small" / "eval_test_unseen.json"
+    path = results / "grounding" / "compassnet" / "real_people.json"
     data = json.loads(path.read_text())
-    data["target_instance_accuracy"] -= 0.1
+    data["result"]["target_instance_accuracy"] -= 0.1
     path.write_text(json.dumps(data))
     bad = render_docs.check(results)
     assert "BENCHMARKS.md" in bad and "README.md" in bad

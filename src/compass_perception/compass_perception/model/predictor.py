@@ -17,7 +17,7 @@ import torch
 from .modeling_compassnet import INSTANCE, POINTS, TEXT, CompassNet
 from .ops import radius_graph_components
 
-SHIPPED_CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "compassnet_small"
+SHIPPED_CHECKPOINT = Path(__file__).resolve().parent.parent / "checkpoints" / "compassnet"
 
 
 @dataclass

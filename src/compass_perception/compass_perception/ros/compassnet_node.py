@@ -65,10 +65,10 @@ DEFAULTS: dict[str, object] = {
 }
 
 PARAMETERS: Specs = {
-    "checkpoint": ("CompassNet checkpoint directory (compass-train output); empty = the shipped checkpoint", None),
+    "checkpoint": ("CompassNet checkpoint directory (compass-train output) or the name of a shipped one "
+                   "(compassnet, compassnet_small_partial); empty = compassnet, the default", None),
     "text_encoder_path": ("local directory of the checkpoint's text encoder when it was trained with one "
-                          "outside the packages (compassnet_small_mpnet: all-mpnet-base-v2, from "
-                          "compass-fetch-text-encoder); empty = the path in its config", None),
+                          "outside the packages (model.text.kind hf); empty = the path in its config", None),
     "device": ("torch device (cpu, cuda, cuda:0)", None),
     "torch_threads": ("CPU threads of torch inference; 1 unless CompassNet has cores to itself (on a busy "
                       "2-core machine 2 threads made inference 20x slower)", (1, 256)),

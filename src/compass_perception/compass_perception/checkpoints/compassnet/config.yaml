@@ -63,7 +63,7 @@ model:
     hidden: 64
     instance_score: max
     topk_fraction: 0.05
-    abstain_threshold: 0.22
+    abstain_threshold: 0.16
     intent_match: true
     match_dim: 128
     match_dropout: 0.1
@@ -71,14 +71,14 @@ model:
     match_instance_level: true
 train:
   epochs: 15
-  max_steps: 1600
+  max_steps: 200
   batch_size: 8
   queries_per_composition: 6
   points_per_object: 512
   eval_points_per_object: 2048
-  view: full
-  lr_ici: 0.001
-  lr_bcr: 0.0003
+  view: partial
+  lr_ici: 0.0005
+  lr_bcr: 0.00015
   lr_text: 1.0e-06
   weight_decay: 0.001
   warmup_steps: 50
@@ -91,3 +91,6 @@ train:
   val_max_samples: 200
   checkpoint_every_steps: 100
   intent_warm_start_steps: 300
+  intents: benchmark/training_intents.json
+  intent_rate: 0.5
+  init_from: checkpoints/compassnet_small_partial
