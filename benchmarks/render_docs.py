@@ -312,6 +312,13 @@ def grounding_section(results: Path) -> list[str]:
                              f"{pct(st['target_instance_accuracy'])} ({st['n_positive']} samples)")
         if parts:
             out.append(f"- {GROUNDING_MODELS[name]}: " + "; ".join(parts) + ".")
+    lat_file = results / "grounding" / "compassnet" / "latency_1thread.json"
+    if lat_file.is_file():
+        lat = _json(lat_file)
+        cell, prov = lat["result"]["latency_ms"]["4x2048"], lat["provenance"]
+        out += ["", f"Inference of the default on one CPU thread, 4 objects x 2048 points (`{prov['command']}`, load "
+                f"{prov['load_average_1min']:.1f}): p50 {cell['with_bcr/cached_intent']['p50']:.0f} ms with a cached "
+                f"intent, {cell['with_bcr/new_intent']['p50']:.0f} ms with a new one (goal: 100 ms)."]
     out += ["", "Per model: weights sha256, threshold, samples and the command of every row:", ""]
     for name, rows in g.items():
         first = next(iter(rows.values()))
