@@ -68,7 +68,7 @@ def test_compassnet_node_topics_and_bad_input(spawn, ros_client, tiny_checkpoint
     assert first.target_instance in (-1, 3, 4)
 
     intent_pub.publish(String(data="   "))
-    node.wait_for_log("empty intent refused", timeout=30)
+    node.wait_for_log("intent refused: the intent is empty", timeout=30)
     objects_pub.publish(_frame(8, with_bad=True))
     ros_client.wait_for(lambda: len(results) >= 2, 60, what="a second AffordanceCloud")
     second = results[1]
