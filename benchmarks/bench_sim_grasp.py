@@ -1,13 +1,13 @@
 """Grasps executed in physics: N compass-sim-grasp trials, figures printed and stored with provenance.
 
     .venv/bin/python benchmarks/bench_sim_grasp.py --trials 100 --out benchmarks/results/sim_grasp_procedural.json
-    .venv/bin/python benchmarks/bench_sim_grasp.py --trials 100 --objects ../shared/data \
+    .venv/bin/python benchmarks/bench_sim_grasp.py --trials 100 --objects MESHES \
         --out benchmarks/results/sim_grasp_real.json
 
 Runs compass-sim-grasp's trials (procedural test_seen compositions, or objects drawn from a folder of
 meshes / URDFs annotated by benchmark/real_objects.json) and writes its results document (commit,
 command, checkpoint hash, machine load, per-method metrics per category and affordance, every trial)
-with the wall time and the number of distinct objects the trials asked for. Targets of issue 28:
+with the wall time and the number of distinct objects the trials asked for. Targets:
 procedural intent success >= 80%; real meshes (>= 100 trials, >= 30 objects) intent success >= 70% and
 grasp success given the right object >= 85%; one trial <= 10 s.
 """

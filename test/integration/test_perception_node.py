@@ -175,7 +175,7 @@ def test_missing_depth_stream_is_explained(spawn, ros_client, frame):
 
 
 def test_invalid_parameters_fail_the_start(spawn):
-    """An inconsistent parameter is logged with its name and the process ends with status 2 (issue 30)."""
+    """An inconsistent parameter is logged with its name and the process ends with status 2."""
     node = spawn(NODE + ["--ros-args", "-p", "use_depth:=false", "-p", "status_period:=0.3"])
     assert node.proc.wait(timeout=60) == 2
     assert "depth_source 'sensor' needs use_depth true" in node.log_text()

@@ -1,4 +1,4 @@
-"""Reliability of the running stack (issue 30): no bad input or request crashes or freezes a node.
+"""Reliability of the running stack: no bad input or request crashes or freezes a node.
 
 One stack (three node processes) serves every case: each bad input must give a clear log line, leave
 every process alive, and the next valid camera frame must still get its own GraspResult. Then a

@@ -1,4 +1,4 @@
-"""The pure guards on what reaches the nodes: intent text, service timeouts, depth units (issue 30)."""
+"""The pure guards on what reaches the nodes: intent text, service timeouts, depth units."""
 
 import math
 
