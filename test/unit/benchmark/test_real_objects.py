@@ -107,6 +107,14 @@ def test_rule_leaving_a_part_empty_is_an_error(tmp_path):
         RealLibrary(tmp_path / "empty", "train", tmp_path / "ann.json")
 
 
+def test_a_split_without_a_share_gets_no_composition_whatever_the_count():
+    from compass_perception.benchmark.generate import REAL_ONLY_FRACTIONS, make_plans
+
+    for n in (1, 3, 7, 401):
+        splits = {p.split for p in make_plans(n, 0, ["knife-scissors:cut"], REAL_ONLY_FRACTIONS)}
+        assert splits <= {"test_seen", "test_unseen"}, (n, splits)
+
+
 def test_generate_refuses_to_replace_a_folder_with_foreign_files(tmp_path, tiny_dir):
     import shutil
 

@@ -152,11 +152,12 @@ def make_plans(n: int, seed: int, pair_names: list[str] | None = None,
         order = rng.permutation(len(names))
         pairs.extend(names[i] for i in order)
     counts = np.floor(np.array(fractions) * n).astype(int)
-    counts[0] += n - counts.sum()
-    for i in range(1, len(counts)):  # every split with a share non-empty when n allows
-        if counts[i] == 0 and fractions[i] > 0 and counts[0] > 1:
+    big = int(np.argmax(fractions))  # the rounding remainder goes to the largest share, never to a 0 one
+    counts[big] += n - counts.sum()
+    for i in range(len(counts)):  # every split with a share non-empty when n allows
+        if i != big and counts[i] == 0 and fractions[i] > 0 and counts[big] > 1:
             counts[i] += 1
-            counts[0] -= 1
+            counts[big] -= 1
     splits = np.repeat(np.arange(len(SPLITS)), counts)
     splits = splits[rng.permutation(n)]
     return [Plan(i, seed, pairs[i], SPLITS[splits[i]]) for i in range(n)]
