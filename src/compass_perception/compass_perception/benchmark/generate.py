@@ -433,10 +433,9 @@ def generate(size: str, seed: int, out: str | Path, workers: int | None = None, 
     (out / "shards").mkdir(parents=True)
     workers = workers if workers is not None else min(2, os.cpu_count() or 1)
     t0 = time.perf_counter()
-    if real is not None and real.only:
-        plans = make_plans(cfg.compositions, seed, real_pairs(library), REAL_ONLY_FRACTIONS)
-    else:
-        plans = make_plans(cfg.compositions, seed)
+    real_only = real is not None and real.only
+    fractions = REAL_ONLY_FRACTIONS if real_only else SPLIT_FRACTIONS
+    plans = make_plans(cfg.compositions, seed, real_pairs(library) if real_only else None, fractions)
     leak = NameLeakFilter()
     compositions_out: list[dict] = []
     queries_out: list[dict] = []
@@ -491,7 +490,7 @@ def generate(size: str, seed: int, out: str | Path, workers: int | None = None, 
     neg = sum(q["kind"] == "negative" for q in queries_out)
     manifest = {
         "format_version": FORMAT_VERSION,
-        "name": "compass-procedural" if real is None else ("compass-real" if real.only else "compass-mixed"),
+        "name": "compass-procedural" if real is None else ("compass-real" if real_only else "compass-mixed"),
         "size": size,
         "seed": seed,
         "settings": asdict(cfg) | {
@@ -499,8 +498,7 @@ def generate(size: str, seed: int, out: str | Path, workers: int | None = None, 
             "soft_gt": {"sigma_rel": SIGMA_REL, "sigma_min": SIGMA_MIN, "sigma_max": SIGMA_MAX, "band": BAND},
             "min_points_per_part": MIN_POINTS_PER_PART,
             "partial_view": {"width": IMAGE_WIDTH, "height": IMAGE_HEIGHT, "fov_deg": FOV_DEG},
-            "split_fractions": dict(zip(SPLITS, REAL_ONLY_FRACTIONS if real is not None and real.only
-                                        else SPLIT_FRACTIONS, strict=True)),
+            "split_fractions": dict(zip(SPLITS, fractions, strict=True)),
             "real": None if real is None else asdict(real) | {
                 "objects": sorted({i["source"][5:] for c in compositions_out for i in c["instances"]
                                    if i["source"].startswith("real:")}),
