@@ -10,7 +10,6 @@ picture of every failed trial of the stack to OUT/failures/, and `--replay TRIAL
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 import shutil
@@ -24,7 +23,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 from compass_perception.benchmark.real_objects import DEFAULT_ANNOTATIONS
-from compass_perception.model.predictor import SHIPPED_CHECKPOINT
+from compass_perception.model.predictor import weights_sha256
 from tqdm import tqdm
 
 from compass_bringup.paths import config_file
@@ -76,11 +75,10 @@ def parse_trial_id(text: str) -> tuple[str, int, int]:
 
 def checkpoint_hash(name: str) -> str:
     """First 16 hex digits of the sha256 of a checkpoint's weights (path or shipped name)."""
-    path = Path(name) if name else Path(SHIPPED_CHECKPOINT)
-    if not path.exists():
-        path = Path(SHIPPED_CHECKPOINT).parent / name
-    weights = path / "model.safetensors" if path.is_dir() else path
-    return hashlib.sha256(weights.read_bytes()).hexdigest()[:16] if weights.is_file() else "unknown"
+    try:
+        return weights_sha256(name or None)[:16]
+    except OSError:  # no weights there
+        return "unknown"
 
 
 def provenance(config: PipelineConfig) -> dict:

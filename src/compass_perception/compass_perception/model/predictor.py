@@ -41,6 +41,23 @@ def default_checkpoint() -> Path:
     return SHIPPED_CHECKPOINT
 
 
+def checkpoint_dir(path: str | Path | None = None) -> Path:
+    """The directory `path` names: itself, a shipped checkpoint's name, a weights file's folder; None = default."""
+    path = Path(path) if path else default_checkpoint()
+    if not path.exists() and (SHIPPED_CHECKPOINT.parent / path).is_dir():
+        path = SHIPPED_CHECKPOINT.parent / path  # the name of a checkpoint shipped in the package
+    return path.parent if path.is_file() else path
+
+
+def weights_sha256(path: str | Path | None = None) -> str:
+    """sha256 (hex) of the weights of the checkpoint `path` names (see checkpoint_dir); what results record."""
+    import hashlib
+
+    from .modeling_compassnet import WEIGHTS_FILE
+
+    return hashlib.sha256((checkpoint_dir(path) / WEIGHTS_FILE).read_bytes()).hexdigest()
+
+
 def validate_inputs(
     points: np.ndarray, instance: np.ndarray | None, intent: str
 ) -> tuple[np.ndarray, np.ndarray | None]:
@@ -89,11 +106,7 @@ class CompassPredictor:
         checkpoints/ folder. `text_path`: the local directory of the text encoder of a checkpoint trained
         with `text.kind: hf` (a local transformers model); None = its recorded path.
         """
-        path = Path(path) if path is not None else default_checkpoint()
-        if not path.exists() and (SHIPPED_CHECKPOINT.parent / path).is_dir():
-            path = SHIPPED_CHECKPOINT.parent / path  # the name of a checkpoint shipped in the package
-        if path.is_file():
-            path = path.parent
+        path = checkpoint_dir(path)
         if not path.is_dir():
             raise ValueError(
                 f"checkpoint {path} not found: pass a directory written by compass-train "

@@ -30,6 +30,7 @@ from compass_perception.model.modeling_compassnet import (
     CompassNet,
     CompassNetOutput,
 )
+from compass_perception.model.predictor import weights_sha256
 
 SPLITS = ("train", "val", "test_seen", "test_unseen")
 
@@ -156,15 +157,6 @@ def evaluate(model: CompassNet, loader: DataLoader, progress: bool = True) -> di
     return res
 
 
-def weights_sha256(checkpoint: Path) -> str:
-    """sha256 of a checkpoint's weights file (what a stored result records)."""
-    import hashlib
-
-    from compass_perception.model.modeling_compassnet import WEIGHTS_FILE
-
-    return hashlib.sha256((checkpoint / WEIGHTS_FILE).read_bytes()).hexdigest()
-
-
 def build_parser() -> argparse.ArgumentParser:
     """CLI of compass-eval."""
     p = argparse.ArgumentParser(prog="compass-eval", description=__doc__.split("\n")[0])
@@ -268,7 +260,7 @@ def main(argv: list[str] | None = None) -> int:
         checkpoint=str(args.checkpoint), split=args.split, points_per_object=points, view=view,
         fusion=model.cfg.fusion, intents=args.intents, left_out_without_intent=left_out,
         threshold=model.cfg.head.abstain_threshold, data=str(args.data),
-        checkpoint_sha256=weights_sha256(Path(args.checkpoint)),
+        checkpoint_sha256=weights_sha256(args.checkpoint),
     )
     if args.out:
         Path(args.out).write_text(json.dumps(res, indent=1))
