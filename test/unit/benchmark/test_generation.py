@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 from compass_perception.benchmark.cli import main, stats
-from compass_perception.benchmark.dataset import CompassDataset, collate, read_jsonl
+from compass_perception.benchmark.dataset import BenchmarkDir, CompassDataset, collate, read_jsonl
 from compass_perception.benchmark.generate import SIZES, SPLITS, Plan, build_composition, generate
 from compass_perception.benchmark.queries import NameLeakFilter
 from compass_perception.benchmark.vocabulary import CATEGORIES, PAIRS_BY_NAME
@@ -229,3 +229,19 @@ def test_generated_data_dirs_are_leak_free(size):
     f = NameLeakFilter(lex)
     bad = [q["text"] for q in read_jsonl(root / "queries.jsonl") if f.leaks(q["text"])]
     assert not bad, bad[:5]
+
+
+def test_shape_jitter_deforms_train_only(tmp_path):
+    """--shape-jitter changes the train split's shapes (labels and queries kept) and nothing else."""
+    plain = generate("tiny", 3, tmp_path / "plain", workers=1, progress=False, compositions=12)
+    jit = generate("tiny", 3, tmp_path / "jit", workers=1, progress=False, compositions=12, shape_jitter=0.2)
+    assert jit["settings"]["shape_jitter"] == 0.2 and plain["settings"]["shape_jitter"] == 0.0
+    assert read_jsonl(tmp_path / "plain" / "queries.jsonl") == read_jsonl(tmp_path / "jit" / "queries.jsonl")
+    a, b = BenchmarkDir(tmp_path / "plain"), BenchmarkDir(tmp_path / "jit")
+    moved: dict[str, list[bool]] = {}
+    for c in read_jsonl(tmp_path / "plain" / "compositions.jsonl"):
+        pa, pb = a.arrays(c["id"]), b.arrays(c["id"])
+        moved.setdefault(c["split"], []).append(not all(np.array_equal(pa[k], pb[k]) for k in pa))
+    assert all(moved["train"]) and not any(any(v) for s, v in moved.items() if s != "train")
+    with pytest.raises(ValueError, match="shape jitter"):
+        generate("tiny", 3, tmp_path / "bad", workers=1, progress=False, compositions=2, shape_jitter=0.7)

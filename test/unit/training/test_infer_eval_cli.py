@@ -70,6 +70,7 @@ def test_eval_accumulates_with_the_metrics_module(checkpoint):
     assert res["n_positive"] == 6 and res["n_negative"] == 2
     assert 0 <= res["aiou"] <= 1 and 0 <= res["abstention_accuracy"] <= 1
     assert set(res["per_affordance"]) == {"cut"}
+    assert all(row["n_positive"] > 0 for row in res["per_category"].values()) and res["per_category"]
     cal = calibrate_abstention(model, loader, progress=False)
     assert 0 < cal["abstain_threshold"] < 1
 

@@ -115,6 +115,10 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--no-sensor-noise", action="store_true",
                    help="with --real-meshes: clean partial views (default: depth-camera noise, edge dropout, "
                         "quantisation)")
+    g.add_argument("--shape-jitter", type=float, default=0.0, metavar="S",
+                   help="deform every train-split instance smoothly (per-axis scale 1±S, taper ±S, shear ±S/4): "
+                        "more shape variety per category for training; val and test shapes are kept "
+                        "(default 0: none)")
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
     g.add_argument("--json", action="store_true", help="print the manifest as JSON")
     s = sub.add_parser("stats", help="statistics of a generated benchmark")
@@ -154,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
             elif args.real_only or args.real_annotations:
                 raise ValueError("--real-only and --real-annotations need --real-meshes DIR")
             m = generate(args.size, args.seed, args.out, workers=args.workers, progress=not args.no_progress,
-                         compositions=args.compositions, real=real)
+                         compositions=args.compositions, real=real, shape_jitter=args.shape_jitter)
             if args.json:
                 print(json.dumps(m, indent=1))
             else:

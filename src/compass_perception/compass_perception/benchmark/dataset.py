@@ -170,6 +170,7 @@ class CompassDataset(Dataset):
             "composition_id": q["composition"],
             "pair": q["pair"],
             "style": q.get("style", ""),
+            "target_category": q.get("target_category") or "",
             "instance_category": instance_categories(self.bench.compositions[q["composition"]]),
             "intent_category": intent_category(q),
         }
@@ -182,7 +183,7 @@ def collate(samples: list[dict]) -> dict:
     affordance (B,Nmax) float32 (0 on padding), lengths (B,) int64, target_instance (B,) int64,
     negative (B,) bool, instance_category (B, Kmax) int64 (-1 padded), intent_category (B,) int64, and
     lists text, affordance_name,
-    query_id, composition_id, pair, style.
+    query_id, composition_id, pair, style, target_category ('' on negatives).
     """
     if not samples:
         raise ValueError("collate needs at least one sample")
@@ -208,6 +209,7 @@ def collate(samples: list[dict]) -> dict:
         "composition_id": [s["composition_id"] for s in samples],
         "pair": [s["pair"] for s in samples],
         "style": [s.get("style", "") for s in samples],
+        "target_category": [s.get("target_category", "") for s in samples],
         "instance_category": pad_categories([s["instance_category"] for s in samples]),
         "intent_category": torch.tensor([s["intent_category"] for s in samples], dtype=torch.int64),
     }

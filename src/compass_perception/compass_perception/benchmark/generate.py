@@ -79,6 +79,8 @@ class SizeConfig:
     min_negative: int = 2
     total_queries: int = 14
     shard_size: int = 256
+    #: Strength of the smooth random deformation of every train-split instance (see jitter_shape); 0: none.
+    shape_jitter: float = 0.0
 
 
 SIZES: dict[str, SizeConfig] = {
@@ -204,11 +206,35 @@ class SceneLayout:
     rng: np.random.Generator
 
 
-def compose_scene(plan: Plan, real: RealConfig | None = None) -> SceneLayout:
+def jitter_shape(parts: list[Mesh], strength: float, rng: np.random.Generator) -> list[Mesh]:
+    """One smooth random deformation of an object (all its parts alike), resting on z=0 and centred in xy.
+
+    Per-axis scales in [1 - s, 1 + s] (s = strength), a taper of the horizontal section with height of up to
+    ±s and a shear of the top of up to s/4 of the height: other proportions of the same shape, so a few
+    meshes per category stand for many. Part labels are kept (vertices move, faces do not change).
+    """
+    if strength <= 0:
+        return parts
+    v = np.concatenate([m.v for m in parts])
+    lo, hi = v.min(0), v.max(0)
+    h = max(float(hi[2] - lo[2]), 1e-6)
+    scale = rng.uniform(1 - strength, 1 + strength, 3)
+    taper = rng.uniform(-strength, strength)
+    shear = rng.uniform(-strength / 4, strength / 4, 2)
+    out = []
+    for m in parts:
+        t = (m.v[:, 2] - lo[2]) / h  # 0 at the base, 1 at the top
+        xy = m.v[:, :2] * scale[:2] * (1 + taper * (t - 0.5))[:, None] + np.outer(t, shear) * h
+        out.append(Mesh(np.column_stack([xy, m.v[:, 2] * scale[2]]), m.f))
+    return out
+
+
+def compose_scene(plan: Plan, real: RealConfig | None = None, jitter: float = 0.0) -> SceneLayout:
     """Choose distractors, slot order, shapes, scales, yaws and placement of composition `plan`.
 
     With `real`, instances come from its library as RealConfig says (their source is "real:<id>", else
-    "procedural"); without it the draws are exactly those of the procedural benchmark.
+    "procedural"); without it the draws are exactly those of the procedural benchmark. `jitter` > 0
+    deforms every instance (jitter_shape) with draws of their own, so the other draws do not change.
     """
     rng = np.random.default_rng([plan.seed, plan.index, 0])
     pair = PAIRS_BY_NAME[plan.pair]
@@ -231,6 +257,9 @@ def compose_scene(plan: Plan, real: RealConfig | None = None) -> SceneLayout:
             sources.append("procedural")
         names = list(CATEGORIES[c].parts)
         objs.append([parts[n] for n in names])
+    if jitter > 0:
+        rng_shape = np.random.default_rng([plan.seed, plan.index, 3])
+        objs = [jitter_shape(o, jitter, rng_shape) for o in objs]
     scales = rng.uniform(0.9, 1.1, size=len(cats))
     if library is not None:  # a real object keeps its own size, up to 5%
         scales = np.where([s != "procedural" for s in sources], 1.0 + (scales - 1.0) / 2, scales)
@@ -245,8 +274,11 @@ def compose_scene(plan: Plan, real: RealConfig | None = None) -> SceneLayout:
 
 def build_composition(plan: Plan, cfg: SizeConfig,
                       real: RealConfig | None = None) -> tuple[dict[str, np.ndarray], dict, list[dict], int]:
-    """Geometry, labels and queries of one composition: (arrays, composition record, queries, rejects)."""
-    layout = compose_scene(plan, real)
+    """Geometry, labels and queries of one composition: (arrays, composition record, queries, rejects).
+
+    Only train-split compositions are deformed by cfg.shape_jitter: validation and tests keep the shapes.
+    """
+    layout = compose_scene(plan, real, cfg.shape_jitter if plan.split == "train" else 0.0)
     rng = layout.rng
     rng_view = np.random.default_rng([plan.seed, plan.index, 1])
     rng_query = np.random.default_rng([plan.seed, plan.index, 2])
@@ -411,10 +443,11 @@ def publish(partial: Path, final: Path) -> None:
 
 
 def generate(size: str, seed: int, out: str | Path, workers: int | None = None, progress: bool = True,
-             compositions: int | None = None, real: RealConfig | None = None) -> dict:
+             compositions: int | None = None, real: RealConfig | None = None, shape_jitter: float = 0.0) -> dict:
     """Generate benchmark `size` into `out` (replaced if it holds a previous benchmark); returns the manifest.
 
     With `real`, real meshes join (or, with real.only, make up) the compositions: see RealConfig.
+    `shape_jitter` deforms the train split's instances (jitter_shape).
     """
     if size not in SIZES:
         raise ValueError(f"unknown size {size!r}; choose one of {sorted(SIZES)}")
@@ -423,6 +456,10 @@ def generate(size: str, seed: int, out: str | Path, workers: int | None = None, 
         if compositions < 1:
             raise ValueError("compositions must be >= 1")
         cfg = SizeConfig(**{**asdict(cfg), "compositions": compositions})
+    if not 0.0 <= shape_jitter < 0.5:
+        raise ValueError(f"shape jitter must be in [0, 0.5), got {shape_jitter}")
+    if shape_jitter:
+        cfg = SizeConfig(**{**asdict(cfg), "shape_jitter": shape_jitter})
     final = Path(out)
     _check_output(final)
     library = real_library(real) if real is not None else None  # fails early on a wrong folder

@@ -42,6 +42,7 @@ def accumulate(acc: metrics.MetricAccumulator, out: CompassNetOutput, batch: dic
     lengths = batch[LENGTHS].tolist() if LENGTHS in batch else [aff.shape[1]] * aff.shape[0]
     names = batch.get("affordance_name") or [""] * aff.shape[0]
     styles = batch.get("style") or [""] * aff.shape[0]
+    categories = batch.get("target_category") or [""] * aff.shape[0]
     for b, n in enumerate(lengths):
         acc.add(
             aff[b, :n],
@@ -52,6 +53,7 @@ def accumulate(acc: metrics.MetricAccumulator, out: CompassNetOutput, batch: dic
             best_instance=int(out.best_instance[b]),
             affordance=names[b],
             style=styles[b],
+            category=categories[b],
             max_affordance=float(out.max_affordance[b]),
         )
 
@@ -66,13 +68,14 @@ def _finite(x: object) -> object:
 
 
 def summarise(acc: metrics.MetricAccumulator) -> dict:
-    """Overall figures plus the per-affordance table (positives only) and the per-style table."""
+    """Overall figures, per-affordance and per-target-category tables (positives) and the per-style one."""
     res = acc.summary()
-    res["per_affordance"] = {
-        name: {k: v for k, v in row.items() if k not in ("abstention_accuracy", "false_activation", "n_negative")}
-        for name, row in acc.breakdown("affordance").items()
-        if row["n_positive"] > 0
-    }
+    for table, key in (("per_affordance", "affordance"), ("per_category", "category")):
+        res[table] = {
+            name: {k: v for k, v in row.items() if k not in ("abstention_accuracy", "false_activation", "n_negative")}
+            for name, row in acc.breakdown(key).items()
+            if row["n_positive"] > 0
+        }
     res["per_style"] = acc.breakdown("style")
     return _finite(res)
 
