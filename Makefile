@@ -31,7 +31,7 @@ test: setup  ## run the test suite (unit, integration with real nodes, replay)
 lint: setup  ## ruff with pydocstyle rules
 	.venv/bin/ruff check src test benchmarks
 
-colcon: setup  ## build all three packages with colcon into install/ (as on a full ROS 2 install)
+colcon: setup  ## build all five packages with colcon into install/ (as on a full ROS 2 install)
 	. .venv/bin/activate && AMENT_PREFIX_PATH=$(CURDIR)/.venv CMAKE_PREFIX_PATH=$(CURDIR)/.venv \
 	  colcon build --base-paths src --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE=$(CURDIR)/.venv/bin/python
 

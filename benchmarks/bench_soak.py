@@ -32,9 +32,9 @@ from pathlib import Path
 
 import numpy as np
 from compass_bringup.paths import config_file
-from compass_perception.ros.common import BackgroundNode
+from compass_common.ros.node import BackgroundNode
 
-from compass_perception import topics
+from compass_common import topics
 
 BIN = Path(sys.executable).parent
 REPO = Path(__file__).resolve().parents[1]
@@ -60,8 +60,8 @@ class SoakClient(BackgroundNode):
     """Publishes intents and bad inputs; counts what comes back."""
 
     def __init__(self, domain_id: int):
-        from compass_perception.ros.conversions import cloud_to_msg
-        from compass_perception.ros.qos import LATCHED, RESULTS, SENSOR
+        from compass_common.ros.conversions import cloud_to_msg
+        from compass_common.ros.qos import LATCHED, RESULTS, SENSOR
         from sensor_msgs.msg import CameraInfo, Image
         from std_msgs.msg import String
 
@@ -100,8 +100,8 @@ class SoakClient(BackgroundNode):
 
     def bad_input(self, k: int) -> str:
         """Publish the k-th bad input (rotating kinds); returns its name."""
-        from compass_perception.camera import Intrinsics
-        from compass_perception.ros.conversions import array_to_image, intrinsics_to_camera_info
+        from compass_common.camera import Intrinsics
+        from compass_common.ros.conversions import array_to_image, intrinsics_to_camera_info
 
         t = self._types
         kind = ("empty_intent", "long_intent", "bidi_intent", "service_inf", "affordance_no_fields",

@@ -25,9 +25,9 @@ from pathlib import Path
 
 import numpy as np
 from compass_bringup.paths import config_file
-from compass_perception.ros.common import BackgroundNode
+from compass_common.ros.node import BackgroundNode
 
-from compass_perception import topics
+from compass_common import topics
 
 BIN = Path(sys.executable).parent
 STAGES = ("perception", "compassnet", "grasp", "end_to_end")
@@ -41,7 +41,7 @@ class Probe(BackgroundNode):
     """Receipt times (monotonic) per image stamp for the image and each stage's output."""
 
     def __init__(self, domain_id: int):
-        from compass_perception.ros.qos import RESULTS, SENSOR
+        from compass_common.ros.qos import RESULTS, SENSOR
         from sensor_msgs.msg import Image
 
         from compass_msgs.msg import AffordanceCloud, GraspResult, ObjectCloudArray

@@ -4,7 +4,7 @@
 #  2. .venv with the pinned packages of requirements.lock (torch==2.13.0 CPU, ros-jazzy-* wheels, ...).
 #  3. The CMake include-path fix-up of the ROS wheels (see shared PLATFORM.md).
 #  4. compass_msgs built with CMake into the venv prefix (the venv is the ament prefix).
-#  5. compass_perception, compass_grasp and compass_bringup installed editable.
+#  5. compass_common, compass_perception, compass_grasp and compass_bringup installed editable.
 # Each step is skipped when its inputs have not changed since it last ran (stamps in .venv/.compass/).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -66,11 +66,12 @@ if ! stamp_ok compass_msgs "$MSG_HASH" || ! "$VENV/bin/python" -c 'import compas
 fi
 
 # 5. the Python packages, editable
-PKG_HASH=$(hash_of src/compass_perception/setup.py src/compass_grasp/setup.py src/compass_bringup/setup.py)
-if ! stamp_ok packages "$PKG_HASH"; then
-  echo "[setup] installing compass_perception, compass_grasp and compass_bringup (editable)"
-  "$VENV/bin/pip" install -q --no-deps --no-build-isolation -e src/compass_perception -e src/compass_grasp \
-    -e src/compass_bringup
+PKG_HASH=$(hash_of src/compass_common/setup.py src/compass_perception/setup.py src/compass_grasp/setup.py \
+  src/compass_bringup/setup.py)
+if ! stamp_ok packages "$PKG_HASH" || ! "$VENV/bin/python" -c 'import compass_common' 2>/dev/null; then
+  echo "[setup] installing compass_common, compass_perception, compass_grasp and compass_bringup (editable)"
+  "$VENV/bin/pip" install -q --no-deps --no-build-isolation -e src/compass_common -e src/compass_perception \
+    -e src/compass_grasp -e src/compass_bringup
   stamp_set packages "$PKG_HASH"
 fi
 echo "[setup] ready: $VENV"

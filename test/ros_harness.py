@@ -17,7 +17,7 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from compass_perception.ros.common import BackgroundNode
+from compass_common.ros.node import BackgroundNode
 
 REPO = Path(__file__).resolve().parents[1]
 DDS_PROFILE = REPO / "config" / "fastdds_localhost.xml"
@@ -25,8 +25,15 @@ _domain_counter = itertools.count()
 
 
 def next_domain_id() -> int:
-    """A ROS_DOMAIN_ID in 10..99 unlikely to be shared with a concurrent test run."""
-    return 10 + (os.getpid() * 7 + next(_domain_counter)) % 90
+    """A ROS_DOMAIN_ID unlikely to be shared with a concurrent test run.
+
+    In 10..99, or in the range LOW-HIGH that COMPASS_TEST_DOMAINS sets (test runs side by side on one
+    machine each take a range of their own).
+    """
+    low, high = 10, 99
+    if os.environ.get("COMPASS_TEST_DOMAINS"):
+        low, high = (int(v) for v in os.environ["COMPASS_TEST_DOMAINS"].split("-"))
+    return low + (os.getpid() * 7 + next(_domain_counter)) % (high - low + 1)
 
 
 def isolated_ros_env(domain_id: int, log_dir: Path, base: dict[str, str] | None = None) -> dict[str, str]:
@@ -152,3 +159,28 @@ class RosClient(BackgroundNode):
     def wait_for_publishers(self, topic: str, n: int = 1, timeout: float = 15.0) -> None:
         """Wait until `topic` has at least `n` publishers."""
         wait_until(lambda: self.node.count_publishers(topic) >= n, timeout, what=f"{n} publisher(s) on {topic}")
+
+    def call(self, srv_type, name: str, request, timeout: float = 30.0):
+        """Call service `name` once it is available; the response (TimeoutError when none comes)."""
+        client = self.node.create_client(srv_type, name)
+        wait_until(client.service_is_ready, timeout, what=f"service {name}")
+        future = client.call_async(request)
+        wait_until(future.done, timeout, what=f"the answer of {name}")
+        return future.result()
+
+    def lifecycle_state(self, node: str, timeout: float = 30.0) -> str:
+        """The lifecycle state label of `node` ('unconfigured', 'inactive', 'active', 'finalized')."""
+        from lifecycle_msgs.srv import GetState
+
+        return self.call(GetState, f"/{node}/get_state", GetState.Request(), timeout).current_state.label
+
+    def change_state(self, node: str, transition: str, timeout: float = 60.0) -> bool:
+        """Ask `node` for a lifecycle transition by label, as a lifecycle manager does; True on success.
+
+        Labels: 'configure', 'activate', 'deactivate', 'cleanup', 'shutdown' (`ros2 lifecycle set`'s).
+        """
+        from lifecycle_msgs.msg import Transition
+        from lifecycle_msgs.srv import ChangeState
+
+        request = ChangeState.Request(transition=Transition(label=transition))
+        return self.call(ChangeState, f"/{node}/change_state", request, timeout).success

@@ -10,6 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>compass_msgs</exec_depend>
+  <exec_depend>compass_common</exec_depend>
   <exec_depend>compass_perception</exec_depend>
   <exec_depend>compass_grasp</exec_depend>
   <exec_depend>launch</exec_depend>

@@ -13,7 +13,7 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>compass_msgs</exec_depend>
-  <exec_depend>compass_perception</exec_depend>
+  <exec_depend>compass_common</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <!-- open3d (normals, RANSAC) has no rosdep key on every distribution: pip install open3d-cpu -->

@@ -13,17 +13,17 @@ import time
 from pathlib import Path
 
 import numpy as np
+from compass_common.ros.conversions import array_to_image, intrinsics_to_camera_info
+from compass_common.ros.qos import LATCHED, RESULTS
 from compass_grasp.ros.grasp_node import SERVICE_QOS
-from compass_perception.ros.conversions import array_to_image, intrinsics_to_camera_info
-from compass_perception.ros.qos import LATCHED, RESULTS
 from ros_harness import REPO, NodeProcess, RosClient, isolated_ros_env, next_domain_id, wait_until
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header, String
 from unit.perception.perception_synthetic import render_table_scene
 
+from compass_common import topics
 from compass_msgs.msg import GraspResult
 from compass_msgs.srv import GetGrasp
-from compass_perception import topics
 
 NODES = {
     "perception_node": "compass_perception.ros.perception_node",

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from compass_perception.ros.conversions import cloud_to_msg
-from compass_perception.ros.qos import LATCHED, RESULTS
+from compass_common.ros.conversions import cloud_to_msg
+from compass_common.ros.qos import LATCHED, RESULTS
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Header, String
 

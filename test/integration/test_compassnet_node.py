@@ -5,12 +5,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from compass_perception.ros.conversions import cloud_to_msg, msg_to_cloud
-from compass_perception.ros.qos import LATCHED, RESULTS
+from compass_common.ros.conversions import cloud_to_msg, msg_to_cloud
+from compass_common.ros.qos import LATCHED, RESULTS
 from std_msgs.msg import Header, String
 
+from compass_common import topics
 from compass_msgs.msg import AffordanceCloud, ObjectCloud, ObjectCloudArray
-from compass_perception import topics
 
 pytestmark = pytest.mark.ros
 NODE = str(Path(sys.executable).parent / "compassnet_node")

@@ -8,19 +8,19 @@ import sys
 
 import numpy as np
 import pytest
+from compass_common.ros.conversions import cloud_to_msg
+from compass_common.ros.qos import LATCHED, RESULTS
 from compass_grasp.config import config_from_flat
 from compass_grasp.grasp_set import quaternion_to_rotation
 from compass_grasp.planner import plan_grasps
 from compass_grasp.synthetic import four_object_scene
-from compass_perception.ros.conversions import cloud_to_msg
-from compass_perception.ros.qos import LATCHED, RESULTS
 from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import Header, String
 from visualization_msgs.msg import Marker, MarkerArray
 
+from compass_common import topics
 from compass_msgs.msg import AffordanceCloud, GraspCandidateArray, GraspResult
 from compass_msgs.srv import GetGrasp
-from compass_perception import topics
 
 pytestmark = pytest.mark.ros
 FRAME_ID = "camera_color_optical_frame"
@@ -189,15 +189,18 @@ def test_node_end_to_end(spawn, ros_client, scene):
 
 
 def test_node_without_its_backend_stays_up_and_answers_error(spawn, ros_client, scene):
-    """Backend anygrasp without the licensed SDK: the node logs why, keeps running and answers ERROR."""
-    node = spawn([sys.executable, "-m", "compass_grasp.ros.grasp_node", "--ros-args", "-p", "backend:=anygrasp"])
+    """Backend anygrasp without the licensed SDK: configure fails; the node stays up, unconfigured.
+
+    It says why every status period and answers GetGrasp ERROR with its state and the reason.
+    """
+    node = spawn([sys.executable, "-m", "compass_grasp.ros.grasp_node", "--ros-args", "-p", "backend:=anygrasp",
+                  "-p", "status_period:=0.3"])
     node.wait_for_log("NOT READY", timeout=60)
     assert "checkpoint not found" in node.log_text() and "licensed" in node.log_text()
-    results = ros_client.subscribe(GraspResult, topics.GRASP_RESULT, RESULTS)
-    pub = ros_client.publisher(AffordanceCloud, topics.AFFORDANCE, RESULTS)
-    ros_client.wait_for_subscribers(pub, timeout=30)
-    ros_client.wait_for_publishers(topics.GRASP_RESULT, timeout=30)
-    pub.publish(affordance_msg(scene, 7, "pick up the mug", np.ones(len(scene.points)), 0))
-    ros_client.wait_for(lambda: len(results) >= 1, timeout=60, what="an ERROR result")
-    assert results[0].status == GraspResult.ERROR and "could not be built" in results[0].reason
-    assert results[0].header.stamp.sec == 7 and node.alive()
+    assert ros_client.lifecycle_state("grasp_node") == "unconfigured"
+    response = ros_client.call(GetGrasp, topics.GET_GRASP_SERVICE, GetGrasp.Request(intent="pick up the mug"))
+    assert response.result.status == GraspResult.ERROR
+    assert "unconfigured" in response.result.reason and "could not be built" in response.result.reason
+    ros_client.wait_for(lambda: node.log_text().count("grasp planning is not running") >= 2, timeout=20,
+                        what="the reason repeated every status period")
+    assert node.alive() and "Traceback" not in node.log_text()

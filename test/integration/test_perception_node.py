@@ -9,15 +9,15 @@ import time
 
 import numpy as np
 import pytest
-from compass_perception.camera import Intrinsics
-from compass_perception.ros.conversions import array_to_image, intrinsics_to_camera_info, msg_to_cloud
-from compass_perception.ros.qos import RESULTS
+from compass_common.camera import Intrinsics
+from compass_common.ros.conversions import array_to_image, intrinsics_to_camera_info, msg_to_cloud
+from compass_common.ros.qos import RESULTS
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Header
 from unit.perception.perception_synthetic import render_table_scene
 
+from compass_common import topics
 from compass_msgs.msg import ObjectCloudArray
-from compass_perception import topics
 
 pytestmark = pytest.mark.ros
 NODE = [sys.executable, "-m", "compass_perception.ros.perception_node"]
@@ -150,17 +150,20 @@ def test_objects_published_with_the_image_header_and_bad_input_survived(spawn, r
 
 
 def test_missing_weights_keep_the_node_up_and_reported(spawn, ros_client, frame, tmp_path):
-    """grounded_sam without weights: the error names the parameter and path; the node stays up."""
+    """grounded_sam without weights: configure fails naming the parameter and path; the node stays up.
+
+    It stays unconfigured (nothing subscribed, so no frame is taken for an abstention), repeating why.
+    """
     missing = tmp_path / "no_gdino"
     node = spawn(NODE + ["--ros-args", "-p", "segmenter:=grounded_sam", "-p", "status_period:=0.3",
                          "-p", f"grounded_sam.grounding_dino_path:={missing}"])
     node.wait_for_log("NOT READY", timeout=60)
     log = node.log_text()
     assert "grounding_dino_path" in log and str(missing) in log and "huggingface-cli download" in log
-    cam = Camera(ros_client)
-    _until(lambda: "frame skipped, perception is not running" in node.log_text(),
-           lambda: cam.send(7, frame.rgb, frame.intrinsics, _depth_mm(frame)), timeout=20)
-    node.wait_for_log("rejected 1", timeout=10)
+    assert ros_client.lifecycle_state("perception_node") == "unconfigured"
+    assert ros_client.node.count_subscribers(topics.COLOR_IMAGE) == 0
+    ros_client.wait_for(lambda: node.log_text().count("perception is not running") >= 2, timeout=20,
+                        what="the reason repeated every status period")
     assert node.alive()
 
 

@@ -17,15 +17,15 @@ import time
 
 import numpy as np
 import pytest
-from compass_perception.camera import Intrinsics
-from compass_perception.ros.conversions import array_to_image, cloud_to_msg, intrinsics_to_camera_info
-from compass_perception.ros.qos import RESULTS
+from compass_common.camera import Intrinsics
+from compass_common.ros.conversions import array_to_image, cloud_to_msg, intrinsics_to_camera_info
+from compass_common.ros.qos import RESULTS
 from integration.reliability_stack import INTENT, Stack, bound_addresses, header, is_loopback
 from sensor_msgs.msg import Image, PointCloud2, PointField
 from std_msgs.msg import String
 
+from compass_common import topics
 from compass_msgs.msg import AffordanceCloud, GraspResult, ObjectCloud, ObjectCloudArray
-from compass_perception import topics
 
 pytestmark = pytest.mark.ros
 

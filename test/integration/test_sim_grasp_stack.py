@@ -21,7 +21,7 @@ from compass_grasp.grasp_set import quaternion_to_rotation
 from compass_perception.benchmark.generate import compose_scene
 from compass_perception.render_scene import RenderedView, SceneIntent, SceneRecording, choose_plan, write_recording
 
-from compass_perception import topics
+from compass_common import topics
 
 BIN = Path(sys.executable).parent
 SEED, INTENT = 3, 0  # a scene and intent the stack gets right (test_sim_grasp.py executes the same one offline)

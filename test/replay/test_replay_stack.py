@@ -20,13 +20,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from compass_bringup.ros.demo import grasp_object
-from compass_perception.ros.conversions import msg_to_cloud
-from compass_perception.ros.qos import RESULTS, SENSOR
+from compass_common.ros.conversions import msg_to_cloud
+from compass_common.ros.qos import RESULTS, SENSOR
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import Image
 
+from compass_common import topics
 from compass_msgs.msg import AffordanceCloud, GraspResult
-from compass_perception import topics
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 BIN = Path(sys.executable).parent

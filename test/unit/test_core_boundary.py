@@ -10,7 +10,7 @@ BLOCKED = ("rclpy", "std_msgs", "sensor_msgs", "geometry_msgs", "visualization_m
 
 def _core_modules() -> list[str]:
     modules = []
-    for pkg in ("compass_perception", "compass_grasp", "compass_bringup"):
+    for pkg in ("compass_common", "compass_perception", "compass_grasp", "compass_bringup"):
         root = SRC / pkg / pkg
         for path in sorted(root.rglob("*.py")):
             rel = path.relative_to(root.parent).with_suffix("")

@@ -13,10 +13,10 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from compass_common.camera import Intrinsics
 from compass_grasp.config import config_from_flat, config_to_flat
 from compass_grasp.planner import GraspConfig, GraspDecision, make_backend, plan_grasps
 from compass_perception.affordance import AffordanceConfig, AffordanceResult, AffordanceStage, ObjectInput
-from compass_perception.camera import Intrinsics
 from compass_perception.perception import Perceiver, PerceptionConfig, PerceptionResult, flatten_node_yaml
 
 

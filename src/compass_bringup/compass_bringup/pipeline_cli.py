@@ -10,8 +10,8 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from compass_common.camera import Intrinsics
 from compass_grasp.grasp_set import rotation_to_quaternion
-from compass_perception.camera import Intrinsics
 from compass_perception.perceive_cli import read_color, read_depth, summary
 from compass_perception.perception import SEGMENTERS
 from compass_perception.visualize import draw_result

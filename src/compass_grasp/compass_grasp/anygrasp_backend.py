@@ -1,4 +1,4 @@
-"""Optional backend: the licensed AnyGrasp SDK (`gsnet` module) behind the same interface as the sampler.
+"""Optional backend: the licensed AnyGrasp SDK (`gsnet` module) behind the GraspBackend interface.
 
 The SDK is not redistributable and is never imported unless this backend is chosen. It is driven through
 its documented API: `AnyGrasp(cfgs)` with cfgs.checkpoint_path / max_gripper_width / gripper_height /
@@ -81,7 +81,10 @@ def _field(group, *names: str) -> np.ndarray:
 
 
 class AnyGraspBackend:
-    """Runs the AnyGrasp SDK on the scene and returns its grasps on the target as a GraspSet."""
+    """Runs the AnyGrasp SDK on the scene and returns its grasps on the target as a GraspSet (a GraspBackend)."""
+
+    uses_completion = False  # the SDK sees the camera's points only
+    measures_affordance = False  # plan_grasps measures the affordance between the fingers
 
     def __init__(self, config: AnyGraspConfig, gripper: GripperConfig | None = None):
         """Import `gsnet`, build the detector and load its weights; AnyGraspUnavailable says what is missing."""
@@ -116,6 +119,9 @@ class AnyGraspBackend:
         scene: SceneModel,
         target_affordance: np.ndarray | None = None,
         object_id: int = -1,
+        *,
+        known_normals: np.ndarray | None = None,
+        lone: np.ndarray | None = None,
         colors: np.ndarray | None = None,
     ) -> tuple[GraspSet, dict]:
         """SDK grasps with target points between the fingers, confidence = the SDK's score clipped to [0, 1].
@@ -125,6 +131,8 @@ class AnyGraspBackend:
             scene: the collision model (its target and obstacle points form the SDK's input cloud).
             target_affordance: (M,) affordance, for the optional steering mask.
             object_id: instance id written into the grasps.
+            known_normals: completion walls' normals; not used (uses_completion is False).
+            lone: completion walls' pairing flags; not used.
             colors: (M + K, 3) colours of scene.target_points then scene.obstacle_points, uint8 or [0, 1]
                 floats; grey when None.
         """

@@ -9,21 +9,22 @@ inputs (wrong shapes, affordance outside [0, 1]) raise ValueError; non-finite ro
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
-from compass_perception.plane_fit import ransac_plane
+from compass_common.plane_fit import ransac_plane
 from scipy.spatial import cKDTree
 
-from compass_grasp.antipodal import AntipodalConfig, AntipodalSampler
-from compass_grasp.anygrasp_backend import AnyGraspBackend, AnyGraspConfig
+from compass_grasp.antipodal import AntipodalConfig
+from compass_grasp.anygrasp_backend import AnyGraspConfig
+from compass_grasp.backends import FACTORIES, GraspBackend
 from compass_grasp.collision import SceneModel
 from compass_grasp.completion import extrude_to_plane
 from compass_grasp.grasp_set import GraspSet
 from compass_grasp.gripper import GripperConfig
 from compass_grasp.ranking import affordance_at_grasps, rank_grasps
 
-BACKENDS = ("antipodal", "anygrasp")
+BACKENDS = tuple(FACTORIES)
 STATUSES = ("ok", "no_target", "no_grasp")
 
 
@@ -124,11 +125,9 @@ class GraspDecision:
         return None if self.best is None else self.grasps[self.best]
 
 
-def make_backend(config: GraspConfig):
+def make_backend(config: GraspConfig) -> GraspBackend:
     """The candidate generator named by config.backend (AnyGraspUnavailable when the SDK is missing)."""
-    if config.backend == "anygrasp":
-        return AnyGraspBackend(config.anygrasp, config.gripper)
-    return AntipodalSampler(config.antipodal, config.gripper)
+    return FACTORIES[config.backend](config)
 
 
 def estimate_plane(points: np.ndarray, toward: np.ndarray, config: GraspConfig) -> np.ndarray | None:
@@ -138,7 +137,7 @@ def estimate_plane(points: np.ndarray, toward: np.ndarray, config: GraspConfig) 
     """
     if points.shape[0] < 50:
         return None
-    # (compass_perception.plane_fit: the same plane on every run, which open3d's threaded RANSAC is not)
+    # (compass_common.plane_fit: the same plane on every run, which open3d's threaded RANSAC is not)
     plane, inliers = ransac_plane(points, config.plane_distance_threshold, 200, config.antipodal.seed)
     if inliers.sum() < config.plane_min_inlier_fraction * points.shape[0]:
         return None
@@ -186,7 +185,7 @@ def plan_grasps(
     scene_points: np.ndarray | None = None,
     config: GraspConfig | None = None,
     *,
-    backend=None,
+    backend: GraspBackend | None = None,
     colors: np.ndarray | None = None,
 ) -> GraspDecision:
     """Grasp candidates on the target instance, ranked by confidence x affordance at the grasp.
@@ -199,7 +198,7 @@ def plan_grasps(
         scene_points: (S, 3) whole-scene cloud (objects and table) for collisions, or None.
         config: settings; GraspConfig() when None.
         backend: a prebuilt backend (make_backend(config)) to reuse loaded models; built when None.
-        colors: (N, 3) colours of `points` (used by the AnyGrasp backend only).
+        colors: (N, 3) colours of `points`, handed to the backend (the AnyGrasp SDK uses them).
 
     Returns:
         GraspDecision with status "ok" | "no_target" | "no_grasp" and a reason.
@@ -289,7 +288,7 @@ def plan_grasps(
         plane = estimate_plane(leftover, centroid, config)
     backend = backend if backend is not None else make_backend(config)
     known_normals, lone, wall_points = None, None, np.zeros((0, 3))
-    if config.complete_to_plane and plane is not None and not isinstance(backend, AnyGraspBackend):
+    if config.complete_to_plane and plane is not None and backend.uses_completion:
         camera = None
         if config.antipodal.normal_orientation == "camera":  # a single view: carve what the camera saw through
             camera = np.asarray(config.antipodal.camera_position, dtype=np.float64)
@@ -302,23 +301,16 @@ def plan_grasps(
         wall_points = walls.points
     scene_model = SceneModel(target_pts, obstacle_pts, plane, config.plane_clearance, config.min_approach_elevation_deg)
 
-    if isinstance(backend, AnyGraspBackend):
-        scene_colors = None
-        if col is not None:
-            scene_colors = np.concatenate(
-                [col[on_target], col[~on_target], np.full((len(leftover), 3), 128, dtype=col.dtype)]
-            )
-        grasps, sampler_stats = backend.sample(target_pts, scene_model, target_aff, target, colors=scene_colors)
-    else:
-        grasps, stats_obj = backend.sample(target_pts, scene_model, target_aff, target, known_normals, lone)
-        sampler_stats = dict(vars(stats_obj))
-        if len(grasps) == 0 and backend.config.affordance_bias > 0:
-            # A sharp heat map puts most anchors where the fingers may not fit (a jar's rim, a kettle's
-            # spout): one more round with anchors spread over the whole object. Ranking still weighs
-            # affordance, and min_grasp_affordance still applies.
-            uniform = AntipodalSampler(replace(backend.config, affordance_bias=0.0), backend.gripper)
-            grasps, retry = uniform.sample(target_pts, scene_model, target_aff, target, known_normals, lone)
-            sampler_stats = {**vars(retry), "biased_round": sampler_stats}
+    scene_colors = None
+    if col is not None:  # colours of the model's target points (walls: their seen point's), then obstacles
+        target_col = col[on_target]
+        if len(wall_points):
+            target_col = np.concatenate([target_col, target_col[walls.source]])
+        scene_colors = np.concatenate(
+            [target_col, col[~on_target], np.full((len(leftover), 3), 128, dtype=col.dtype)]
+        )
+    grasps, sampler_stats = backend.sample(target_pts, scene_model, target_aff, target, known_normals=known_normals,
+                                           lone=lone, colors=scene_colors)
     stats = {
         "dropped": dropped,
         "target_points": int(target_pts.shape[0]),
@@ -344,8 +336,8 @@ def plan_grasps(
             wall_points,
         )
 
-    if isinstance(backend, AntipodalSampler):
-        at_grasp = grasps.affordances  # the sampler measured it on the points its collision check found
+    if backend.measures_affordance:
+        at_grasp = grasps.affordances
     else:
         at_grasp, _ = affordance_at_grasps(grasps, target_pts, target_aff, config.gripper, scene_model.target_tree)
     keep = at_grasp > config.min_grasp_affordance
@@ -377,4 +369,5 @@ def plan_grasps(
     return GraspDecision("ok", reason, ranked, 0, target, plane, stats, wall_points)
 
 
-__all__ = ["BACKENDS", "STATUSES", "GraspConfig", "GraspDecision", "estimate_plane", "make_backend", "plan_grasps"]
+__all__ = ["BACKENDS", "STATUSES", "GraspBackend", "GraspConfig", "GraspDecision", "estimate_plane", "make_backend",
+           "plan_grasps"]

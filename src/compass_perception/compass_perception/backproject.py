@@ -11,8 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import open3d as o3d
-
-from compass_perception.camera import Intrinsics
+from compass_common.camera import Intrinsics
 
 OUTLIER_METHODS = ("statistical", "radius", "none")
 

@@ -16,10 +16,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from compass_common.camera import Intrinsics
 
 from compass_perception.benchmark.meshes import Mesh, box, build_object, cylinder
 from compass_perception.benchmark.render import look_at
-from compass_perception.camera import Intrinsics
 from compass_perception.render_scene import TABLE_COLOUR, part_colour, raycast, shade
 
 #: A RealSense-D435-like colour stream at 1280x720.

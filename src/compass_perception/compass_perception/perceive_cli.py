@@ -10,8 +10,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 import yaml
+from compass_common.camera import Intrinsics
 
-from compass_perception.camera import Intrinsics
 from compass_perception.depth.sanity import check_depth_units
 from compass_perception.depth.sensor import raw_depth_to_metres
 from compass_perception.overlay import draw_overlay

@@ -12,9 +12,9 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from compass_common.camera import Intrinsics
 
 from compass_perception.backproject import OutlierFilter, backproject_image, mask_to_cloud, voxel_downsample
-from compass_perception.camera import Intrinsics
 from compass_perception.depth.base import DepthSource
 from compass_perception.depth.depth_anything import DepthAnythingSettings
 from compass_perception.sampling import farthest_point_sample

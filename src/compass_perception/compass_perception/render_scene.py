@@ -21,8 +21,9 @@ from pathlib import Path
 
 import numpy as np
 import open3d as o3d
+from compass_common.camera import Intrinsics
 
-from compass_perception import topics
+from compass_common import topics
 from compass_perception.backproject import backproject_pixels
 from compass_perception.bagfile import BagWriter, make_qos
 from compass_perception.benchmark.generate import SPLIT_PARTITION, Plan, SceneLayout, compose_scene, make_plans
@@ -31,7 +32,6 @@ from compass_perception.benchmark.queries import QuerySampler
 from compass_perception.benchmark.render import look_at
 from compass_perception.benchmark.sampling import sample_surface
 from compass_perception.benchmark.vocabulary import CATEGORIES, PAIRS_BY_NAME
-from compass_perception.camera import Intrinsics
 
 #: A RealSense-D435-like colour camera (OpenCV centre convention, see camera.py).
 DEFAULT_INTRINSICS = Intrinsics(fx=615.0, fy=615.0, cx=319.5, cy=239.5, width=640, height=480)

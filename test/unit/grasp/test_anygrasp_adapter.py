@@ -62,7 +62,7 @@ def test_missing_sdk_and_checkpoint_say_how_to_get_them(monkeypatch, tmp_path):
 def test_default_backend_never_touches_the_sdk(monkeypatch):
     """The default config builds the antipodal sampler even when gsnet cannot be imported."""
     monkeypatch.setitem(sys.modules, "gsnet", None)
-    assert type(make_backend(GraspConfig())).__name__ == "AntipodalSampler"
+    assert type(make_backend(GraspConfig())).__name__ == "AntipodalBackend"
 
 
 def test_adapter_calls_the_documented_api_and_keeps_valid_target_grasps(fake_sdk, scene):

@@ -33,3 +33,14 @@ def test_core_modules_import_without_ros():
     out = subprocess.run([sys.executable, "-c", BLOCKER, *CORE], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == f"ok {len(CORE)}"
+
+
+def test_grasp_package_never_imports_the_model_package():
+    """Every compass_grasp module, grasp_node included, imports with compass_perception (models, weights) blocked."""
+    modules = sorted(m.name for m in pkgutil.walk_packages(compass_grasp.__path__, "compass_grasp."))
+    assert "compass_grasp.ros.grasp_node" in modules
+    blocker = BLOCKER.replace('root == "rclpy" or root.endswith("_msgs") or root.endswith("_srvs")',
+                              'root == "compass_perception"')
+    out = subprocess.run([sys.executable, "-c", blocker, *modules], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == f"ok {len(modules)}"

@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from compass_common.ros.params import descriptor
 from compass_grasp.config import config_from_flat, config_to_flat
 from compass_grasp.planner import GraspConfig, plan_grasps
 from compass_grasp.ros.grasp_node import (
@@ -17,7 +18,6 @@ from compass_grasp.ros.grasp_node import (
     validate_parameters,
 )
 from compass_grasp.synthetic import make_cylinder
-from compass_perception.ros.common import descriptor
 from std_msgs.msg import Header
 
 from compass_msgs.msg import GraspResult

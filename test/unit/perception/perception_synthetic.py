@@ -3,7 +3,7 @@
 Used by the perception tests and benchmarks/bench_perception.py. World frame: z up, table top at z = 0.
 The camera looks down at the table; depth is the z coordinate in the camera optical frame (metres).
 RaycastingScene casts rays through pixel centres (u + 0.5, v + 0.5) of the render matrix, so the
-returned Intrinsics use cx - 0.5, cy - 0.5 (OpenCV convention, see compass_perception.camera).
+returned Intrinsics use cx - 0.5, cy - 0.5 (OpenCV convention, see compass_common.camera).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import open3d as o3d
-from compass_perception.camera import Intrinsics
+from compass_common.camera import Intrinsics
 
 PALETTE = np.array(
     [[150, 120, 90], [200, 40, 40], [40, 160, 60], [40, 80, 200], [220, 180, 30], [160, 60, 180],

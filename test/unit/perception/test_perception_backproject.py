@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import open3d as o3d
 import pytest
+from compass_common.camera import Intrinsics
 from compass_perception.backproject import (
     OutlierFilter,
     backproject_image,
@@ -12,7 +13,6 @@ from compass_perception.backproject import (
     mask_to_cloud,
     voxel_downsample,
 )
-from compass_perception.camera import Intrinsics
 from compass_perception.sampling import farthest_point_sample, farthest_point_sample_reference
 from unit.perception.perception_synthetic import look_at
 

@@ -6,8 +6,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from compass_common.camera import Intrinsics
 from compass_perception.backproject import mask_to_cloud
-from compass_perception.camera import Intrinsics
 from compass_perception.perception import Perceiver, PerceptionConfig
 from compass_perception.segmentation.base import SegmentMask, mask_owners
 from compass_perception.segmentation.geometric import GeometricConfig, GeometricSegmenter, Workspace

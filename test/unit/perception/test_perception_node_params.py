@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 import yaml
+from compass_common.ros.params import descriptor
 from compass_perception.perception import flatten_node_yaml
-from compass_perception.ros.common import descriptor
 from compass_perception.ros.perception_node import (
     PARAMETERS,
     default_parameters,

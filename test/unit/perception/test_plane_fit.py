@@ -1,8 +1,8 @@
-"""compass_perception.plane_fit: a seeded RANSAC plane that is the same on every call."""
+"""compass_common.plane_fit: a seeded RANSAC plane that is the same on every call."""
 
 import numpy as np
 import pytest
-from compass_perception.plane_fit import ransac_plane
+from compass_common.plane_fit import ransac_plane
 
 
 def _table(seed=0, n=6000, outliers=0.3):

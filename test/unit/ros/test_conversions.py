@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-from compass_perception.camera import Intrinsics
-from compass_perception.ros.conversions import (
+from compass_common.camera import Intrinsics
+from compass_common.ros.conversions import (
     ConversionError,
     array_to_image,
     camera_info_to_intrinsics,

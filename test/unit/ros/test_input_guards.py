@@ -4,8 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from compass_common.ros.guards import check_intent, clamp_wait, printable
 from compass_perception.depth.sanity import check_depth_units
-from compass_perception.ros.common import check_intent, clamp_wait, printable
 
 
 def test_printable_escapes_control_and_bidi_characters():

@@ -10,10 +10,10 @@ from compass_bringup.sim.gripper import FloatingHand
 from compass_bringup.sim.scenes import Intent, Scene
 from compass_bringup.sim.trial import LIFT, Grasp, execute
 from compass_bringup.sim.world import World, write_obj
+from compass_common.camera import Intrinsics
 from compass_perception.backproject import backproject_pixels
 from compass_perception.benchmark.meshes import box
 from compass_perception.benchmark.render import look_at
-from compass_perception.camera import Intrinsics
 
 INTR = Intrinsics(300.0, 300.0, 159.5, 119.5, 320, 240)
 TOP_DOWN = np.column_stack([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])  # approach -z, closing x

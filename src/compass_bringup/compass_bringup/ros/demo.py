@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from compass_perception.ros.common import BackgroundNode
+from compass_common.ros.node import BackgroundNode
 
 from compass_bringup.paths import config_file
 
@@ -45,11 +45,11 @@ class _Collector(BackgroundNode):
     """Latest messages per intent from the stack's outputs (rclpy in this process, own context)."""
 
     def __init__(self, domain_id: int):
-        from compass_perception.ros.qos import LATCHED, RESULTS
+        from compass_common.ros.qos import LATCHED, RESULTS
         from std_msgs.msg import String
 
+        from compass_common import topics
         from compass_msgs.msg import AffordanceCloud, GraspResult
-        from compass_perception import topics
 
         super().__init__("compass_demo", domain_id)
         self.results: dict[str, object] = {}
@@ -117,9 +117,9 @@ def grasp_object(result, gt, n_objects: int) -> tuple[int, float]:
 
 
 def _panel(rgb: np.ndarray, intr, result, affordance_msg, text: str, verdict: str) -> np.ndarray:
+    from compass_common.ros.conversions import msg_to_cloud
     from compass_grasp.grasp_set import quaternion_to_rotation
     from compass_grasp.gripper import GripperConfig
-    from compass_perception.ros.conversions import msg_to_cloud
     from compass_perception.visualize import draw_result
 
     cloud = msg_to_cloud(affordance_msg.cloud)
@@ -142,10 +142,10 @@ def run_demo(out: Path, seed: int, timeout: float, checkpoint: str | None, text_
     `text_encoder_path` (the text encoder directory of a checkpoint trained with one outside the packages).
     """
     import cv2
-    from compass_perception.camera import Intrinsics
+    from compass_common.camera import Intrinsics
 
+    from compass_common import topics
     from compass_msgs.msg import GraspResult
-    from compass_perception import topics
 
     out.mkdir(parents=True, exist_ok=True)
     bag = out / f"scene_seed{seed}"

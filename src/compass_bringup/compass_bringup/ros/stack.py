@@ -21,7 +21,8 @@ import sys
 from pathlib import Path
 
 import rclpy
-from compass_perception.ros.common import EXIT_BAD_PARAMETERS, ParameterError, exit_now
+from compass_common.ros.node import exit_now
+from compass_common.ros.params import EXIT_BAD_PARAMETERS, ParameterError
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.utilities import remove_ros_args
 
@@ -139,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
         pass
     finally:
         for node in nodes:  # tell every worker to stop first, so their items in progress end in parallel
-            node.worker.stop(timeout=0.0)
+            node.stop_worker(timeout=0.0)
         for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()

@@ -17,13 +17,13 @@ from pathlib import Path
 import numpy as np
 import open3d as o3d
 import pybullet as pb
+from compass_common.camera import Intrinsics
 from compass_perception.benchmark.generate import compose_scene
 from compass_perception.benchmark.queries import ACTION_TEMPLATES, default_filter, render
 from compass_perception.benchmark.real_objects import DEFAULT_ANNOTATIONS, RealObject, build_real, load_annotations
 from compass_perception.benchmark.render import look_at
 from compass_perception.benchmark.sampling import place
 from compass_perception.benchmark.vocabulary import CATEGORIES
-from compass_perception.camera import Intrinsics
 from compass_perception.render_scene import DEFAULT_INTRINSICS, TABLE_COLOUR, choose_plan, part_colour, scene_intents
 
 from compass_bringup.sim.world import World

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pybullet as pb
-from compass_perception.camera import Intrinsics
+from compass_common.camera import Intrinsics
 from scipy.cluster.vq import kmeans2
 
 #: The stack's cameras stand 0.4 - 1.2 m from the table; bullet's depth buffer is exact enough there.

@@ -30,7 +30,13 @@ Output frame: poses are in the cloud's frame unless `output_frame` names another
 Only the latest cloud is processed, on a worker thread, so callbacks never wait for planning; clouds
 superseded before processing are counted as dropped and the counts logged every `status_period` s.
 Bad clouds (malformed PointCloud2, missing fields) give an ERROR result and a log line; the node keeps
-running. Invalid parameters leave the node up, answering ERROR and logging why.
+running. Unknown or invalid parameters end the process with status 2.
+
+A lifecycle node (compass_common.ros.node): the backend is built on configure and freed on cleanup; a
+backend that cannot be built (the licensed AnyGrasp SDK missing) fails the configure transition and the
+node stays up, unconfigured, logging why every `status_period` s. Only an active node publishes; clouds
+that arrive while it is inactive are counted as ignored, and GetGrasp requests to a node that is not
+active are answered ERROR with its state. A plain start configures and activates (parameter `autostart`).
 
 Parameters: every GraspConfig setting under its flat name (backend, min_affordance, gripper.*,
 antipodal.*, anygrasp.*, ...) and the node's own (output_frame, output_from_input, use_tf, use_scene,
@@ -40,7 +46,6 @@ by `validate_parameters`, defaults in config/grasp_node.yaml. They are read once
 
 from __future__ import annotations
 
-import sys
 import threading
 import time
 import traceback
@@ -48,35 +53,25 @@ from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
-import rclpy
-from compass_perception.ros import qos
-from compass_perception.ros.common import (
-    LatestWorker,
-    LostMessages,
-    check_intent,
-    check_values,
-    clamp_wait,
-    declare_and_validate,
-    parse_cli,
-    printable,
-    spin,
-)
-from compass_perception.ros.conversions import msg_to_cloud
+from compass_common.ros import qos
+from compass_common.ros.conversions import msg_to_cloud
+from compass_common.ros.guards import check_intent, clamp_wait, printable
+from compass_common.ros.node import CompassNode, ConfigureError, node_main
+from compass_common.ros.params import check_values
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Vector3
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from rclpy.time import Time
 from std_msgs.msg import ColorRGBA, Header, String
 from visualization_msgs.msg import Marker, MarkerArray
 
+from compass_common import topics
 from compass_grasp.config import config_from_flat, config_to_flat
 from compass_grasp.grasp_set import GraspSet, quaternion_to_rotation
-from compass_grasp.planner import GraspConfig, GraspDecision, make_backend, plan_grasps
+from compass_grasp.planner import GraspBackend, GraspConfig, GraspDecision, make_backend, plan_grasps
 from compass_msgs.msg import AffordanceCloud, GraspCandidate, GraspCandidateArray, GraspResult
 from compass_msgs.srv import GetGrasp
-from compass_perception import topics
 
 NODE_NAME = "grasp_node"
 MAX_INTENTS_KEPT = 64
@@ -350,13 +345,16 @@ def replace_result(msg: GraspResult, intent: str) -> GraspResult:
                        intent=intent, target_instance=-1, has_grasp=False)
 
 
-class GraspNode(Node):
+class GraspNode(CompassNode):
     """The grasp node (see the module docstring for topics, service and parameters)."""
 
+    NAME = NODE_NAME
+    NOT_RUNNING = "grasp planning is not running"
+
     def __init__(self) -> None:
-        super().__init__(NODE_NAME)
-        self.error: str | None = None
-        self.backend = None
+        super().__init__(default_parameters(), PARAMETERS, validate_parameters)
+        self.backend: GraspBackend | None = None
+        self._tf_buffer = None
         self.counts = {
             "received": 0,
             "processed": 0,
@@ -369,35 +367,10 @@ class GraspNode(Node):
             "refused_requests": 0,
             "timeouts": 0,
         }
-        self._last_status: tuple | None = None
-        self.settings: NodeSettings | None
-        self.settings, self.error = declare_and_validate(self, default_parameters(), PARAMETERS, validate_parameters)
-        settings = self.settings or validate_parameters({})
-        if self.settings is not None:
-            try:
-                self.backend = make_backend(self.settings.grasp)
-            except (OSError, RuntimeError, ValueError) as exc:  # AnyGraspUnavailable is a RuntimeError
-                self.error = f"grasp backend '{self.settings.grasp.backend}' could not be built: {exc}"
-        if self.error:
-            self.get_logger().error(f"{self.error}; the node stays up and answers ERROR")
-        self._tf_buffer = None
-        if settings.use_tf:
-            self._tf_buffer = self._make_tf_buffer()
-
-        self.candidates_pub = self.create_publisher(GraspCandidateArray, topics.GRASP_CANDIDATES, qos.RESULTS)
-        self.result_pub = self.create_publisher(GraspResult, topics.GRASP_RESULT, qos.RESULTS)
-        self.pose_pub = self.create_publisher(PoseStamped, topics.GRASP_POSE, qos.RESULTS)
-        self.markers_pub = self.create_publisher(MarkerArray, topics.GRASP_MARKERS, qos.RESULTS)
-        # The subscriptions only store or forward; planning runs on the worker thread. Service requests
+        # The service lives as long as the node, so a request to a node that is not active is answered
+        # (ERROR, with the state and why) instead of waiting for a service that does not exist. Requests
         # wait asynchronously (a coroutine awaiting a future the worker or a timer completes), so they
         # hold no executor thread; their group is reentrant so requests and timeouts interleave freely.
-        self.lost = LostMessages(self, settings.status_period)
-        inputs = MutuallyExclusiveCallbackGroup()
-        self.create_subscription(AffordanceCloud, topics.AFFORDANCE, self._on_cloud, qos.RESULTS,
-                                 callback_group=inputs, event_callbacks=self.lost.callbacks(topics.AFFORDANCE))
-        self.create_subscription(GraspResult, topics.PERCEPTION_REJECTED, self._on_rejected, qos.RESULTS,
-                                 callback_group=inputs,
-                                 event_callbacks=self.lost.callbacks(topics.PERCEPTION_REJECTED))
         self._service_group = ReentrantCallbackGroup()
         # The default service queue (10) let a burst of 40 requests lose 6 in the middleware, unanswered and
         # unseen; 100 keeps them until the busy check answers the excess.
@@ -406,40 +379,72 @@ class GraspNode(Node):
         self._waiting: list[tuple[str, Future]] = []  # (intent, future) of the GetGrasp requests waiting
         # The service alone can drive the stack: a request for a new intent is published on /intent.
         self._current_intent = ""
-        self.intent_pub = self.create_publisher(String, topics.INTENT, qos.LATCHED)
-        self.create_timer(settings.status_period, self._status, callback_group=MutuallyExclusiveCallbackGroup())
         # latest (sequence number, result) per intent, the MAX_INTENTS_KEPT most recent intents only: every
         # new intent on /intent would otherwise add an entry for ever
         self._results: OrderedDict[str, tuple[int, GraspResult]] = OrderedDict()
         self._sequence = 0
         self._results_cond = threading.Condition()
-        self.worker = LatestWorker(self._process, "grasp_worker")
-        g = settings.grasp
-        self.get_logger().info(
-            f"{NODE_NAME} {'ready' if self.error is None else 'NOT READY'}: backend={g.backend} "
-            f"candidates={g.antipodal.num_candidates} max_width={g.gripper.max_width} m "
-            f"frame={settings.output_frame or '<input>'} {topics.AFFORDANCE} -> {topics.GRASP_RESULT}"
-        )
 
-    def _make_tf_buffer(self):
+    def load(self) -> None:
+        """Build the grasp backend (and the tf2 listener with use_tf); ConfigureError says what is missing."""
         try:
-            import tf2_ros  # noqa: PLC0415 - optional, only on full ROS installs
-        except ImportError:
-            self.error = "use_tf is set but tf2_ros is not installed; set output_from_input instead"
-            self.get_logger().error(self.error)
-            return None
-        buffer = tf2_ros.Buffer()
-        self._tf_listener = tf2_ros.TransformListener(buffer, self)
-        return buffer
+            self.backend = make_backend(self.settings.grasp)
+        except (OSError, RuntimeError, ValueError) as exc:  # AnyGraspUnavailable is a RuntimeError
+            raise ConfigureError(f"grasp backend '{self.settings.grasp.backend}' could not be built: {exc}") from exc
+        if self.settings.use_tf:
+            try:
+                import tf2_ros  # noqa: PLC0415 - optional, only on full ROS installs
+            except ImportError as exc:
+                raise ConfigureError("use_tf is set but tf2_ros is not installed; set output_from_input instead"
+                                     ) from exc
+            self._tf_buffer = tf2_ros.Buffer()
+            self._tf_listener = tf2_ros.TransformListener(self._tf_buffer, self)
+
+    def release(self) -> None:
+        """Drop the backend (and its models) and the tf2 listener."""
+        self.backend = None
+        self._tf_buffer = self._tf_listener = None
+
+    def create_interfaces(self) -> None:
+        """The result publishers and the /intent publisher; the affordance and rejected-frame subscriptions."""
+        self.candidates_pub = self.publisher(GraspCandidateArray, topics.GRASP_CANDIDATES, qos.RESULTS)
+        self.result_pub = self.publisher(GraspResult, topics.GRASP_RESULT, qos.RESULTS)
+        self.pose_pub = self.publisher(PoseStamped, topics.GRASP_POSE, qos.RESULTS)
+        self.markers_pub = self.publisher(MarkerArray, topics.GRASP_MARKERS, qos.RESULTS)
+        self.intent_pub = self.publisher(String, topics.INTENT, qos.LATCHED)
+        # The subscriptions only store or forward; planning runs on the worker thread.
+        inputs = MutuallyExclusiveCallbackGroup()
+        self.subscription(AffordanceCloud, topics.AFFORDANCE, self._on_cloud, qos.RESULTS,
+                          callback_group=inputs, event_callbacks=self.lost.callbacks(topics.AFFORDANCE))
+        self.subscription(GraspResult, topics.PERCEPTION_REJECTED, self._on_rejected, qos.RESULTS,
+                          callback_group=inputs, event_callbacks=self.lost.callbacks(topics.PERCEPTION_REJECTED))
+
+    def ready_line(self) -> str:
+        """Backend, gripper, frame, input and output."""
+        g = self.settings.grasp
+        return (f"backend={g.backend} candidates={g.antipodal.num_candidates} max_width={g.gripper.max_width} m "
+                f"frame={self.settings.output_frame or '<input>'} {topics.AFFORDANCE} -> {topics.GRASP_RESULT}")
+
+    def on_deactivate(self, state):
+        """Answer the waiting GetGrasp requests (ERROR: deactivated) before publishing stops."""
+        with self._results_cond:
+            for intent, waiter in self._waiting:
+                self._finish(waiter, GraspResult(status=GraspResult.ERROR, intent=intent, target_instance=-1,
+                                                 reason=f"{NODE_NAME} was deactivated while the request waited"))
+        return super().on_deactivate(state)
 
     # ----------------------------------------------------------------------- processing
 
     def _on_cloud(self, msg: AffordanceCloud) -> None:
+        if not self.accepting("affordance cloud"):
+            return
         self.counts["received"] += 1
         self.worker.submit(msg)
 
     def _on_rejected(self, msg: GraspResult) -> None:
         """A frame perception refused: an ERROR result for the current intent and for every waiting request."""
+        if not self.accepting("rejected frame"):
+            return
         self.counts["rejected_frames"] += 1
         result = replace_result(msg, self._current_intent)
         self.result_pub.publish(result)
@@ -453,7 +458,7 @@ class GraspNode(Node):
     def _output_transform(self, header: Header) -> tuple[Header, np.ndarray | None, np.ndarray | None]:
         """Header of the outputs and the rotation / translation into the output frame (None = identity)."""
         settings = self.settings
-        if settings is None or not settings.output_frame or settings.output_frame == header.frame_id:
+        if not settings.output_frame or settings.output_frame == header.frame_id:
             return header, None, None
         out = Header(stamp=header.stamp, frame_id=settings.output_frame)
         if self._tf_buffer is not None:
@@ -462,13 +467,15 @@ class GraspNode(Node):
             return out, quaternion_to_rotation(np.array([[r.x, r.y, r.z, r.w]]))[0], np.array([t.x, t.y, t.z])
         return out, settings.output_rotation, settings.output_translation
 
-    def _process(self, msg: AffordanceCloud) -> None:
+    def process(self, msg: AffordanceCloud) -> None:
+        """Plan grasps on one affordance cloud and publish the decision."""
         header, intent = msg.header, msg.intent
         self._current_intent = intent.strip()
         labels = dict(zip((int(i) for i in msg.instance_ids), msg.instance_labels, strict=False))
         try:
-            if self.error is not None or self.settings is None or self.backend is None:
-                raise RuntimeError(f"grasp planning is not running: {self.error}")
+            backend = self.backend
+            if backend is None:
+                raise RuntimeError("grasp planning is not running: the backend was released")
             cloud = msg_to_cloud(msg.cloud)
             if len(cloud["xyz"]) == 0:  # an empty cloud carries no fields: it is "nothing seen", not an error
                 cloud.setdefault("affordance", np.zeros(0, np.float32))
@@ -490,7 +497,7 @@ class GraspNode(Node):
                 int(msg.target_instance),
                 scene,
                 self.settings.grasp,
-                backend=self.backend,
+                backend=backend,
             )
             elapsed = time.perf_counter() - started
             out_header, rot, trans = self._output_transform(header)
@@ -498,6 +505,8 @@ class GraspNode(Node):
             decision.grasps = grasps
             walls = decision.completion if rot is None else decision.completion @ rot.T + trans
             result = result_of(out_header, intent, decision, labels)
+            if not self.may_publish("grasp decision"):
+                return
             self.candidates_pub.publish(
                 GraspCandidateArray(header=out_header, intent=intent, candidates=candidates_of(grasps))
             )
@@ -513,6 +522,8 @@ class GraspNode(Node):
             detail = str(exc) if isinstance(exc, ValueError | RuntimeError) else f"{exc}\n{traceback.format_exc()}"
             self.get_logger().error(f"cloud at {header.stamp.sec}.{header.stamp.nanosec:09d} failed: {detail}")
             result = result_of(header, intent, None, labels, error=f"grasp planning failed: {exc}")
+        if not self.may_publish("grasp result"):
+            return
         self.result_pub.publish(result)
         self.counts["processed"] += 1
         with self._results_cond:
@@ -544,18 +555,18 @@ class GraspNode(Node):
         self.counts["refused_requests"] += 1
         self.get_logger().warning(f"GetGrasp '{printable(intent)}' refused: {reason}")
         response.result = GraspResult(status=GraspResult.ERROR, reason=f"request refused: {reason}",
-                                      intent=intent[: self._max_intent_chars()], target_instance=-1)
+                                      intent=intent[: self.settings.max_intent_chars], target_instance=-1)
         return response
-
-    def _max_intent_chars(self) -> int:
-        return self.settings.max_intent_chars if self.settings else int(NODE_DEFAULTS["max_intent_chars"])
 
     async def _on_get_grasp(self, request: GetGrasp.Request, response: GetGrasp.Response) -> GetGrasp.Response:
         self.counts["requests"] += 1
-        settings = self.settings or validate_parameters({})
+        settings = self.settings
         intent, refused = check_intent(request.intent, settings.max_intent_chars)
         if refused:
             return self._refuse(response, intent, refused)
+        if not self.active:
+            why = f" ({self.error})" if self.error else ""
+            return self._refuse(response, intent, f"{NODE_NAME} is {self.state_label}, not active{why}")
         with self._results_cond:
             pending = len(self._waiting)
         if pending >= settings.max_pending_requests:
@@ -603,24 +614,17 @@ class GraspNode(Node):
         )
         return response
 
-    def _status(self) -> None:
-        if self.error is not None:
-            self.get_logger().error(f"grasp planning is not running: {self.error}")
-        snapshot = (*self.counts.values(), self.worker.superseded, self.lost.total, len(self._waiting))
-        if snapshot != self._last_status:
-            self._last_status = snapshot
-            c = self.counts
-            self.get_logger().info(
-                f"clouds: received {c['received']}, processed {c['processed']}, dropped {self.worker.superseded}; "
+    def status_line(self) -> str:
+        """Cloud, result, drop and GetGrasp counts."""
+        c = self.counts
+        return (f"clouds: received {c['received']}, processed {c['processed']}, dropped {self.superseded}; "
                 f"results: ok {c['ok']}, no_target {c['no_target']}, no_grasp {c['no_grasp']}, error {c['error']}; "
                 f"frames rejected upstream {c['rejected_frames']}; lost {self.lost.total}; GetGrasp: requests "
                 f"{c['requests']}, refused {c['refused_requests']}, timed out {c['timeouts']}, "
-                f"waiting {len(self._waiting)}"
-            )
+                f"waiting {len(self._waiting)}")
 
     def destroy_node(self) -> None:
-        """Stop the worker thread, then the node."""
-        self.worker.stop()
+        """Answer the waiting requests, stop the worker, then the node."""
         with self._results_cond:
             for _intent, waiter in self._waiting:
                 self._finish(waiter, None)
@@ -629,15 +633,13 @@ class GraspNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Run the node (ros2 run compass_grasp grasp_node [--ros-args ...])."""
-    argv = sys.argv if args is None else args
-    parse_cli(argv, NODE_NAME,
+    # Service waits hold no thread; two threads let a service answer while a subscription callback runs.
+    node_main(GraspNode, args,
               f"Compass grasp node: compass_msgs/AffordanceCloud on {topics.AFFORDANCE} (+ frames refused upstream "
               f"on {topics.PERCEPTION_REJECTED}) -> ranked grasps on "
               f"{topics.GRASP_CANDIDATES}, {topics.GRASP_RESULT}, {topics.GRASP_POSE}, {topics.GRASP_MARKERS}; "
-              f"service {topics.GET_GRASP_SERVICE}.", default_parameters(), PARAMETERS, "config/grasp_node.yaml")
-    rclpy.init(args=argv)
-    # Service waits hold no thread; two threads let a service answer while a subscription callback runs.
-    spin(GraspNode, threads=2)
+              f"service {topics.GET_GRASP_SERVICE}.", default_parameters(), PARAMETERS, "config/grasp_node.yaml",
+              threads=2)
 
 
 if __name__ == "__main__":

@@ -5,9 +5,9 @@ from __future__ import annotations
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+from compass_common.camera import Intrinsics
 
 from compass_perception.backproject import valid_depth
-from compass_perception.camera import Intrinsics
 
 
 @runtime_checkable

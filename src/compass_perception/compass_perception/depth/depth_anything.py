@@ -8,8 +8,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from compass_common.camera import Intrinsics
 
-from compass_perception.camera import Intrinsics
 from compass_perception.segmentation.weights import require_model_dir
 
 WEIGHTS_SOURCE = "depth-anything/Depth-Anything-V2-Metric-Indoor-Small-hf"

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
+from compass_common.camera import Intrinsics
 
-from compass_perception.camera import Intrinsics
 from compass_perception.depth.base import check_depth
 
 

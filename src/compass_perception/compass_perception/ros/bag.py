@@ -56,9 +56,8 @@ def play(
     or after `wait_timeout` seconds.
     """
     import rclpy
+    from compass_common.ros.qos import profile
     from rclpy.duration import Duration
-
-    from compass_perception.ros.qos import profile
 
     if rate <= 0:
         raise SystemExit("compass-bag: --rate must be > 0")
@@ -136,9 +135,8 @@ def record(
     publishers), so recording can start before the publishers do.
     """
     import rclpy
+    from compass_common.ros.qos import profile
     from rclpy.executors import SingleThreadedExecutor
-
-    from compass_perception.ros.qos import profile
 
     if not topics:
         raise SystemExit("compass-bag record: give at least one topic with --topics")

@@ -9,7 +9,10 @@ Publications (reliable, depth 10): /compass/affordance (compass_msgs/AffordanceC
 with fields affordance and instance, instance ids/scores/labels, target instance or -1, the scene cloud
 passed through) and /compass/affordance_cloud (sensor_msgs/PointCloud2 coloured by affordance, for RViz).
 
-The model loads once at start (a missing or broken checkpoint is logged; the node stays up). Inference
+A lifecycle node (compass_common.ros.node): the model loads on configure and is freed on cleanup (a
+missing or broken checkpoint fails the configure transition with the path in the log; the node stays up,
+unconfigured); only an active node publishes. While inactive, objects are counted as ignored and an
+intent is kept for activation. A plain start configures and activates (parameter ``autostart``). Inference
 runs on a worker thread on the latest objects and intent whenever either changes; inputs superseded
 before the worker got to them are counted as dropped and reported every status_period seconds.
 Clouds are gravity-aligned before inference (compass_perception.gravity): the model is trained on
@@ -20,33 +23,22 @@ Parameters (read-only, defaults in config/compassnet_node.yaml): see PARAMETERS 
 
 from __future__ import annotations
 
-import sys
 import traceback
 from dataclasses import dataclass
 
 import numpy as np
-import rclpy
+from compass_common.ros import qos
+from compass_common.ros.conversions import ConversionError, cloud_to_msg, msg_to_cloud
+from compass_common.ros.guards import check_intent, printable
+from compass_common.ros.node import CompassNode, ConfigureError, node_main
+from compass_common.ros.params import Specs, check_values
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import String
 
+from compass_common import topics
 from compass_msgs.msg import AffordanceCloud, ObjectCloudArray
-from compass_perception import topics
 from compass_perception.affordance import AffordanceConfig, AffordanceResult, AffordanceStage, ObjectInput
-from compass_perception.ros import qos
-from compass_perception.ros.common import (
-    LatestWorker,
-    LostMessages,
-    Specs,
-    check_intent,
-    check_values,
-    declare_and_validate,
-    parse_cli,
-    printable,
-    spin,
-)
-from compass_perception.ros.conversions import ConversionError, cloud_to_msg, msg_to_cloud
 from compass_perception.visualize import heat_colors
 
 NODE_NAME = "compassnet_node"
@@ -115,37 +107,22 @@ def affordance_message(header, intent: str, res: AffordanceResult, scene: PointC
     )
 
 
-class CompassNetNode(Node):
+class CompassNetNode(CompassNode):
     """The CompassNet node (see the module docstring for topics and parameters)."""
 
+    NAME = NODE_NAME
+    NOT_RUNNING = "CompassNet is not running"
+
     def __init__(self) -> None:
-        super().__init__(NODE_NAME)
-        settings, self.error = declare_and_validate(self, DEFAULTS, PARAMETERS, validate_parameters)
-        self.settings = settings or validate_parameters({})  # defaults keep the node up to report the error
-        self.stage = None
-        if self.error is None:
-            self.stage = self._load_model()
+        super().__init__(DEFAULTS, PARAMETERS, validate_parameters)
+        self.stage: AffordanceStage | None = None
         self.counts = {"objects": 0, "intents": 0, "refused_intents": 0, "results": 0, "abstained": 0,
                        "failed": 0, "dropped_points": 0}
-        self._last_status: tuple | None = None
         self._objects: ObjectCloudArray | None = None
         self._intent: str | None = None
-        self.affordance_pub = self.create_publisher(AffordanceCloud, topics.AFFORDANCE, qos.RESULTS)
-        self.cloud_pub = self.create_publisher(PointCloud2, topics.AFFORDANCE_CLOUD, qos.RESULTS)
-        # Both inputs only store the latest message and wake the worker; they share one group so the
-        # (objects, intent) pair handed to the worker is consistent. Inference runs on the worker thread.
-        inputs = MutuallyExclusiveCallbackGroup()
-        self.lost = LostMessages(self, self.settings.status_period)
-        self.create_subscription(ObjectCloudArray, topics.OBJECTS, self._on_objects, qos.RESULTS,
-                                 callback_group=inputs, event_callbacks=self.lost.callbacks(topics.OBJECTS))
-        self.create_subscription(String, topics.INTENT, self._on_intent, qos.LATCHED, callback_group=inputs,
-                                 event_callbacks=self.lost.callbacks(topics.INTENT))
-        self.create_timer(self.settings.status_period, self._status, callback_group=MutuallyExclusiveCallbackGroup())
-        self.worker = LatestWorker(self._process, "compassnet_worker")
-        state = "ready" if self.error is None else f"NOT READY ({self.error})"
-        self.get_logger().info(f"{NODE_NAME} {state}: {topics.OBJECTS} + {topics.INTENT} -> {topics.AFFORDANCE}")
 
-    def _load_model(self) -> AffordanceStage | None:
+    def load(self) -> None:
+        """Load the CompassNet checkpoint (ConfigureError names the path and the parameters to set)."""
         import torch
 
         from compass_perception.model.predictor import default_checkpoint
@@ -155,23 +132,52 @@ class CompassNetNode(Node):
         try:
             stage = AffordanceStage(self.settings.stage)
         except (OSError, ValueError, RuntimeError, KeyError) as exc:
-            self.error = (f"CompassNet checkpoint {path} could not be loaded ({exc}); "
-                          "set parameter 'checkpoint' to a directory written by compass-train (and "
-                          "'text_encoder_path' for one trained with a text encoder outside the packages)")
-            self.get_logger().error(self.error)
-            return None
+            raise ConfigureError(f"CompassNet checkpoint {path} could not be loaded ({exc}); "
+                                 "set parameter 'checkpoint' to a directory written by compass-train (and "
+                                 "'text_encoder_path' for one trained with a text encoder outside the packages)"
+                                 ) from exc
         text = stage.predictor.config.text
         encoder = "all-MiniLM-L6-v2 (packaged)" if text.kind == "minilm" and not text.path else text.path
         self.get_logger().info(f"CompassNet loaded from {path} on {self.settings.stage.device} "
                                f"(text encoder {encoder}; abstain below {stage.threshold:.2f})")
-        return stage
+        self.stage = stage
+
+    def release(self) -> None:
+        """Drop the model and the inputs held for it."""
+        self.stage = None
+        self._objects = None
+
+    def create_interfaces(self) -> None:
+        """Publishers of the affordance outputs; the objects and intent subscriptions."""
+        self.affordance_pub = self.publisher(AffordanceCloud, topics.AFFORDANCE, qos.RESULTS)
+        self.cloud_pub = self.publisher(PointCloud2, topics.AFFORDANCE_CLOUD, qos.RESULTS)
+        # Both inputs only store the latest message and wake the worker; they share one group so the
+        # (objects, intent) pair handed to the worker is consistent. Inference runs on the worker thread.
+        inputs = MutuallyExclusiveCallbackGroup()
+        self.subscription(ObjectCloudArray, topics.OBJECTS, self._on_objects, qos.RESULTS,
+                          callback_group=inputs, event_callbacks=self.lost.callbacks(topics.OBJECTS))
+        self.subscription(String, topics.INTENT, self._on_intent, qos.LATCHED, callback_group=inputs,
+                          event_callbacks=self.lost.callbacks(topics.INTENT))
+
+    def on_deactivate(self, state):
+        """Forget the objects: after activation only objects received while active are used."""
+        self._objects = None
+        return super().on_deactivate(state)
+
+    def ready_line(self) -> str:
+        """Inputs and output."""
+        return f"{topics.OBJECTS} + {topics.INTENT} -> {topics.AFFORDANCE}"
 
     def _on_objects(self, msg: ObjectCloudArray) -> None:
+        if not self.accepting("objects"):
+            return
         self.counts["objects"] += 1
         self._objects = msg
         self._wake()
 
     def _on_intent(self, msg: String) -> None:
+        # The intent is state, not work: one that arrives while inactive is kept (latched topic) and used
+        # from activation on; nothing runs until then.
         text, refused = check_intent(msg.data, self.settings.max_intent_chars)
         if refused:
             self.counts["refused_intents"] += 1
@@ -182,19 +188,23 @@ class CompassNetNode(Node):
             return
         self.counts["intents"] += 1
         self._intent = text
-        self.get_logger().info(f"intent: '{printable(text)}'")
-        self._wake()
+        waiting = "" if self.active else f" (kept; {NODE_NAME} is {self.state_label}, nothing runs until active)"
+        self.get_logger().info(f"intent: '{printable(text)}'{waiting}")
+        if self.active:
+            self._wake()
 
     def _wake(self) -> None:
-        if self._objects is not None and self._intent is not None:
+        if self._objects is not None and self._intent is not None and self.worker is not None:
             self.worker.submit((self._objects, self._intent))
 
-    def _process(self, item: tuple[ObjectCloudArray, str]) -> None:
+    def process(self, item: tuple[ObjectCloudArray, str]) -> None:
+        """Run CompassNet on one (objects, intent) pair and publish the AffordanceCloud."""
         objects, intent = item
-        if self.stage is None:
+        stage = self.stage
+        if stage is None:
             return
         try:
-            msg = self._infer(objects, intent)
+            msg = self._infer(stage, objects, intent)
         except (ValueError, ConversionError) as exc:
             self.counts["failed"] += 1
             self.get_logger().warning(f"frame at {objects.header.stamp.sec}.{objects.header.stamp.nanosec:09d} "
@@ -204,15 +214,17 @@ class CompassNetNode(Node):
             self.counts["failed"] += 1
             self.get_logger().error(f"inference failed: {exc}\n{traceback.format_exc()}")
             return
+        if not self.may_publish("affordance"):
+            return
         self.affordance_pub.publish(msg)
         self.counts["results"] += 1
         self.counts["abstained"] += int(msg.target_instance < 0)
 
-    def _infer(self, objects: ObjectCloudArray, intent: str) -> AffordanceCloud:
+    def _infer(self, stage: AffordanceStage, objects: ObjectCloudArray, intent: str) -> AffordanceCloud:
         inputs = [ObjectInput(o.instance_id, o.label, msg_to_cloud(o.cloud)["xyz"]) for o in objects.objects]
         has_scene = objects.scene.width * objects.scene.height > 0
         scene = msg_to_cloud(objects.scene)["xyz"] if has_scene else None
-        res = self.stage.run(inputs, intent, scene)
+        res = stage.run(inputs, intent, scene)
         self.counts["dropped_points"] += res.dropped_points
         for reason in res.ignored:
             self.get_logger().warning(f"{reason}; ignored")
@@ -224,36 +236,23 @@ class CompassNetNode(Node):
                 f"'{printable(intent)}': target {res.target_instance} ({res.target_label or 'abstain'}), "
                 f"max affordance {res.max_affordance:.2f} (threshold {res.threshold:.2f}), "
                 f"{len(res.instance_ids)} objects, {len(res.points)} points, {res.infer_ms:.0f} ms")
-        if self.cloud_pub.get_subscription_count() and len(res.points):
+        if self.active and self.cloud_pub.get_subscription_count() and len(res.points):
             self.cloud_pub.publish(cloud_to_msg(header, res.points, {"affordance": res.affordance},
                                                 rgb=heat_colors(res.affordance)))
         return affordance_message(header, intent, res, objects.scene)
 
-    def _status(self) -> None:
-        if self.error is not None:
-            self.get_logger().error(f"CompassNet is not running: {self.error}")
-        snapshot = (*self.counts.values(), self.worker.superseded, self.lost.total)
-        if snapshot != self._last_status:
-            self._last_status = snapshot
-            c = self.counts
-            self.get_logger().info(
-                f"inputs: objects {c['objects']}, intents {c['intents']} (refused {c['refused_intents']}); "
-                f"results {c['results']} (abstained {c['abstained']}), dropped {self.worker.superseded}, "
+    def status_line(self) -> str:
+        """Input, result and drop counts."""
+        c = self.counts
+        return (f"inputs: objects {c['objects']}, intents {c['intents']} (refused {c['refused_intents']}); "
+                f"results {c['results']} (abstained {c['abstained']}), dropped {self.superseded}, "
                 f"failed {c['failed']}, non-finite points dropped {c['dropped_points']}, lost {self.lost.total}")
-
-    def destroy_node(self) -> None:
-        """Stop the worker thread, then the node."""
-        self.worker.stop()
-        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> None:
     """Run the node (ros2 run compass_perception compassnet_node [--ros-args ...])."""
-    argv = sys.argv if args is None else args
-    parse_cli(argv, NODE_NAME, f"CompassNet node: {topics.OBJECTS} + {topics.INTENT} -> {topics.AFFORDANCE}.",
+    node_main(CompassNetNode, args, f"CompassNet node: {topics.OBJECTS} + {topics.INTENT} -> {topics.AFFORDANCE}.",
               DEFAULTS, PARAMETERS, "config/compassnet_node.yaml")
-    rclpy.init(args=argv)
-    spin(CompassNetNode)
 
 
 if __name__ == "__main__":

@@ -15,8 +15,11 @@ forwards it), so a refused frame is never read as an abstention. Depth whose med
 outside ``depth_median_range`` metres is refused with the likely unit mistake named
 (compass_perception.depth.sanity). Messages the middleware lost (a frame larger than the shared-memory
 segment, said at start-up) are counted and logged. Unknown or invalid parameters end the process with
-status 2. When the models cannot be loaded, the node stays up, processes nothing and logs why every
-``status_period`` seconds, instead of exiting into a restart loop.
+status 2. A lifecycle node (compass_common.ros.node): the models load on configure and are freed on
+cleanup; when they cannot be loaded the configure transition fails, and the node stays up, unconfigured,
+logging why every ``status_period`` seconds instead of exiting into a restart loop. Only an active node
+publishes; frames that arrive while it is inactive are counted as ignored. A plain start configures and
+activates (parameter ``autostart``).
 
 Parameters: every PerceptionConfig setting under its dotted name (segmenter, depth_source,
 points_per_object, geometric.*, grounded_sam.*, depth_anything.*, workspace.*, outliers.*, ...) and the
@@ -27,34 +30,12 @@ once at start (read-only).
 
 from __future__ import annotations
 
-import sys
-import time
 import traceback
 from dataclasses import dataclass
 
 import numpy as np
-import rclpy
-from geometry_msgs.msg import Point
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.node import Node
-from sensor_msgs.msg import CameraInfo, Image
-
-from compass_msgs.msg import GraspResult, ObjectCloud, ObjectCloudArray
-from compass_perception import topics
-from compass_perception.depth.sanity import check_depth_units
-from compass_perception.overlay import draw_overlay
-from compass_perception.perception import Perceiver, PerceptionConfig, PerceptionResult
-from compass_perception.ros import qos
-from compass_perception.ros.common import (
-    LatestWorker,
-    LostMessages,
-    check_values,
-    declare_and_validate,
-    parse_cli,
-    sample_size_limit,
-    spin,
-)
-from compass_perception.ros.conversions import (
+from compass_common.ros import qos
+from compass_common.ros.conversions import (
     COLOR_ENCODINGS,
     array_to_image,
     camera_info_to_intrinsics,
@@ -62,6 +43,18 @@ from compass_perception.ros.conversions import (
     depth_to_metres,
     image_to_array,
 )
+from compass_common.ros.guards import sample_size_limit
+from compass_common.ros.node import CompassNode, ConfigureError, node_main
+from compass_common.ros.params import check_values
+from geometry_msgs.msg import Point
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from sensor_msgs.msg import CameraInfo, Image
+
+from compass_common import topics
+from compass_msgs.msg import GraspResult, ObjectCloud, ObjectCloudArray
+from compass_perception.depth.sanity import check_depth_units
+from compass_perception.overlay import draw_overlay
+from compass_perception.perception import Perceiver, PerceptionConfig, PerceptionResult
 from compass_perception.sync import ApproximateTimeSync, Match
 
 NODE_NAME = "perception_node"
@@ -193,67 +186,67 @@ def _stamp_ns(msg) -> int:
     return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
 
 
-class PerceptionNode(Node):
+class PerceptionNode(CompassNode):
     """The perception node (see the module docstring for topics and parameters)."""
 
+    NAME = NODE_NAME
+    NOT_RUNNING = "perception is not running"
+
     def __init__(self) -> None:
-        super().__init__(NODE_NAME)
-        self.error: str | None = None
+        super().__init__(default_parameters(), PARAMETERS, validate_parameters)
         self.perceiver: Perceiver | None = None
         self.counts = {"received": 0, "processed": 0, "unmatched": 0, "rejected": 0, "depth_units": 0,
                        "failed": 0}
-        self._last_status: tuple | None = None
+        self._last_counts: tuple | None = None
         self._matched = self._matched_at_status = 0  # matched frames, and their count at the last status
-        self._last_logged: dict[str, float] = {}
-        self.settings: NodeSettings | None
-        self.settings, self.error = declare_and_validate(self, default_parameters(), PARAMETERS, validate_parameters)
-        settings = self.settings or validate_parameters({})
-        if self.settings is not None:
-            try:
-                self.perceiver = Perceiver(self.settings.perception)
-            except (OSError, ValueError) as exc:  # MissingWeightsError is an OSError
-                self.error = f"perception models could not be loaded: {exc}"
-        if self.error:
-            self.get_logger().error(f"{self.error}; the node stays up but processes no frames")
+        self.sync: ApproximateTimeSync | None = None
 
+    def load(self) -> None:
+        """Build the segmenter and depth source (ConfigureError names the missing weights)."""
+        try:
+            self.perceiver = Perceiver(self.settings.perception)
+        except (OSError, ValueError) as exc:  # MissingWeightsError is an OSError
+            raise ConfigureError(f"perception models could not be loaded: {exc}") from exc
+
+    def release(self) -> None:
+        """Drop the models."""
+        self.perceiver = None
+
+    def create_interfaces(self) -> None:
+        """Objects, rejected-frame and debug-image publishers; the camera subscriptions and their matcher."""
+        settings = self.settings
         streams = ["color", "info"] + (["depth"] if settings.use_depth else [])
         self.sync = ApproximateTimeSync(streams, settings.slop, settings.queue_size)
-        self.objects_pub = self.create_publisher(ObjectCloudArray, topics.OBJECTS, qos.RESULTS)
-        self.debug_pub = (self.create_publisher(Image, topics.PERCEPTION_DEBUG_IMAGE, qos.RESULTS)
+        self.objects_pub = self.publisher(ObjectCloudArray, topics.OBJECTS, qos.RESULTS)
+        self.debug_pub = (self.publisher(Image, topics.PERCEPTION_DEBUG_IMAGE, qos.RESULTS)
                           if settings.publish_debug_image else None)
+        self.rejected_pub = self.publisher(GraspResult, topics.PERCEPTION_REJECTED, qos.RESULTS)
         # Input callbacks only queue messages (cheap); they share one group. Inference runs on the worker
         # thread, the status timer in a group of its own, so neither waits for the other.
         inputs = MutuallyExclusiveCallbackGroup()
-        self.rejected_pub = self.create_publisher(GraspResult, topics.PERCEPTION_REJECTED, qos.RESULTS)
         limit, limit_note = sample_size_limit()
-        self.lost = LostMessages(self, settings.status_period)
         hint = f"; {limit_note}" if limit else ""
         for stream, topic, kind in (("color", topics.COLOR_IMAGE, Image), ("info", topics.CAMERA_INFO, CameraInfo),
                                     ("depth", topics.DEPTH_IMAGE, Image)):
-            if stream != "depth" or settings.use_depth:
-                self.create_subscription(kind, topic, lambda m, s=stream: self._on(s, m), qos.SENSOR,
-                                         callback_group=inputs, event_callbacks=self.lost.callbacks(topic, hint))
-        self.create_timer(settings.status_period, self._status, callback_group=MutuallyExclusiveCallbackGroup())
-        self.worker = LatestWorker(self._process, "perception_worker")
-        cfg = settings.perception
-        self.get_logger().info(
-            f"{NODE_NAME} {'ready' if self.error is None else 'NOT READY'}: segmenter={cfg.segmenter} "
-            f"depth_source={cfg.depth_source} inputs={streams} slop={settings.slop}s -> {topics.OBJECTS}"
-        )
+            if stream in streams:
+                self.subscription(kind, topic, lambda m, s=stream: self._on(s, m), qos.SENSOR,
+                                  callback_group=inputs, event_callbacks=self.lost.callbacks(topic, hint))
         if limit:
             self.get_logger().info(f"transport: {limit_note}")
 
-    def _log_once_per_period(self, key: str, text: str, error: bool = False) -> None:
-        """Log text now unless the same key was logged within status_period (bad frames repeat at 30 Hz)."""
-        period = self.settings.status_period if self.settings else NODE_DEFAULTS["status_period"]
-        now = time.monotonic()
-        if now - self._last_logged.get(key, -1e9) >= period:
-            self._last_logged[key] = now
-            (self.get_logger().error if error else self.get_logger().warning)(text)
+    def ready_line(self) -> str:
+        """Backends, inputs and output."""
+        cfg, streams = self.settings.perception, list(self.sync.pending()) if self.sync else []
+        return (f"segmenter={cfg.segmenter} depth_source={cfg.depth_source} inputs={streams} "
+                f"slop={self.settings.slop}s -> {topics.OBJECTS}")
 
     def _on(self, stream: str, msg) -> None:
         if stream == "color":
+            if not self.accepting("colour frame"):
+                return
             self.counts["received"] += 1
+        elif not self.active:  # counted once per frame, by its colour image
+            return
         dropped_before = self.sync.dropped
         match = self.sync.add(stream, _stamp_ns(msg), msg)
         self.counts["unmatched"] += self.sync.dropped - dropped_before
@@ -262,12 +255,11 @@ class PerceptionNode(Node):
         self._matched += 1
         self.worker.submit(match)
 
-    def _process(self, match: Match) -> None:
+    def process(self, match: Match) -> None:
+        """Perceive one matched frame and publish its objects (or its rejection)."""
         color = match.messages["color"]
-        if self.perceiver is None:
-            self.counts["rejected"] += 1
-            self._log_once_per_period("not_ready", f"frame skipped, perception is not running: {self.error}",
-                                      error=True)
+        perceiver = self.perceiver
+        if perceiver is None:
             return
         try:
             rgb = image_to_array(color, COLOR_ENCODINGS)
@@ -280,18 +272,22 @@ class PerceptionNode(Node):
                 if not verdict.ok:
                     self.counts["depth_units"] += 1
                     raise ValueError(f"depth unit error: {verdict.message}")
-            result = self.perceiver.process(rgb, depth, intrinsics)
+            result = perceiver.process(rgb, depth, intrinsics)
         except ValueError as exc:  # ConversionError and every input check of the core
             self.counts["rejected"] += 1
-            self.rejected_pub.publish(GraspResult(header=color.header, status=GraspResult.ERROR, target_instance=-1,
-                                                  reason=f"frame rejected by perception_node: {exc}"))
-            self._log_once_per_period(f"bad:{type(exc).__name__}:{str(exc)[:40]}",
-                                      f"frame at {_stamp_ns(color) / 1e9:.3f} s rejected: {exc}")
+            if self.may_publish("rejection"):
+                self.rejected_pub.publish(GraspResult(header=color.header, status=GraspResult.ERROR,
+                                                      target_instance=-1,
+                                                      reason=f"frame rejected by perception_node: {exc}"))
+            self.log_once_per_period(f"bad:{type(exc).__name__}:{str(exc)[:40]}",
+                                     f"frame at {_stamp_ns(color) / 1e9:.3f} s rejected: {exc}")
             return
         except Exception as exc:  # noqa: BLE001 - one bad frame must not stop the node
             self.counts["failed"] += 1
-            self._log_once_per_period(f"fail:{type(exc).__name__}",
-                                      f"frame processing failed: {exc}\n{traceback.format_exc()}", error=True)
+            self.log_once_per_period(f"fail:{type(exc).__name__}",
+                                     f"frame processing failed: {exc}\n{traceback.format_exc()}", error=True)
+            return
+        if not self.may_publish("objects"):
             return
         self.objects_pub.publish(self._to_msg(color.header, result))
         if self.debug_pub is not None:
@@ -308,30 +304,26 @@ class PerceptionNode(Node):
                 centroid=Point(x=float(c[0]), y=float(c[1]), z=float(c[2])),
                 cloud=cloud_to_msg(header, obj.points, rgb=obj.colors),
             ))
-        if self.settings is not None and self.settings.publish_scene:
+        if self.settings.publish_scene:
             out.scene = cloud_to_msg(header, result.scene_points)
         else:
             out.scene = cloud_to_msg(header, np.zeros((0, 3), np.float32))
         return out
 
-    def _status(self) -> None:
-        if self.error is not None:
-            self.get_logger().error(f"perception is not running: {self.error}")
-        snapshot = (*self.counts.values(), self.worker.superseded, self.lost.total)
-        if snapshot != self._last_status:
-            previous = dict(zip(self.counts, self._last_status or (0,) * len(self.counts), strict=False))
-            self._last_status = snapshot
-            c = self.counts
-            if c["received"] > previous["received"] and self._matched == self._matched_at_status:
+    def status_line(self) -> str:
+        """Frame counts: received, processed, dropped (unmatched, superseded), rejected, failed, lost."""
+        superseded, lost = self.superseded, self.lost.total
+        snapshot = (*self.counts.values(), superseded, lost)
+        if snapshot != self._last_counts and self.sync is not None:
+            previous = dict(zip(self.counts, self._last_counts or (0,) * len(self.counts), strict=False))
+            self._last_counts = snapshot
+            if self.counts["received"] > previous["received"] and self._matched == self._matched_at_status:
                 self._explain_no_match()
             self._matched_at_status = self._matched
-            self.get_logger().info(
-                f"frames: received {c['received']}, processed {c['processed']}, dropped "
-                f"{c['unmatched'] + self.worker.superseded} (unmatched {c['unmatched']}, superseded "
-                f"{self.worker.superseded}), "
-                f"rejected {c['rejected']} (depth unit {c['depth_units']}), failed {c['failed']}, "
-                f"lost {self.lost.total}"
-            )
+        c = self.counts
+        return (f"frames: received {c['received']}, processed {c['processed']}, dropped "
+                f"{c['unmatched'] + superseded} (unmatched {c['unmatched']}, superseded {superseded}), "
+                f"rejected {c['rejected']} (depth unit {c['depth_units']}), failed {c['failed']}, lost {lost}")
 
     def _explain_no_match(self) -> None:
         """Colour frames arrive but none matched this period: say which input is missing or late."""
@@ -350,20 +342,11 @@ class PerceptionNode(Node):
                 f"({self.sync.slop_ns / 1e9:g} s)"
             )
 
-    def destroy_node(self) -> None:
-        """Stop the worker thread, then the node."""
-        self.worker.stop()
-        super().destroy_node()
-
-
 def main(args: list[str] | None = None) -> None:
     """Run the node (ros2 run compass_perception perception_node [--ros-args ...])."""
-    argv = sys.argv if args is None else args
-    parse_cli(argv, NODE_NAME, f"Compass perception node: {topics.COLOR_IMAGE} + {topics.CAMERA_INFO} "
-              f"[+ {topics.DEPTH_IMAGE}] -> compass_msgs/ObjectCloudArray on "
-              f"{topics.OBJECTS}.", default_parameters(), PARAMETERS, "config/perception_node.yaml")
-    rclpy.init(args=argv)
-    spin(PerceptionNode)
+    node_main(PerceptionNode, args, f"Compass perception node: {topics.COLOR_IMAGE} + {topics.CAMERA_INFO} "
+              f"[+ {topics.DEPTH_IMAGE}] -> compass_msgs/ObjectCloudArray on {topics.OBJECTS}.",
+              default_parameters(), PARAMETERS, "config/perception_node.yaml")
 
 
 if __name__ == "__main__":

@@ -6,8 +6,7 @@ from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
-
-from compass_perception.camera import Intrinsics
+from compass_common.camera import Intrinsics
 
 
 @dataclass

@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from compass_common.camera import Intrinsics
 from scipy.spatial import cKDTree
 
 from compass_perception.backproject import backproject_image
-from compass_perception.camera import Intrinsics
 from compass_perception.segmentation.base import SegmentMask
 from compass_perception.segmentation.regions import (
     absorb_small,

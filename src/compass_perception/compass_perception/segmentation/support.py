@@ -13,8 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from compass_perception.plane_fit import ransac_plane
+from compass_common.plane_fit import ransac_plane
 
 
 @dataclass(frozen=True)

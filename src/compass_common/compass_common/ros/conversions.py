@@ -14,7 +14,7 @@ import numpy as np
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
 from std_msgs.msg import Header
 
-from compass_perception.camera import Intrinsics
+from compass_common.camera import Intrinsics
 
 
 class ConversionError(ValueError):

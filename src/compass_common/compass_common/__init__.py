@@ -1,0 +1,1 @@
+"""What every Compass package shares, ROS-free: camera model, topic names, deterministic plane fit."""

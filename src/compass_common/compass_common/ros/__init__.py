@@ -1,0 +1,1 @@
+"""The ROS edge every Compass node shares: conversions, QoS profiles, parameters, guards, the node base."""
