@@ -1,4 +1,4 @@
-"""The three packages build with colcon, as on a full ROS 2 install (here the venv is the ament prefix)."""
+"""The packages build with colcon, as on a full ROS 2 install (here the venv is the ament prefix)."""
 
 import os
 import shutil
@@ -34,3 +34,4 @@ def test_colcon_build_installs_nodes_and_interfaces(tmp_path):
     share = install / "compass_bringup" / "share" / "compass_bringup"
     assert (share / "launch" / "compass.launch.py").is_file() and (share / "config" / "stack.yaml").is_file()
     assert list((install / "compass_msgs").rglob("_grasp_result.py"))
+    assert list((install / "compass_common").rglob("compass_common/ros/node.py"))
