@@ -132,6 +132,7 @@ def main(argv: list[str] | None = None) -> int:
     executor = MultiThreadedExecutor(num_threads=args.threads)
     for node in nodes:
         executor.add_node(node)
+        node.start()  # configure and activate (each node's autostart parameter)
     nodes[0].get_logger().info(f"compass stack running with {args.params}: "
                                + ", ".join(n.get_name() for n in nodes))
     try:
