@@ -8,10 +8,12 @@
        no socket is bound on 0.0.0.0, a multicast group or an external interface. Only the discovery
        (metatraffic) locators are set: user data keeps the default locators of both transports, so it
        goes over shared memory (setting a UDP default locator would send every image over UDP).
-     Use it with ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT (or SUBNET): with LOCALHOST, rmw_fastrtps
-     appends a UDP transport of its own without the whitelist, which binds send sockets on 0.0.0.0 and on
-     every interface (README, "What the stack binds"). Every command of the project points
-     FASTRTPS_DEFAULT_PROFILES_FILE here (Makefile, test harness, compass-stack, demo). -->
+     rmw_fastrtps must not run it with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST: that mode appends a UDP
+     transport of its own without the whitelist, which binds send sockets on 0.0.0.0 and on every
+     interface. Every Compass process that starts rclpy (nodes, compass-stack, compass-bag, the demo) goes
+     through compass_common.ros.dds.init_rclpy: when LOCALHOST is asked for and no profile of the user's
+     own is set, it points FASTRTPS_DEFAULT_PROFILES_FILE here and hands rmw the range SYSTEM_DEFAULT,
+     under which this profile alone decides what is bound (README, "What the stack binds"). -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
     <transport_descriptor>

@@ -21,6 +21,7 @@ import sys
 from pathlib import Path
 
 import rclpy
+from compass_common.ros.dds import init_rclpy
 from compass_common.ros.node import exit_now
 from compass_common.ros.params import EXIT_BAD_PARAMETERS, ParameterError
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
@@ -113,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     ros_args = argv[argv.index("--ros-args") + 1:] if "--ros-args" in argv else []
     if args.processes:
         return run_processes(args.params, ros_args)
-    rclpy.init(args=[argv[0], "--ros-args", "--params-file", str(args.params), *ros_args])
+    init_rclpy(args=[argv[0], "--ros-args", "--params-file", str(args.params), *ros_args])
 
     from compass_grasp.ros.grasp_node import GraspNode
     from compass_perception.ros.compassnet_node import CompassNetNode

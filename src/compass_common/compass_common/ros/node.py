@@ -29,6 +29,7 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
+from compass_common.ros.dds import init_rclpy
 from compass_common.ros.guards import LostMessages
 from compass_common.ros.params import (
     EXIT_BAD_PARAMETERS,
@@ -314,7 +315,7 @@ def node_main(node_class: type[CompassNode], argv: Sequence[str] | None, summary
     default, description = AUTOSTART
     parse_cli(argv, node_class.NAME, summary, {**defaults, "autostart": default},
               {**specs, "autostart": (description, None)}, params_file)
-    rclpy.init(args=argv)
+    init_rclpy(args=argv)
     spin(node_class, threads)
 
 
@@ -372,7 +373,7 @@ class BackgroundNode:
         from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
         self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
+        init_rclpy(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)

@@ -56,6 +56,7 @@ def play(
     or after `wait_timeout` seconds.
     """
     import rclpy
+    from compass_common.ros.dds import init_rclpy
     from compass_common.ros.qos import profile
     from rclpy.duration import Duration
 
@@ -70,7 +71,7 @@ def play(
         raise SystemExit(f"compass-bag: {path} has no messages to play")
 
     context = rclpy.Context()
-    rclpy.init(context=context)
+    init_rclpy(context=context)
     node = rclpy.create_node("compass_bag_player", context=context)
     publishers = {}
     for topic in chosen:
@@ -135,6 +136,7 @@ def record(
     publishers), so recording can start before the publishers do.
     """
     import rclpy
+    from compass_common.ros.dds import init_rclpy
     from compass_common.ros.qos import profile
     from rclpy.executors import SingleThreadedExecutor
 
@@ -142,7 +144,7 @@ def record(
         raise SystemExit("compass-bag record: give at least one topic with --topics")
     writer = bagfile.BagWriter(out, storage=storage)
     context = rclpy.Context()
-    rclpy.init(context=context)
+    init_rclpy(context=context)
     node = rclpy.create_node("compass_bag_recorder", context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
