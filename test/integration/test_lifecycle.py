@@ -157,3 +157,32 @@ def test_perception_node_subscribes_only_once_configured(spawn, ros_client):
     ros_client.wait_for(lambda: ros_client.node.count_subscribers(topics.COLOR_IMAGE) == 0, 30,
                         what="no colour subscription after cleanup")
     assert node.alive() and "Traceback" not in node.log_text()
+
+
+def test_cleanup_releases_the_model(ros_env):
+    """After cleanup no reference to the CompassNet module is left, so its memory can be returned.
+
+    Configure then loads a new one.
+    """
+    import gc
+    import weakref
+
+    import rclpy
+    from compass_perception.ros.compassnet_node import CompassNetNode
+    from rclpy.lifecycle import TransitionCallbackReturn
+
+    rclpy.init(args=["compassnet_node", "--ros-args", "-p", "autostart:=false"],
+               domain_id=int(ros_env["ROS_DOMAIN_ID"]))
+    node = CompassNetNode()
+    try:
+        assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+        model = weakref.ref(node.stage.predictor.model)
+        assert model() is not None
+        assert node.trigger_cleanup() == TransitionCallbackReturn.SUCCESS
+        gc.collect()
+        assert node.stage is None and model() is None
+        assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+        assert node.stage.predictor.model is not None
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
