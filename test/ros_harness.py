@@ -7,6 +7,7 @@ a condition with a timeout (discovery between fresh processes can take ~2.5 s), 
 
 from __future__ import annotations
 
+import ipaddress
 import itertools
 import os
 import signal
@@ -120,6 +121,19 @@ class NodeProcess:
 def python_cmd(*args: str) -> list[str]:
     """A command running the test interpreter (the venv's Python) with `args`."""
     return [sys.executable, *args]
+
+
+def bound_sockets(pid: int) -> list[tuple[str, str, int]]:
+    """(udp|tcp, address, port) of every inet socket the process has bound (psutil reads /proc/net)."""
+    import psutil
+
+    return [("udp" if conn.type == 2 else "tcp", conn.laddr.ip, conn.laddr.port)
+            for conn in psutil.Process(pid).net_connections(kind="inet")]
+
+
+def outside_loopback(sockets: Sequence[tuple[str, str, int]]) -> list[tuple[str, str, int]]:
+    """The sockets bound anywhere but 127.0.0.0/8 and ::1: 0.0.0.0, an interface's address, a multicast group."""
+    return [s for s in sockets if not ipaddress.ip_address(s[1]).is_loopback]
 
 
 class RosClient(BackgroundNode):

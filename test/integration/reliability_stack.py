@@ -1,13 +1,12 @@
 """A running Compass stack for the reliability tests: the three nodes as processes, a camera and a client.
 
-One stack serves many bad inputs (starting CompassNet costs seconds on 2 cores). Every node runs with
-the project's Fast DDS profile and ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT, the setting under which
-the profile alone decides what is bound (config/fastdds_localhost.xml says why LOCALHOST does not).
+One stack serves many bad inputs (starting CompassNet costs seconds on 2 cores). Every process runs with
+ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, as the project documents; each Compass process makes that loopback
+only itself (compass_common.ros.dds), which the socket test checks.
 """
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 from pathlib import Path
@@ -46,21 +45,12 @@ class Stack:
     def __init__(self, log_dir: Path, extra_args: tuple[str, ...] = ()):
         domain = next_domain_id()
         self.env = isolated_ros_env(domain, log_dir)
-        self.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
         self.nodes = {
             name: NodeProcess([sys.executable, "-m", module, "--ros-args", "--params-file", "config/stack.yaml",
                                "-p", "status_period:=0.5", *extra_args], self.env, log_dir / f"{name}.log")
             for name, module in NODES.items()
         }
-        previous = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"  # read once by rclpy.init
-        try:
-            self.client = RosClient(domain, "reliability_client")
-        finally:
-            if previous is None:
-                os.environ.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
-            else:
-                os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = previous
+        self.client = RosClient(domain, "reliability_client")
         self.frame = render_table_scene(320, 240)
         self.depth_mm = np.nan_to_num(self.frame.depth * 1000, nan=0).round().astype(np.uint16)
         self.results = self.client.subscribe(GraspResult, topics.GRASP_RESULT, RESULTS)
@@ -157,22 +147,4 @@ def rss_mb(pid: int) -> float:
     return psutil.Process(pid).memory_info().rss / 1e6
 
 
-def bound_addresses(pid: int) -> list[tuple[str, str, int]]:
-    """(kind, address, port) of every socket the process has bound (psutil reads /proc/net)."""
-    import psutil
-
-    out = []
-    for conn in psutil.Process(pid).net_connections(kind="inet"):
-        out.append(("udp" if conn.type == 2 else "tcp", conn.laddr.ip, conn.laddr.port))
-    return out
-
-
-def is_loopback(address: str) -> bool:
-    """127.0.0.0/8, ::1, or a multicast group (bound to receive on the loopback interface)."""
-    import ipaddress
-
-    ip = ipaddress.ip_address(address)
-    return ip.is_loopback or ip.is_multicast
-
-
-__all__ = ["REPO", "Stack", "bound_addresses", "header", "is_loopback", "rss_mb", "wait_until"]
+__all__ = ["REPO", "Stack", "header", "rss_mb", "wait_until"]

@@ -10,6 +10,7 @@ import pytest
 from compass_common.ros.conversions import cloud_to_msg
 from compass_common.ros.qos import LATCHED, RESULTS
 from rclpy.serialization import deserialize_message, serialize_message
+from ros_harness import bound_sockets, outside_loopback
 from std_msgs.msg import Header, String
 
 from compass_msgs.msg import GraspCandidate, GraspResult, ObjectCloud, ObjectCloudArray
@@ -50,6 +51,8 @@ def test_record_play_round_trip(spawn, ros_client, tmp_path):
                                 "--max-messages", str(2 * n + 1)])
     for pub in (pub_objects, pub_results, pub_intent):
         ros_client.wait_for_subscribers(pub, timeout=30)
+    sockets = bound_sockets(recorder.proc.pid)  # LOCALHOST: compass-bag applied the loopback profile
+    assert sockets and not outside_loopback(sockets), f"compass-bag record binds {sockets}"
     sent_objects, sent_results = [_objects(i) for i in range(n)], [_result(i) for i in range(n)]
     pub_intent.publish(String(data="I need thin vegetable slices"))
     for a, b in zip(sent_objects, sent_results, strict=True):

@@ -20,7 +20,8 @@ import pytest
 from compass_common.camera import Intrinsics
 from compass_common.ros.conversions import array_to_image, cloud_to_msg, intrinsics_to_camera_info
 from compass_common.ros.qos import RESULTS
-from integration.reliability_stack import INTENT, Stack, bound_addresses, header, is_loopback
+from integration.reliability_stack import INTENT, Stack, header
+from ros_harness import bound_sockets, outside_loopback
 from sensor_msgs.msg import Image, PointCloud2, PointField
 from std_msgs.msg import String
 
@@ -270,12 +271,16 @@ def test_oversize_frame_is_announced_and_counted(stack):
 
 
 def test_every_bound_socket_is_loopback(stack):
-    """Psutil lists each node's sockets: all on 127.0.0.1 / ::1 (or a multicast group)."""
+    """Under LOCALHOST every node socket is on 127.0.0.1 / ::1: none on 0.0.0.0, an interface or a multicast group.
+
+    Each node says it applied the project's loopback profile; psutil lists what each process has bound.
+    """
+    assert stack.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
     for name, node in stack.nodes.items():
-        addresses = bound_addresses(node.proc.pid)
-        assert addresses, f"{name} has no socket at all"
-        outside = [a for a in addresses if not is_loopback(a[1])]
-        assert not outside, f"{name} binds outside loopback: {outside}"
+        assert "[compass_dds]: loopback only: Fast DDS profile" in node.log_text(), name
+        sockets = bound_sockets(node.proc.pid)
+        assert sockets, f"{name} has no socket at all"
+        assert not outside_loopback(sockets), f"{name} binds outside loopback: {outside_loopback(sockets)}"
 
 
 def test_sigterm_under_load_ends_every_node_within_2_s(stack):
