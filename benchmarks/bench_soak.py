@@ -156,7 +156,7 @@ def git_commit() -> str:
 def run(minutes: float, processes: bool, window_s: float = 60.0) -> dict:
     """Start the stack, soak it, return the figures."""
     work = Path(tempfile.mkdtemp(prefix="compass_soak_"))
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="SYSTEM_DEFAULT", ROS_DOMAIN_ID=str(71 + os.getpid() % 9),
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(71 + os.getpid() % 9),
                ROS_LOG_DIR=str(work / "log"), HF_HUB_OFFLINE="1",
                OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "1"),
                FASTRTPS_DEFAULT_PROFILES_FILE=os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE")
