@@ -1,7 +1,7 @@
-"""Geometric segmentation, the weight-free default: workspace crop, RANSAC support plane, DBSCAN clusters.
+"""Geometric segmentation, the weight-free default: workspace crop, RANSAC support plane, region growing.
 
-Works on metric depth only. Clustering runs on every ``pixel_stride``-th pixel (for speed at 1280x720);
-the cluster labels are then carried back to full resolution inside each cluster's box, where a pixel
+Works on metric depth only. Region growing runs on every ``pixel_stride``-th pixel (for speed at
+1280x720); the region labels are then carried back to full resolution inside each cluster's box, where a pixel
 joins a cluster when its own point is in the workspace, above the plane, and its low-resolution cell (or
 a neighbouring cell) belongs to that cluster.
 """
@@ -100,9 +100,10 @@ class GeometricConfig:
     # A concave crease is cut only where the hue changes across it by more than this (Lab a-b distance;
     # 0 = cut every crease): a handle of its mug's colour stays on the mug.
     crease_chroma: float = 5.0
-    # Points within plane_distance of the table whose hue differs from the table's (Lab a-b distance
-    # from its median) by more than this are object points too: the flat blade of a spatula, a fork
-    # lying flat, thinner than the depth noise (0 = depth only).
+    # On the table's plane hue is the cue: points within plane_distance of the table whose hue differs
+    # from the table's (Lab a-b distance from its median) by more than this are object points too (the
+    # flat blade of a spatula, a fork lying flat, thinner than the depth noise), and two neighbouring
+    # such points whose hues differ by as much belong to different flat objects (0 = depth only).
     table_chroma: float = 12.0
     # Regions covering fewer than absorb_pixels full-resolution pixels join the neighbour they border
     # most (the thin bands left at creases); regions under min_cluster_pixels are dropped as noise.
@@ -227,8 +228,8 @@ def attach_overhangs(labels: np.ndarray, points: np.ndarray, plane: np.ndarray, 
 
 
 def merge_contained(labels: np.ndarray, points: np.ndarray, pixels: np.ndarray, table: TableFrame,
-                    share: float = 0.5, margin: float = 0.01, cell: float = 0.005, lift: float = 0.02,
-                    border: float = 0.3) -> np.ndarray:
+                    ab: np.ndarray | None = None, share: float = 0.5, margin: float = 0.01, cell: float = 0.005,
+                    lift: float = 0.02, border: float = 0.3) -> np.ndarray:
     """Labels (P,) where a region that is part of a larger one's volume joins it.
 
     The inner wall and bottom of a cup, a vase or a pot are cut from the outer wall wherever the rim is
@@ -245,13 +246,16 @@ def merge_contained(labels: np.ndarray, points: np.ndarray, pixels: np.ndarray, 
       - it does not reach the table (its lowest point is more than `lift` above it), is farther from
         the camera, its top is level with the larger one's (within `margin`), and at least `border` of
         its outline runs along the larger one: a container's far inner wall, held up by the container
-        and ending at the same rim.
+        and ending at the same rim, or
+      - the two close a container's opening between them (`rim_closed`; either may be the larger).
 
     Args:
         labels: (P,) region labels of `points` (-1 none).
         points: (P, 3) foreground points, camera frame.
         pixels: (P, 2) their (row, column) on the grid.
         table: the support plane's frame.
+        ab: (P, 2) Lab a-b of the points, or None (no colour): a container's inside has its outer
+            wall's hue (`rim_closed`).
         share: share of a region's points that must lie inside the larger one's hull.
         margin: height margin (m) of the tops' comparisons.
         cell: footprint raster cell (m).
@@ -280,19 +284,21 @@ def merge_contained(labels: np.ndarray, points: np.ndarray, pixels: np.ndarray, 
         area[pixels[member, 0], pixels[member, 1]] = 1
         outline = area & ~cv2.erode(area, np.ones((3, 3), np.uint8))
         stats[int(k)] = (member, hulls, float(np.median(points[member, 2])), float(height[member].min()),
-                         float(height[member].max()), cv2.dilate(area, kernel), outline)
+                         float(height[member].max()), cv2.dilate(area, kernel), outline,
+                         np.median(ab[member], axis=0) if ab is not None else None)
     host_of = {int(k): int(k) for k in ids}
     for rank, k in enumerate(order[1:], start=1):
-        member, _, depth, low, top, _, outline = stats[int(k)]
+        member, _, depth, low, top, _, outline, _ = stats[int(k)]
         for host in order[:rank]:
-            _, (image_hull, foot_hull), host_depth, _, host_top, host_near, _ = stats[int(host)]
+            _, (image_hull, foot_hull), host_depth, _, host_top, host_near, _, _ = stats[int(host)]
             seen_inside = (image_hull[pixels[member, 0], pixels[member, 1]].mean() >= share
                            and depth > host_depth and top <= host_top + margin)
             stands_inside = (foot_hull[foot[member, 0], foot[member, 1]].mean() >= share
                              and low < host_top - margin)
             held_inside = (low > lift and depth > host_depth and abs(top - host_top) <= margin
                            and (outline & host_near).sum() >= border * max(int(outline.sum()), 1))
-            if seen_inside or stands_inside or held_inside:
+            if seen_inside or stands_inside or held_inside or rim_closed(stats[int(k)], stats[int(host)], pixels,
+                                                                          foot, height, margin):
                 host_of[int(k)] = host_of[int(host)]
                 break
     out = labels.copy()
@@ -300,6 +306,39 @@ def merge_contained(labels: np.ndarray, points: np.ndarray, pixels: np.ndarray, 
         if host != k:
             out[labels == k] = host
     return out
+
+
+def rim_closed(a: tuple, b: tuple, pixels: np.ndarray, foot: np.ndarray, height: np.ndarray, margin: float,
+               share: float = 0.8, rim_share: float = 0.4, chroma: float = 20.0) -> bool:
+    """Whether one of two bordering regions is the inside of a container whose outer wall is the other.
+
+    Seen from above, a container's opening is closed by its near rim (the top of the outer wall) and its
+    far rim (the top of the inside). So the inside is farther from the camera, borders the outer wall,
+    its top is level with the outer wall's (within `margin`), its top-level points are a minority of it
+    (a rim, not the top face of an object behind), at least `share` of its other points lie inside both
+    the image hull of the outer wall and its own rim and the footprint hull of the two rims, and its
+    hue is the outer wall's (median Lab a-b within `chroma`; two objects side by side rarely share it).
+
+    a, b: merge_contained's region stats; pixels (P, 2) grid cells, foot (P, 2) footprint cells and
+    height (P,) of all points.
+    """
+    inner, outer = (a, b) if a[2] > b[2] else (b, a)
+    member, top, outline = inner[0], inner[4], inner[6]
+    if abs(top - outer[4]) > margin or not (outline & outer[5]).any():
+        return False
+    if inner[7] is not None and np.linalg.norm(inner[7] - outer[7]) > chroma:
+        return False
+    rim = member & (height >= top - margin)
+    rest = member & ~rim
+    if rim.sum() > rim_share * member.sum() or not rest.any():
+        return False
+    outer_rim = outer[0] & (height >= outer[4] - margin)
+    for coords, corners in ((pixels, outer[0] | rim), (foot, outer_rim | rim)):
+        hull = np.zeros((int(coords[:, 0].max()) + 1, int(coords[:, 1].max()) + 1), np.uint8)
+        cv2.fillConvexPoly(hull, cv2.convexHull(coords[corners][:, ::-1].astype(np.int32)), 1)
+        if hull[coords[rest, 0], coords[rest, 1]].mean() < share:
+            return False
+    return True
 
 
 class GeometricSegmenter:
@@ -371,6 +410,7 @@ class GeometricSegmenter:
         merged = attach_overhangs(np.where(point_labels >= 0, point_labels, -1), fg_points, plane, grid[..., 2],
                                   intrinsics, s, cfg)
         labels[fg.ravel()] = merge_contained(merged, fg_points, np.argwhere(fg), table,
+                                             None if lab is None else lab[fg][:, 1:],
                                              lift=max(cfg.overhang_height, cfg.plane_distance))
         low = self._keep(labels.reshape(fg.shape), grid, table, min_points, intrinsics, s)
         return self._full_resolution(low, rgb, depth_m, intrinsics, table, s, table_ab)
@@ -391,11 +431,12 @@ class GeometricSegmenter:
             flat = (np.abs(table.height(grid)) <= cfg.plane_distance).ravel()
         near, joined = edge_tests(points, np.nan_to_num(normals.reshape(-1, 3)), normal_ok.ravel(), lab, a, b,
                                   cfg.cluster_eps + cfg.gap_spacings * spacing, cfg.concave_deg,
-                                  cfg.colour_distance, cfg.colour_concave_deg, cfg.crease_chroma, flat)
+                                  cfg.colour_distance, cfg.colour_concave_deg, cfg.crease_chroma, flat,
+                                  cfg.table_chroma)
         small = max(1, cfg.absorb_pixels // (s * s))
         labels = absorb_small(region_labels(h * w, a, b, joined), fg.ravel(), small, a, b, near)
         if cfg.fragment_radius > 0:
-            labels = join_fragments(labels, points, small, cfg.fragment_radius)
+            labels = join_fragments(labels, points, small, cfg.fragment_radius, min_points)
         ids, inverse, counts = np.unique(labels, return_inverse=True, return_counts=True)
         return np.where((counts[inverse] >= min_points) & (labels >= 0), labels, -1)  # noise out
 

@@ -88,12 +88,13 @@ def neighbour_pairs(shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
 def edge_tests(points: np.ndarray, normals: np.ndarray, normal_ok: np.ndarray, lab: np.ndarray | None,
                a: np.ndarray, b: np.ndarray, gap: np.ndarray, concave_deg: float, colour_distance: float,
                colour_concave_deg: float, crease_chroma: float = 0.0,
-               flat: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+               flat: np.ndarray | None = None, flat_chroma: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """For pairs (a, b) of flat grid points: (near (E,) bool: within 3 `gap` (E,) metres; joined (E,) bool).
 
     With `crease_chroma` > 0, a concave crease is cut only where the hue changes across it (Lab a, b
     distance above it; lightness is left out, as shading changes it at every crease). Points marked
-    `flat` (P,) lie on the table plane, where a colour edge alone separates them.
+    `flat` (P,) lie on the table plane, where depth tells nothing: there a change of hue above
+    `flat_chroma` separates them, and with `colour_distance` > 0 a Lab colour edge does.
     Pairs near but not joined are where small regions may be absorbed (`absorb_small`).
 
     points (P, 3), normals (P, 3), normal_ok (P,), lab (P, 3) or None (no colour cue).
@@ -115,6 +116,8 @@ def edge_tests(points: np.ndarray, normals: np.ndarray, normal_ok: np.ndarray, l
         if flat is not None:  # on the table's plane, depth tells nothing: colour alone separates
             weak |= flat[a] | flat[b]
         cut |= colour_edge & weak
+    if lab is not None and flat_chroma > 0 and flat is not None:  # two flat objects side by side
+        cut |= flat[a] & flat[b] & (np.linalg.norm(lab[a, 1:] - lab[b, 1:], axis=1) > flat_chroma)
     return near, (dist <= gap) & ~cut
 
 
@@ -159,27 +162,43 @@ def absorb_small(labels: np.ndarray, member: np.ndarray, min_size: int, a: np.nd
     return np.where(out >= 0, remap[np.maximum(out, 0)], -1)
 
 
-def join_fragments(labels: np.ndarray, points: np.ndarray, max_size: int, radius: float) -> np.ndarray:
+def join_fragments(labels: np.ndarray, points: np.ndarray, max_size: int, radius: float,
+                   min_size: int = 1) -> np.ndarray:
     """Labels (n,) where each region of fewer than `max_size` members joins the nearest larger one.
 
     Nearest: holding the point closest to the region's points, if within `radius` metres (pieces of an
-    object cut off by a depth step: a watch's strap, a dart's fins). points (n, 3); rows labelled -1
-    are ignored.
+    object cut off by a depth step: a watch's strap, a dart's fins). A fragment of at least `min_size`
+    members with no region of `max_size` or more within `radius` joins the nearest larger such
+    fragment instead (smallest first), so an object made only of small pieces (a dart seen from afar)
+    ends up whole, while specks of noise do not gather into an object. points (n, 3); rows labelled
+    -1 are ignored.
     """
     ids, counts = np.unique(labels[labels >= 0], return_counts=True)
     small = ids[counts < max_size]
     large = np.isin(labels, ids[counts >= max_size])
-    if not small.size or not large.any():
-        return labels
-    tree = cKDTree(points[large])
-    host_labels = labels[large]
     out = labels.copy()
-    member = np.isin(labels, small)
-    dist, idx = tree.query(points[member], k=1, distance_upper_bound=radius)
-    frag = labels[member]
-    order = np.lexsort((dist, frag))  # per fragment, its nearest point first
-    first = np.r_[True, frag[order][1:] != frag[order][:-1]]
-    for k, d, i in zip(frag[order][first], dist[order][first], idx[order][first], strict=True):
-        if np.isfinite(d):
-            out[labels == k] = host_labels[i]
+    if small.size and large.any():
+        tree = cKDTree(points[large])
+        host_labels = labels[large]
+        member = np.isin(labels, small)
+        dist, idx = tree.query(points[member], k=1, distance_upper_bound=radius)
+        frag = labels[member]
+        order = np.lexsort((dist, frag))  # per fragment, its nearest point first
+        first = np.r_[True, frag[order][1:] != frag[order][:-1]]
+        for k, d, i in zip(frag[order][first], dist[order][first], idx[order][first], strict=True):
+            if np.isfinite(d):
+                out[labels == k] = host_labels[i]
+    # fragments left alone: each joins the nearest larger fragment, smallest first
+    ids, counts = np.unique(out[out >= 0], return_counts=True)
+    keep = (counts < max_size) & (counts >= min_size)
+    size = dict(zip(ids[keep].tolist(), counts[keep].tolist(), strict=True))
+    for k in sorted(size, key=size.get):
+        larger = np.isin(out, [j for j, n in size.items() if n > size[k]])
+        if not larger.any():
+            break
+        dist, idx = cKDTree(points[larger]).query(points[out == k], k=1, distance_upper_bound=radius)
+        if np.isfinite(dist).any():
+            host = int(out[larger][idx[int(np.argmin(dist))]])
+            size[host] += size.pop(k)
+            out[out == k] = host
     return out
