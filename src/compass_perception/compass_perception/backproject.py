@@ -59,7 +59,14 @@ def mask_to_cloud(
     With max_points, at most that many of those pixels (a uniform random subset drawn with rng, kept in
     image order) are back-projected; the returned count is still that of all valid mask pixels.
     """
-    v, u = np.nonzero(mask & valid_depth(depth_m))
+    rows = np.flatnonzero(mask.any(axis=1))  # only the mask's box is searched: masks are small next to a frame
+    cols = np.flatnonzero(mask.any(axis=0))
+    if rows.size == 0:
+        v = u = np.zeros(0, np.int64)
+    else:
+        box = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
+        v, u = np.nonzero(mask[box] & valid_depth(depth_m[box]))
+        v, u = v + rows[0], u + cols[0]
     n_valid = v.size
     if max_points is not None and n_valid > max_points:
         rng = rng if rng is not None else np.random.default_rng(0)
