@@ -11,13 +11,16 @@ import numpy as np
 import pytest
 from compass_perception.clutter import OTHER_ID, TABLE_ID, render_clutter
 from compass_perception.segmentation.geometric import GeometricConfig, GeometricSegmenter
+from compass_perception.segmentation.regions import join_fragments
 from compass_perception.segmentation.scoring import score_frame, summarise
 
 
 @pytest.fixture(scope="module")
 def frames():
-    # seed 6: four objects, no distractor; seed 1: five objects and a robot arm; seed 2: six and a wall
-    return {seed: render_clutter(seed) for seed in (1, 2, 6)}
+    # seed 6: four objects, no distractor; seed 1: five objects and a robot arm; seed 2: six and a wall;
+    # seed 9: a cup whose inside is cut from its outer wall at the rim; seed 31: two jars, two pliers and
+    # a spoon touching (seeds 9 and 31 had a split or a merge before rim_closed and the on-plane hue cut)
+    return {seed: render_clutter(seed) for seed in (1, 2, 6, 9, 31)}
 
 
 def test_frames_pile_touching_objects_with_sensor_like_depth(frames):
@@ -38,7 +41,7 @@ def test_frames_pile_touching_objects_with_sensor_like_depth(frames):
     assert frames[1].arm and frames[2].wall
 
 
-@pytest.mark.parametrize("seed", [1, 6])
+@pytest.mark.parametrize("seed", [1, 6, 9, 31])
 def test_every_object_found_whole_and_apart(frames, seed):
     """Each object gets one mask (IoU >= 0.85 with its full ground-truth mask), none merges or splits."""
     frame = frames[seed]
@@ -82,3 +85,18 @@ def test_scoring_counts_matches_merges_and_splits():
     assert s.splits == 1 and s.merges == 0 and s.found == 1 and s.ious[0] == pytest.approx(0.6)
     total = summarise([score_frame([whole, truth == 1, truth == 2], truth, min_pixels=1), s])
     assert total["frames_with_split"] == 1 and total["clean_frame_share"] == 0.5 and total["objects_found"] == 4
+
+
+def test_fragments_with_no_large_region_near_join_the_nearest_larger_one():
+    """Pieces all under the size limit join the nearest larger piece within the radius; specks do not."""
+    def piece(x0: float, n: int) -> np.ndarray:  # n points 3 mm apart along x, 0.5 m from the camera
+        return np.stack([x0 + 0.003 * np.arange(n), np.zeros(n), np.full(n, 0.5)], axis=1)
+
+    # a: 20 points; b: 12 points 13 mm beyond a; c: 8 points far away; d: a 2-point speck 12 mm beyond b
+    points = np.concatenate([piece(0.0, 20), piece(0.07, 12), piece(0.5, 8), piece(0.115, 2)])
+    labels = np.repeat([0, 1, 2, 3], [20, 12, 8, 2])
+    out = join_fragments(labels, points, max_size=100, radius=0.02, min_size=5)
+    assert (out[labels == 1] == 0).all()
+    assert (out[labels == 2] == 2).all() and (out[labels == 3] == 3).all()
+    # with a region of max_size or more within the radius, a fragment joins that one (the first round)
+    assert (join_fragments(labels, points, max_size=15, radius=0.02, min_size=5)[labels == 1] == 0).all()

@@ -309,7 +309,7 @@ def merge_contained(labels: np.ndarray, points: np.ndarray, pixels: np.ndarray, 
 
 
 def rim_closed(a: tuple, b: tuple, pixels: np.ndarray, foot: np.ndarray, height: np.ndarray, margin: float,
-               share: float = 0.8, rim_share: float = 0.4, chroma: float = 20.0) -> bool:
+               share: float = 0.8, rim_share: float = 0.5, chroma: float = 20.0) -> bool:
     """Whether one of two bordering regions is the inside of a container whose outer wall is the other.
 
     Seen from above, a container's opening is closed by its near rim (the top of the outer wall) and its
