@@ -17,7 +17,12 @@ compassnet_node:
 grasp_node:
   ros__parameters:
     output_frame: ""  # poses in the camera frame
+    # A fork or scissors lying on the table stands 3-6 mm tall: with the finger tips kept 2 mm above the
+    # table and contacts 3 mm above the tips, nothing that low has a grasp. 1 mm each lets the pads close
+    # on its sides (compass-sim-grasp, docs/simulation.md).
+    plane_clearance: 0.001
     complete_to_plane: true  # a camera sees one side: extend each object down to the table before sampling
     antipodal:
+      min_depth: 0.001
       normal_orientation: "camera"  # orient normals towards the camera (the cloud's frame origin)
       camera_position: [0.0, 0.0, 0.0]

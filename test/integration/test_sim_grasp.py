@@ -42,11 +42,13 @@ def test_the_stacks_grasp_lifts_the_intended_object(tmp_path, pipeline, seed, in
     closing = np.array(g["closing"])
     approach = np.array(g["approach"])
     rotation = np.column_stack([approach, closing, np.cross(approach, closing)])
-    execute(scene, hand, Grasp(np.array(g["centre"]), rotation, g["width"], g["depth"], -1, g["score"]))
+    execute(scene, hand, Grasp(np.array(g["centre"]), rotation, g["width"], g["depth"], -1, g["score"], g["opening"]))
     rise = world.pose(target)[2, 3] - rest
+    lowest = pb.getAABB(target, -1, physicsClientId=world.client)[0][2]
     fingers = [len(pb.getContactPoints(hand.body, target, linkIndexA=j, physicsClientId=world.client)) for j in (0, 1)]
     assert abs(rise - rec["intended_rise"]) < 1e-3, "the same grasp in the rebuilt scene moved differently"
     assert rise > LIFTED, f"intended object rose {rise:.3f} m"
+    assert lowest > LIFTED, f"intended object's lowest point at {lowest:.3f} m: not clear of the table"
     assert all(n > 0 for n in fingers), f"finger contacts {fingers}"
     assert all(world.on_table(b) for b in others)
     assert rec["success"] and rec["lifted_intended"]

@@ -389,3 +389,41 @@ class SceneModel:
             between_point=point,
             between_local=local,
         )
+
+
+def widest_free_opening(
+    scene: SceneModel,
+    rotation: np.ndarray,
+    translation: np.ndarray,
+    width: float,
+    depth: float,
+    gripper: GripperConfig,
+    step: float = 0.01,
+) -> float:
+    """The widest pre-grasp opening, from `width` up to gripper.max_width, at which one grasp is still free.
+
+    A hand approaches with its fingers apart by more than the planned opening, so that an object a little
+    wider than seen does not meet a finger on the way in; how much more is bounded by what the scene allows
+    (fingers reaching into the table under a tilted grasp, or into a neighbour). Openings are tried from the
+    widest down in `step`s; `width` itself when no wider one is free.
+
+    Args:
+        scene: the collision model the grasp was planned in.
+        rotation: (3, 3) gripper axes.
+        translation: (3,) grasp centre.
+        width: the planned opening.
+        depth: the finger depth.
+        gripper: the gripper's dimensions.
+        step: spacing of the openings tried (metres).
+    """
+    if step <= 0:
+        raise ValueError(f"step must be > 0, got {step}")
+    wider = np.arange(gripper.max_width, width, -step)
+    wider = wider[wider > width]
+    if wider.size == 0:
+        return float(width)
+    n = wider.size
+    report = scene.check(np.repeat(rotation[None], n, axis=0), np.repeat(translation[None], n, axis=0), wider,
+                         np.full(n, depth), gripper)
+    free = np.flatnonzero(report.free)
+    return float(wider[free[0]]) if free.size else float(width)

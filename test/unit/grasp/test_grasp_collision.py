@@ -2,7 +2,15 @@
 
 import numpy as np
 import pytest
-from compass_grasp.collision import BELOW_PLANE, FREE, FROM_BELOW, SceneModel, box_occupied, points_in_boxes
+from compass_grasp.collision import (
+    BELOW_PLANE,
+    FREE,
+    FROM_BELOW,
+    SceneModel,
+    box_occupied,
+    points_in_boxes,
+    widest_free_opening,
+)
 from compass_grasp.grasp_set import quaternion_to_rotation
 from compass_grasp.gripper import GripperConfig
 from scipy.spatial import cKDTree
@@ -76,3 +84,31 @@ def test_support_plane_must_be_valid():
     """A zero normal is a clear error."""
     with pytest.raises(ValueError, match="support_plane"):
         SceneModel(np.zeros((1, 3)), np.zeros((0, 3)), support_plane=np.zeros(4))
+
+
+def test_widest_free_opening_stops_at_a_neighbour_and_at_the_table():
+    """The pre-grasp opening widens to the hand's maximum in free space, and stays clear of a neighbour or the table."""
+    grip = GripperConfig()
+    def frame(x, y):
+        return np.column_stack([x, y, np.cross(x, y)])
+
+    down = frame([0.0, 0.0, -1.0], [0.0, 1.0, 0.0])  # approach straight down, closing along world y
+    target = np.array([[0.0, y, z] for y in (-0.01, 0.01) for z in np.linspace(0.005, 0.03, 6)])
+    centre, depth = np.array([0.0, 0.0, 0.02]), 0.01
+    plane = np.array([0.0, 0.0, 1.0, 0.0])
+    free = SceneModel(target, np.zeros((0, 3)), plane, 0.001)
+    assert widest_free_opening(free, down, centre, 0.03, depth, grip) == pytest.approx(grip.max_width)
+    # a neighbour whose near face stands 3 cm to the side: the finger (1 cm thick) must end before it
+    wall = np.array([[x, 0.03 + t, z] for x in np.linspace(-0.02, 0.02, 9) for t in (0.0, 0.01)
+                     for z in np.linspace(0.005, 0.06, 12)])
+    opening = widest_free_opening(SceneModel(target, wall, plane, 0.001), down, centre, 0.03, depth, grip)
+    assert 0.03 <= opening <= 2 * (0.03 - grip.finger_thickness) + 1e-9
+    # closing tilted 30 degrees from the table: the -y finger, pushed out further, dips under the table
+    tilt = np.radians(30)
+    tilted = frame([0.0, np.sin(tilt), -np.cos(tilt)], [0.0, np.cos(tilt), np.sin(tilt)])
+    near_table = np.array([0.0, 0.0, 0.016])
+    low = SceneModel(near_table[None], np.zeros((0, 3)), plane, 0.001)
+    width = 0.02
+    assert low.check(tilted[None], near_table[None], np.array([width]), np.array([0.002]), grip).free[0]
+    # lowest corner: 16 mm - 1.7 mm (depth) - (w / 2 + 1 cm) sin 30 >= 1 mm  <=>  w <= 3.3 cm
+    assert width <= widest_free_opening(low, tilted, near_table, width, 0.002, grip) <= 0.0335

@@ -4,8 +4,9 @@ Each trial executes three grasps from the same settled state: the stack's choice
 grasp on the object the stack chose when the affordance is ignored ("object_baseline": uniform
 affordance on that object) and the best grasp anywhere in the scene ("scene_baseline": uniform affordance
 on every segmented object, highest confidence wins). Execution: pre-grasp 10 cm back along the approach
-axis, approach, close with the hand's force, lift 15 cm, hold 1 s, shake. Success: the intended object
-ends more than 10 cm above where it rested, touching the hand, and no other object left the table.
+axis with the fingers pre-shaped, approach, close with the hand's force, lift 15 cm, hold 1 s, shake.
+Success: after the shake the intended object still touches the hand and hangs clear of the table (its
+lowest point more than 5 cm above the table top), and no other object left the table.
 """
 
 from __future__ import annotations
@@ -13,8 +14,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from compass_grasp.planner import plan_grasps
+from compass_grasp.collision import SceneModel, widest_free_opening
+from compass_grasp.planner import GraspConfig, GraspDecision, plan_grasps
 from compass_perception.benchmark.vocabulary import CATEGORIES
+from scipy.spatial import cKDTree
 
 from compass_bringup.pipeline import Pipeline, PipelineResult
 from compass_bringup.sim.gripper import FloatingHand, hand_pose
@@ -24,13 +27,19 @@ from compass_bringup.sim.world import RenderedFrame
 METHODS = ("compass", "object_baseline", "scene_baseline")
 PRE_GRASP = 0.10
 LIFT = 0.15
-LIFTED = 0.10
+#: Lifted: the object's lowest point ends this far above the table top (z = 0) while it touches the hand. A
+#: rise of the object's centre would fail an object held off its centre, which swings in the fingers (a plate
+#: or a bowl by its rim, a saw by one end) yet hangs in the air, and would pass one dragged along the table.
+LIFTED = 0.05
 DEPTH_NOISE = 0.001  # metres, like compass-render-scene's recordings
 
 
 @dataclass
 class Grasp:
-    """A grasp in the world frame: centre (3,), rotation (3,3) (x approach, y closing), width, depth."""
+    """A grasp in the world frame: centre (3,), rotation (3,3) (x approach, y closing), width, depth.
+
+    `opening` is the finger opening the hand approaches with (None: `width`, the planned one).
+    """
 
     centre: np.ndarray
     rotation: np.ndarray
@@ -38,6 +47,7 @@ class Grasp:
     depth: float
     instance: int
     score: float
+    opening: float | None = None
 
 
 def observe(scene: Scene, seed: int) -> RenderedFrame:
@@ -57,30 +67,59 @@ def instance_bodies(result: PipelineResult, frame: RenderedFrame, bodies: list[i
     return out
 
 
-def _to_world(cam: np.ndarray, grasps, g: int) -> Grasp:
+def _to_world(cam: np.ndarray, grasps, g: int, opening: float | None = None) -> Grasp:
     rot = cam[:3, :3] @ grasps.rotations[g]
     return Grasp(cam[:3, :3] @ grasps.translations[g] + cam[:3, 3], rot, float(grasps.widths[g]),
-                 float(grasps.depths[g]), int(grasps.object_ids[g]), float(grasps.scores[g]))
+                 float(grasps.depths[g]), int(grasps.object_ids[g]), float(grasps.scores[g]), opening)
+
+
+def unclaimed_scene_points(result: PipelineResult, config: GraspConfig) -> np.ndarray:
+    """Scene points that belong to no segmented object (the table, clutter), as plan_grasps finds them."""
+    scene = np.asarray(result.perception.scene_points, dtype=np.float64).reshape(-1, 3)
+    scene = scene[np.isfinite(scene).all(axis=1)]
+    pts = result.affordance.points
+    if not len(scene) or not len(pts):
+        return scene
+    dist, _ = cKDTree(pts).query(scene, k=1, distance_upper_bound=max(config.scene_merge_radius, 1e-9))
+    return scene[~np.isfinite(dist)]
+
+
+def preshape_opening(result: PipelineResult, decision: GraspDecision, leftover: np.ndarray,
+                     config: GraspConfig) -> float:
+    """The opening the hand approaches the decision's best grasp with: the widest the stack's view leaves free.
+
+    Checked in the camera frame with what the planner knew: the target's points and completion walls, the
+    other objects and the unclaimed scene points as obstacles, the support plane it found.
+    """
+    aff, g = result.affordance, decision.best
+    on = aff.instance == decision.target_instance
+    model = SceneModel(np.concatenate([aff.points[on], decision.completion]),
+                       np.concatenate([aff.points[~on], leftover]), decision.support_plane,
+                       config.plane_clearance, config.min_approach_elevation_deg)
+    gs = decision.grasps
+    return widest_free_opening(model, gs.rotations[g], gs.translations[g], float(gs.widths[g]), float(gs.depths[g]),
+                               config.gripper)
 
 
 def choose_grasps(pipeline: Pipeline, result: PipelineResult, cam: np.ndarray) -> dict[str, Grasp | None]:
-    """Each method's grasp in the world frame (None: that method has no grasp)."""
+    """Each method's grasp in the world frame, with its pre-grasp opening (None: that method has no grasp)."""
     aff = result.affordance
     out: dict[str, Grasp | None] = dict.fromkeys(METHODS)
     d = result.decision
+    cfg = pipeline.config.grasp
+    leftover = unclaimed_scene_points(result, cfg)
     if d is not None and d.best is not None:
-        out["compass"] = _to_world(cam, d.grasps, d.best)
+        out["compass"] = _to_world(cam, d.grasps, d.best, preshape_opening(result, d, leftover, cfg))
     if not aff.instance_ids:
         return out
     uniform = np.ones_like(aff.affordance)
-    cfg = pipeline.config.grasp
     scene_pts = result.perception.scene_points
     best = None
     for iid in aff.instance_ids:
         dec = plan_grasps(aff.points, uniform, aff.instance, int(iid), scene_pts, cfg, backend=pipeline.grasp_backend)
         if dec.best is None:
             continue
-        g = _to_world(cam, dec.grasps, dec.best)
+        g = _to_world(cam, dec.grasps, dec.best, preshape_opening(result, dec, leftover, cfg))
         if int(iid) == aff.target_instance:
             out["object_baseline"] = g
         if best is None or g.score > best.score:
@@ -96,7 +135,10 @@ def execute(scene: Scene, hand: FloatingHand, grasp: Grasp, snapshot: bool = Fal
     # an object counts as fallen when its lowest point sinks 3 cm below where it rested (or it leaves the table)
     floor = {o.body: min(float(world.aabb(o.body)[0][2]), 0.0) - 0.03 for o in world.objects}
     pos, quat = hand_pose(grasp.centre, grasp.rotation, grasp.depth, back_off=PRE_GRASP)
-    hand.teleport(pos, quat)
+    # Pre-shaped: a hand open to its full 8 cm reaches past the fingers the planner checked, into the table
+    # under a tilted grasp (a plate's rim) or into a neighbour; the planned opening alone leaves an object
+    # a little wider than seen to meet a finger on the way in.
+    hand.teleport(pos, quat, opening=grasp.width if grasp.opening is None else grasp.opening)
     world.step(24)
     target, _ = hand_pose(grasp.centre, grasp.rotation, grasp.depth)
     hand.move_to(target, speed=0.1, step=world.step)
@@ -115,9 +157,10 @@ def execute(scene: Scene, hand: FloatingHand, grasp: Grasp, snapshot: bool = Fal
     per_object = {}
     for o in world.objects:
         rise = float(world.pose(o.body)[2, 3] - rest[o.body][2])
+        lowest = float(world.aabb(o.body)[0][2])
         touching = bool(world.contacts(hand.body, o.body))
-        per_object[o.body] = {"rise": round(rise, 5), "touching": touching,
-                              "lifted": rise > LIFTED and touching, "held_after_hold": held_after_hold[o.body],
+        per_object[o.body] = {"rise": round(rise, 5), "lowest": round(lowest, 5), "touching": touching,
+                              "lifted": lowest > LIFTED and touching, "held_after_hold": held_after_hold[o.body],
                               "on_table": world.on_table(o.body, floor[o.body])}
     return {"objects": per_object, "opening_at_end": round(hand.opening(), 4), "picture": picture}
 
@@ -182,8 +225,10 @@ def run_trial(scene: Scene, intent_index: int, pipeline: Pipeline, seed: int, pi
             rec.update({
                 "grasp": {"centre": np.round(g.centre, 6).tolist(), "approach": np.round(g.rotation[:, 0], 6).tolist(),
                           "closing": np.round(g.rotation[:, 1], 6).tolist(), "width": round(g.width, 6),
+                          "opening": None if g.opening is None else round(g.opening, 6),
                           "depth": round(g.depth, 6), "score": round(g.score, 4)},
                 "lifted_intended": bool(lifted), "intended_rise": objs[intended.body]["rise"],
+                "intended_lowest": objs[intended.body]["lowest"],
                 "wrong_object_lifted": any(objs[b]["lifted"] for b in others),
                 "knocked_off": knocked, "success": bool(lifted and not knocked),
                 "on_region": region,
