@@ -231,6 +231,48 @@ def grasp_speed(results: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
+def segmentation_clutter(results: Path) -> str:
+    """The geometric segmenter on the frozen cluttered evaluation frames (segmentation_clutter.json, record.py)."""
+    stored = _json(results / "segmentation_clutter.json")
+    r, p = stored["result"], stored["provenance"]
+    s = r["summary"]
+    seeds = f"{r['first_seed']}-{r['first_seed'] + r['frames'] - 1}"
+    lines = ["| frames (seeds) | objects | mean IoU of matched instances | objects found | frames with a merge "
+             "| frames with a split | frames with neither | perception p50 / p90, wall (ms) | CPU time p50 / p90 (ms) "
+             "| load (1 min) | commit |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines.append(f"| {s['frames']} ({seeds}) | {s['objects']} | **{s['mean_iou_matched']:.3f}** (>= 0.80) | "
+                 f"**{s['objects_found']} ({pct(s['found_share'])})** (>= 90%) | {s['frames_with_merge']} | "
+                 f"{s['frames_with_split']} | **{pct(s['clean_frame_share'])}** (>= 90%) | "
+                 f"{s['perception_ms_p50']:.0f} / {s['perception_ms_p90']:.0f} (segmentation "
+                 f"{s['segmentation_ms_p50']:.0f}) | {s['perception_cpu_ms_p50']:.0f} / "
+                 f"{s['perception_cpu_ms_p90']:.0f} | {p['load_average_1min']:.1f} | {p['commit'][:7]} |")
+    worst = [(name, c) for name, c in s["failures_by_object"].items() if c["missed"] + c["split"] + c["merged"]][:10]
+    lines += ["", "Objects most often wrong (frames missed / split / merged, of frames visible): " + "; ".join(
+        f"{name} {c['missed']}/{c['split']}/{c['merged']} of {c['visible']}" for name, c in worst) + ". "
+        f"{r['mesh_files']} mesh files; masks on no object: {s['spurious_masks']}; mean IoU over all visible "
+        f"objects, unmatched ones as 0: {s['mean_iou_all']:.3f}."]
+    return "\n".join(lines) + "\n"
+
+
+def segmentation_scenes(results: Path) -> str:
+    """The geometric segmenter on compass-render-scene's separated scenes (segmentation.json, record.py)."""
+    r = _result(results / "segmentation.json")
+    c, o = r["settings"]["configured"], r["settings"]["overhang_height_0"]
+    p = _json(results / "segmentation.json").get("provenance")
+    split = {}
+    for names in c["split"].values():
+        for name in names:
+            split[name] = split.get(name, 0) + 1
+    first = r.get("first_scene", 0)
+    return (f"Scenes {first}-{first + r['scenes'] - 1}: **{c['exact_scenes']} of {r['scenes']}** with exactly one mask "
+            f"per visible object and no other mask; of {c['objects']} objects {c['objects_split']} split and "
+            f"{c['objects_missed']} missed, {c['masks_over_two_objects']} masks over two objects, "
+            f"{c['spurious_masks']} on no object; split most often: "
+            + ", ".join(f"{n} {k}" for n, k in sorted(split.items(), key=lambda kv: -kv[1])[:6])
+            + f". Without the overhang rule: {o['exact_scenes']} scenes."
+            + (f" Commit {p['commit'][:7]}, load {p['load_average_1min']:.1f}." if p else "") + "\n")
+
+
 def dataset_generation(results: Path) -> str:
     """Generated sizes, counts and generation time (benchmarks/results/dataset_generation.json)."""
     stored = _json(results / "dataset_generation.json")
@@ -354,7 +396,8 @@ def blocks(results: Path = RESULTS) -> dict[str, str]:
     return {"stack_latency": stack_latency_table(results), "stack_agreement": stack_agreement_table(results),
             "stack_soak": stack_soak(results), "completion_views": completion_views_table(results),
             "grasp_views": grasp_views(results), "grasp_speed": grasp_speed(results),
-            "dataset_generation": dataset_generation(results)}
+            "dataset_generation": dataset_generation(results),
+            "segmentation_clutter": segmentation_clutter(results), "segmentation_scenes": segmentation_scenes(results)}
 
 
 def benchmarks_md(results: Path = RESULTS) -> str:
@@ -467,6 +510,12 @@ def benchmarks_md(results: Path = RESULTS) -> str:
     out += ["", "| parameters | count |", "|---|---|"]
     out += [f"| {k} | {v:,} |" for k, v in params.items()]
     out += ["", "BCR's heads (training_only_heads) run only in training; inference never runs them.", "",
+            "## Perception: the geometric segmenter on rendered cluttered frames", "",
+            "`benchmarks/bench_segmentation.py --clutter` (docs/perception.md has the frames, metrics and command): "
+            "the frozen evaluation seeds, 4-8 touching objects each at 1280x720 with stereo-like depth noise; "
+            "parameters were chosen on other seeds.", "",
+            segmentation_clutter(results), "Separated objects (compass-render-scene, 640x480): "
+            + segmentation_scenes(results),
             "## The paper's numbers (its own dataset: for reference, not comparable)", "",
             "| method | " + " | ".join(paper["columns"]) + " |", "|---|" + "---|" * len(paper["columns"])]
     out += ["| " + " | ".join([m, *map(str, v)]) + " |" for m, v in paper["main"].items()]
