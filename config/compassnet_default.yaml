@@ -1,13 +1,14 @@
 # The recipe of the shipped default checkpoint (checkpoints/compassnet): CompassNet (ICI + BCR) fine-tuned
 # from the partial-view procedural checkpoint (checkpoints/compassnet_small_partial) on a benchmark whose
-# compositions mix procedural and real training meshes, seen by one noisy depth camera, with written
-# training intents swapped in for half of the generated query texts. docs/compassnet.md has the commands.
+# compositions mix procedural and real training meshes, every training instance deformed (--shape-jitter),
+# seen by one noisy depth camera, with written training intents swapped in for half of the generated query
+# texts. docs/compassnet.md has the commands.
 base: compassnet.yaml
 train:
   view: partial
   batch_size: 8
   queries_per_composition: 6
-  max_steps: 200
+  max_steps: 600
   lr_ici: 5.0e-4
   lr_bcr: 1.5e-4
   warmup_steps: 50

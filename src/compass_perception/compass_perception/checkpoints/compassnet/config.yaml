@@ -63,7 +63,7 @@ model:
     hidden: 64
     instance_score: max
     topk_fraction: 0.05
-    abstain_threshold: 0.16
+    abstain_threshold: 0.22
     intent_match: true
     match_dim: 128
     match_dropout: 0.1
@@ -71,7 +71,7 @@ model:
     match_instance_level: true
 train:
   epochs: 15
-  max_steps: 200
+  max_steps: 600
   batch_size: 8
   queries_per_composition: 6
   points_per_object: 512
