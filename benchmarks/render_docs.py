@@ -138,6 +138,7 @@ def figures(results: Path = RESULTS) -> dict[str, str]:
     agree = _result(results / "stack_agreement.json")
     out["agreement.decisions"] = f"{agree['decisions_correct']} of {agree['decisions']}"
     out["agreement.scenes"] = str(len(agree["scenes"]))
+    out.update(sim_figures(results))
     return out
 
 
@@ -273,6 +274,80 @@ def segmentation_scenes(results: Path) -> str:
             + (f" Commit {p['commit'][:7]}, load {p['load_average_1min']:.1f}." if p else "") + "\n")
 
 
+SIM_RUNS = {"procedural": "sim_grasp_procedural.json", "real": "sim_grasp_real.json"}
+#: Intent-success targets of the sim runs (grasp success given the right object: 85%, one trial: 10 s).
+SIM_TARGETS = {"procedural": 0.8, "real": 0.7}
+SIM_METHODS = {"compass": "compass (the stack)",
+               "object_baseline": "object_baseline (chosen object, affordance ignored)",
+               "scene_baseline": "scene_baseline (best grasp anywhere)"}
+
+
+def _kn(r: dict, share: bool = False) -> str:
+    return f"{r['k']}/{r['n']}" + (f" ({100 * r['rate']:.0f}%)" if share and r["n"] else "")
+
+
+def sim_failures(doc: dict) -> dict[str, int]:
+    """The stack's trials by outcome: the model's part (wrong object, abstained), the grasp's (right object)."""
+    out = dict.fromkeys(("success", "abstained", "wrong_object", "no_grasp", "not_held", "knocked_other"), 0)
+    for t in doc["trials_detail"]:
+        m = t["methods"]["compass"]
+        key = ("success" if m["success"] else "abstained" if m["chosen_object"] < 0 else "wrong_object"
+               if not m["right_object"] else "no_grasp" if not m["has_grasp"] else "knocked_other"
+               if m["lifted_intended"] else "not_held")
+        out[key] += 1
+    return out
+
+
+def sim_section(results: Path, kind: str) -> str:
+    """The methods table, the split of the stack's failures and its per-category figures of one stored sim run."""
+    doc = _result(results / SIM_RUNS[kind])
+    cols = ("right_object", "grasp_success_given_right_object", "intent_success", "grasp_on_affordance_region",
+            "wrong_object_lifts", "knocked_others_off", "no_grasp")
+    lines = ["| method | right object | grasp success given right object | intent success | grasp on the affordance "
+             "region | wrong-object lifts | others knocked off | no grasp |", "|---|---|---|---|---|---|---|---|"]
+    for m, label in SIM_METHODS.items():
+        r = doc["overall"][m]
+        cells = [_kn(r[c], c in ("grasp_success_given_right_object", "grasp_on_affordance_region")) for c in cols]
+        cells[2] = f"**{cells[2]}**" if m == "compass" else cells[2]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    f = sim_failures(doc)
+    lost = doc["trials"] - f["success"]
+    lines += ["", f"The stack's {lost} failed trials: the model's part, {f['wrong_object']} wrong object and "
+              f"{f['abstained']} abstained; the grasp's part (the right object chosen), {f['no_grasp']} with no "
+              f"collision-free grasp, {f['not_held']} executed and not held, {f['knocked_other']} lifted but knocking "
+              f"another object off.", ""]
+    per = doc["per_category"]
+    lines.append("By intended category, grasp success given the right object (right-object trials): " + ", ".join(
+        f"{c.replace('_', ' ')} {_kn(v['compass']['grasp_success_given_right_object'])}" for c, v in per.items()
+        if v["compass"]["grasp_success_given_right_object"]["n"]) + ".")
+    return "\n".join(lines) + "\n"
+
+
+def sim_figures(results: Path) -> dict[str, str]:
+    """Inline figures of the stored sim runs (docs/simulation.md)."""
+    out = {}
+    for kind, name in SIM_RUNS.items():
+        stored = _json(results / name)
+        doc, prov = _result(results / name), stored.get("provenance", {})
+        r = doc["overall"]["compass"]
+        out[f"sim.{kind}.trials"] = str(doc["trials"])
+        out[f"sim.{kind}.intent"] = _kn(r["intent_success"])
+        out[f"sim.{kind}.right"] = _kn(r["right_object"])
+        out[f"sim.{kind}.grasp"] = _kn(r["grasp_success_given_right_object"], True)
+        out[f"sim.{kind}.objects"] = str(doc["distinct_intended_objects"])
+        out[f"sim.{kind}.seconds"] = (f"{doc['seconds_per_trial']['mean']:.1f} s mean, "
+                                      f"{doc['seconds_per_trial']['max']:.1f} s max")
+        out[f"sim.{kind}.load"] = f"{prov.get('load_average_1min', doc['load_average_at_start'][0]):.1f}"
+        out[f"sim.{kind}.checkpoint"] = f"{doc['checkpoint']} (weights sha256 {doc['checkpoint_hash']})"
+        out[f"sim.{kind}.commit"] = str(prov.get("commit", doc["commit"]))[:7]
+        out[f"sim.{kind}.intent_met"] = "yes" if r["intent_success"]["rate"] >= SIM_TARGETS[kind] else "no"
+        out[f"sim.{kind}.grasp_met"] = "yes" if r["grasp_success_given_right_object"]["rate"] >= 0.85 else "no"
+        s = doc["seconds_per_trial"]
+        out[f"sim.{kind}.seconds_met"] = (f"mean {'yes' if s['mean'] <= 10 else 'no'}, "
+                                          f"max {'yes' if s['max'] <= 10 else 'no'}")
+    return out
+
+
 def dataset_generation(results: Path) -> str:
     """Generated sizes, counts and generation time (benchmarks/results/dataset_generation.json)."""
     stored = _json(results / "dataset_generation.json")
@@ -396,6 +471,7 @@ def blocks(results: Path = RESULTS) -> dict[str, str]:
     return {"stack_latency": stack_latency_table(results), "stack_agreement": stack_agreement_table(results),
             "stack_soak": stack_soak(results), "completion_views": completion_views_table(results),
             "grasp_views": grasp_views(results), "grasp_speed": grasp_speed(results),
+            "sim_procedural": sim_section(results, "procedural"), "sim_real": sim_section(results, "real"),
             "dataset_generation": dataset_generation(results),
             "segmentation_clutter": segmentation_clutter(results), "segmentation_scenes": segmentation_scenes(results)}
 

@@ -66,6 +66,8 @@ def test_grasp_from_the_stack_on_a_replayed_physics_scene_lifts_the_object(tmp_p
     execute(scene, hand, Grasp(centre, rot, result.grasp.width, result.grasp.depth, -1, result.grasp.score))
     rise = world.pose(target)[2, 3] - rest
     fingers = [len(pb.getContactPoints(hand.body, target, linkIndexA=j, physicsClientId=world.client)) for j in (0, 1)]
+    lowest = pb.getAABB(target, -1, physicsClientId=world.client)[0][2]
     assert rise > LIFTED, f"intended object rose {rise:.3f} m"
+    assert lowest > LIFTED, f"intended object's lowest point at {lowest:.3f} m: not clear of the table"
     assert all(n > 0 for n in fingers), f"finger contacts {fingers}"
     world.close()
