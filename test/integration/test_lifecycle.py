@@ -22,6 +22,9 @@ from compass_msgs.srv import GetGrasp
 
 pytestmark = pytest.mark.ros
 BIN = Path(sys.executable).parent
+# Bounds, not waits: importing torch and loading the shipped checkpoint took 90 s and more on the 2-core
+# machine under a load of 7 (a few seconds when idle).
+START_S = 200
 MANUAL = ["--ros-args", "-p", "autostart:=false", "-p", "status_period:=0.3"]
 
 
@@ -60,7 +63,7 @@ def _objects(sec: int) -> ObjectCloudArray:
 def test_plain_start_is_active(spawn, ros_client, node):
     """The console script with no arguments configures and activates: state active, outputs advertised."""
     proc = spawn([str(BIN / node)])
-    proc.wait_for_log(f"{node} ready", timeout=90)
+    proc.wait_for_log(f"{node} ready", timeout=START_S)
     assert ros_client.lifecycle_state(node) == "active"
     output = {"perception_node": topics.OBJECTS, "compassnet_node": topics.AFFORDANCE,
               "grasp_node": topics.GRASP_RESULT}[node]
@@ -71,7 +74,7 @@ def test_grasp_node_transitions_gate_publishing(spawn, ros_client, scene):
     """Configure / activate / deactivate / cleanup / configure again / shutdown through ~/change_state."""
     results = ros_client.subscribe(GraspResult, topics.GRASP_RESULT, RESULTS)
     node = spawn([sys.executable, "-m", "compass_grasp.ros.grasp_node", *MANUAL])
-    node.wait_for_log("waiting for a lifecycle manager", timeout=60)
+    node.wait_for_log("waiting for a lifecycle manager", timeout=START_S)
     assert ros_client.lifecycle_state("grasp_node") == "unconfigured"
     assert ros_client.node.count_publishers(topics.GRASP_RESULT) == 0
     assert ros_client.node.count_subscribers(topics.AFFORDANCE) == 0
@@ -120,9 +123,9 @@ def test_compassnet_node_loads_on_configure_and_keeps_the_intent_while_inactive(
     """
     results = ros_client.subscribe(AffordanceCloud, topics.AFFORDANCE, RESULTS)
     node = spawn([str(BIN / "compassnet_node"), *MANUAL])
-    node.wait_for_log("waiting for a lifecycle manager", timeout=60)
+    node.wait_for_log("waiting for a lifecycle manager", timeout=START_S)
     assert "CompassNet loaded" not in node.log_text()
-    assert ros_client.change_state("compassnet_node", "configure", timeout=120)
+    assert ros_client.change_state("compassnet_node", "configure", timeout=START_S)
     assert "CompassNet loaded" in node.log_text()
     objects = ros_client.publisher(ObjectCloudArray, topics.OBJECTS, RESULTS)
     intent = ros_client.publisher(String, topics.INTENT, LATCHED)
@@ -147,9 +150,9 @@ def test_compassnet_node_loads_on_configure_and_keeps_the_intent_while_inactive(
 def test_perception_node_subscribes_only_once_configured(spawn, ros_client):
     """Unconfigured: no camera subscription (no frame is taken); configure subscribes, cleanup unsubscribes."""
     node = spawn([sys.executable, "-m", "compass_perception.ros.perception_node", *MANUAL])
-    node.wait_for_log("waiting for a lifecycle manager", timeout=60)
+    node.wait_for_log("waiting for a lifecycle manager", timeout=START_S)
     assert ros_client.node.count_subscribers(topics.COLOR_IMAGE) == 0
-    assert ros_client.change_state("perception_node", "configure", timeout=120)
+    assert ros_client.change_state("perception_node", "configure", timeout=START_S)
     ros_client.wait_for(lambda: ros_client.node.count_subscribers(topics.COLOR_IMAGE) == 1, 30,
                         what="the colour subscription")
     assert ros_client.lifecycle_state("perception_node") == "inactive"
