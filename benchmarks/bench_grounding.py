@@ -1,7 +1,8 @@
 r"""Grounding of one checkpoint where a robot user meets it: the comparison table's rows, stored with provenance.
 
-    .venv/bin/python benchmarks/bench_grounding.py --checkpoint src/compass_perception/compass_perception/checkpoints/compassnet \
-        --name compassnet --procedural data/small_s2027 --real data/real_heldout
+    .venv/bin/python benchmarks/bench_grounding.py \
+        --checkpoint src/compass_perception/compass_perception/checkpoints/compassnet --name compassnet \
+        --procedural data/small_s2027 --real data/real_heldout
 
 Rows (each one compass-eval run, stored by benchmarks/record.py as benchmarks/results/grounding/NAME/ROW.json
 with commit, command, load and the checkpoint's weights sha256):

@@ -2,7 +2,7 @@
 # Idempotent set-up of the Compass development environment in .venv (Python 3.11, no apt ROS needed).
 #  1. Debian packages open3d needs (libusb-1.0-0), only when missing.
 #  2. .venv with the pinned packages of requirements.lock (torch==2.13.0 CPU, ros-jazzy-* wheels, ...).
-#  3. The CMake include-path fix-up of the ROS wheels (see shared PLATFORM.md).
+#  3. The CMake include-path fix-up of the ROS wheels (their exported targets hard-code the builder's Python paths).
 #  4. compass_msgs built with CMake into the venv prefix (the venv is the ament prefix).
 #  5. compass_common, compass_perception, compass_grasp and compass_bringup installed editable.
 # Each step is skipped when its inputs have not changed since it last ran (stamps in .venv/.compass/).
