@@ -408,8 +408,11 @@ def grounding_section(results: Path) -> list[str]:
            "Data: `compass-dataset generate --size small --compositions 1000 --seed 2027 --out data/small_s2027`",
            "(procedural rows) and `compass-dataset generate --size small --compositions 400 --seed 101 --out",
            "data/real_heldout --real-meshes MESHES --real-split heldout --real-only` (real rows; docs/benchmark.md).",
-           "The global-fusion baseline of these rows (`config/compassnet_default_baseline.yaml`) has not been trained",
-           "yet: the comparison with a baseline at one budget is the procedural table further down.", "",
+           "The global-fusion baseline (`config/compassnet_default_baseline.yaml`: the default's data, views, written",
+           "intents and heads, PointRefer-style fusion over the whole cloud, no instance bounds, no BCR) was trained",
+           "from scratch for 1200 steps on the default's fine-tune data (the first 200 under a 2200-step schedule),",
+           "against the default's 2200 in all (1600 procedural, 600 fine-tune): about half the budget, for lack of CPU",
+           "time, not the same budget the comparison asks for.", "",
            "| rows | " + " | ".join(GROUNDING_MODELS[m] for m in g) + " |", "|---|" + "---|" * len(g)]
     for row, label in GROUNDING_ROWS.items():
         cells = []
@@ -418,6 +421,10 @@ def grounding_section(results: Path) -> list[str]:
             cells.append("-" if r is None else f"{p2(r['target_instance_accuracy'])} / "
                          f"{p2(r['abstention_accuracy'])} / {p2(r['aiou'])}")
         out.append(f"| {label} | " + " | ".join(cells) + " |")
+    if "baseline" in g and "compassnet" in g and "real_people" in g["baseline"] and "real_people" in g["compassnet"]:
+        a, b = (g[m]["real_people"]["result"]["aiou"] for m in ("compassnet", "baseline"))
+        out += ["", f"aIoU of the default over the baseline's on the headline row (real held-out objects, one view, "
+                f"people's intents): {a / b:.2f}x (target 1.3x)."]
     out += ["", "Explicit object names (\"hand me the scissors\"; the `explicit` style of people's intents), right",
             "object (choice accuracy, abstention aside) / target-instance accuracy:", ""]
     for name, rows in g.items():
@@ -463,6 +470,11 @@ def grounding_figures(results: Path) -> dict[str, str]:
         st = r.get("per_style", {}).get("explicit")
         if st:
             out[f"grounding.{row}_explicit"] = pct(st["choice_accuracy"])
+    for row, rec in g.get("baseline", {}).items():  # the global-fusion baseline of the same rows
+        out[f"grounding.baseline.{row}_target"] = pct(rec["result"]["target_instance_accuracy"])
+        if row in g.get("compassnet", {}):
+            out[f"grounding.{row}_aiou_vs_baseline"] = \
+                f"{g['compassnet'][row]['result']['aiou'] / rec['result']['aiou']:.2f}x"
     return out
 
 
