@@ -345,3 +345,23 @@ def test_intent_classifier_warm_start_fits_the_intents(tiny_bert_dir):
         CompassNet(tiny_model_config(tiny_bert_dir, **MATCH)).warm_start_intent_classifier(texts, labels)
     with pytest.raises(ValueError, match="no labelled"):
         model.warm_start_intent_classifier(texts[:1], [-1])
+
+
+def test_intent_classifier_warm_start_weighs_each_text_and_fits_a_frozen_classifier(tiny_bert_dir):
+    """Weights decide between conflicting labels; a classifier frozen for training is fitted and stays frozen."""
+    torch.manual_seed(0)
+    model = CompassNet(tiny_model_config(tiny_bert_dir, **CATEGORY_MATCH))
+    model.match.text_category.requires_grad_(False)
+    texts, labels = ["cut the paper", "cut the paper"], [3, 7]
+    assert model.warm_start_intent_classifier(texts, labels, steps=100, weights=[0.9, 0.1]) == pytest.approx(0.9)
+    assert not any(p.requires_grad for p in model.match.text_category.parameters())
+    from compass_perception.model.text_encoder import sentence_embedding
+
+    emb = sentence_embedding(*model.text_encoder.raw_features(texts[:1]))
+    assert model.match.text_category(emb).argmax(-1).item() == 3
+    model.warm_start_intent_classifier(texts, labels, steps=100, weights=[0.1, 0.9])
+    assert model.match.text_category(emb).argmax(-1).item() == 7
+    with pytest.raises(ValueError, match="one value >= 0 per text"):
+        model.warm_start_intent_classifier(texts, labels, weights=[1.0])
+    with pytest.raises(ValueError, match="no labelled"):
+        model.warm_start_intent_classifier(texts, labels, weights=[0.0, 0.0])

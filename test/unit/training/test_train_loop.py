@@ -78,6 +78,27 @@ def test_category_match_run_warm_starts_the_intent_classifier(tiny_text_dir, tmp
         train(cfg, plain, None, tmp_path / "run2", collate_scenes, progress=False)
 
 
+def test_a_frozen_intent_classifier_keeps_its_warm_start_fit(tiny_text_dir, tmp_path):
+    """freeze_intent_classifier: training moves the other weights, not the warm-started text classifier."""
+    head = {"intent_match": True, "match_categories": True, "match_instance_level": True}
+    data = SyntheticScenes(8, seed=0)
+
+    def run(name, steps, freeze):
+        cfg = tiny_config(tiny_text_dir, head=head, loss={"lambda_cat": 0.5},
+                          train={"epochs": 4, "max_steps": steps, "intent_warm_start_steps": 20,
+                                 "freeze_intent_classifier": freeze})
+        return CompassNet.from_pretrained(train(cfg, data, None, tmp_path / name, collate_scenes, progress=False))
+
+    one, three, moved = run("one", 1, True), run("three", 3, True), run("moved", 3, False)
+    w = [m.match.text_category.weight for m in (one, three, moved)]
+    assert torch.equal(w[0], w[1]) and not torch.equal(w[1], w[2])
+    assert not torch.equal(one.point_encoder.state_dict()[next(iter(one.point_encoder.state_dict()))],
+                           three.point_encoder.state_dict()[next(iter(three.point_encoder.state_dict()))])
+    with pytest.raises(ValueError, match="freeze_intent_classifier needs"):
+        train(tiny_config(tiny_text_dir, train={"max_steps": 1, "freeze_intent_classifier": True}), data, None,
+              tmp_path / "plain", collate_scenes, progress=False)
+
+
 def test_same_seed_same_weights(tiny_text_dir, tmp_path):
     """Two runs with the same seed and data give identical weights."""
     cfg = tiny_config(tiny_text_dir, train={"epochs": 1, "max_steps": 3})

@@ -258,6 +258,13 @@ class TrainConfig:
     # map of the frozen sentence embedding) to the training split's intents with this many full-batch Adam
     # steps, as the text probe does; SGD on single batches leaves it far from fitted at CPU budgets. 0 = off.
     intent_warm_start_steps: int = 300
+    # Share of the warm start's loss carried by the written bank texts (train.intents), the rest by the
+    # benchmark's templated query texts; null = every text weighs the same (the templated ones then
+    # dominate by number). Written intents are what users say, templates are not.
+    intent_bank_weight: float | None = None
+    # Keep the intent classifier as the warm start left it: main training's lambda_cat on templated texts
+    # otherwise drifts it towards the templates (on written validation intents 72% after, 89% before).
+    freeze_intent_classifier: bool = False
     # Written training intents (training/intent_bank.py): a bank file swapped in for a query's generated
     # text with probability intent_rate (labels unchanged); null = the benchmark's texts only.
     intents: str | None = None
@@ -269,6 +276,10 @@ class TrainConfig:
         _check(self.epochs >= 1, "train.epochs must be >= 1")
         _check(0.0 <= self.intent_rate <= 1.0, "train.intent_rate must be in [0, 1]")
         _check(self.intent_warm_start_steps >= 0, "train.intent_warm_start_steps must be >= 0")
+        _check(self.intent_bank_weight is None or 0.0 <= self.intent_bank_weight <= 1.0,
+               "train.intent_bank_weight must be in [0, 1] or null")
+        _check(self.intent_bank_weight is None or self.intents is not None,
+               "train.intent_bank_weight needs train.intents (the written bank it weighs)")
         _check(self.max_steps is None or self.max_steps >= 1, "train.max_steps must be >= 1 or null")
         _check(self.batch_size >= 1, "train.batch_size must be >= 1")
         _check(self.queries_per_composition >= 0, "train.queries_per_composition must be >= 0")

@@ -545,20 +545,26 @@ class CompassNet(nn.Module):
 
     def warm_start_intent_classifier(
         self, texts: list[str], labels: list[int], steps: int = 300, lr: float = 1e-2, weight_decay: float = 1e-4,
-        batch: int = 256, progress: bool = False,
+        batch: int = 256, progress: bool = False, weights: list[float] | None = None,
     ) -> float:
         """Fit head.match_categories' intent classifier to (text, intent_category) pairs.
 
         Full-batch Adam on the frozen sentence embeddings (the text probe's recipe); labels < 0 are
-        skipped. Returns the training accuracy. `progress` shows a bar over the encoding, the long part
+        skipped. `weights` (one per pair, >= 0) weigh each pair's cross-entropy; None = equal. Works
+        while the classifier is frozen for main training (its grads are switched on here only). Returns
+        the (weighted) training accuracy. `progress` shows a bar over the encoding, the long part
         (minutes with a base-size encoder on a CPU).
         """
         if self.match is None or not self.cfg.head.match_categories:
             raise ValueError("warm_start_intent_classifier needs head.intent_match and head.match_categories")
-        keep = [(t, y) for t, y in zip(texts, labels, strict=True) if y >= 0]
-        if not keep:
+        if weights is None:
+            weights = [1.0] * len(texts)
+        if len(weights) != len(texts) or min(weights, default=0.0) < 0:
+            raise ValueError("warm_start_intent_classifier: weights need one value >= 0 per text")
+        keep = [(t, y, w) for t, y, w in zip(texts, labels, weights, strict=True) if y >= 0]
+        if not keep or sum(w for *_, w in keep) <= 0:
             raise ValueError("warm_start_intent_classifier: no labelled intents")
-        unique = sorted({t for t, _ in keep})
+        unique = sorted({t for t, *_ in keep})
         dev = self.match.bias.device
         from tqdm import tqdm
 
@@ -567,16 +573,25 @@ class CompassNet(nn.Module):
                     for i in tqdm(range(0, len(unique), batch), disable=not progress, desc="encode intents",
                                   dynamic_ncols=True)]
         emb = dict(zip(unique, torch.cat(rows).to(dev), strict=True))
-        x = torch.stack([emb[t] for t, _ in keep])
-        y = torch.tensor([y for _, y in keep], device=dev)
+        x = torch.stack([emb[t] for t, *_ in keep])
+        y = torch.tensor([y for _, y, _ in keep], device=dev)
+        w = torch.tensor([w for *_, w in keep], device=dev, dtype=x.dtype)
+        w = w / w.sum()
         head = self.match.text_category
+        was = [p.requires_grad for p in head.parameters()]
+        for p in head.parameters():
+            p.requires_grad_(True)
         opt = torch.optim.Adam(head.parameters(), lr, weight_decay=weight_decay)
-        for _ in range(steps):
-            opt.zero_grad(set_to_none=True)
-            F.cross_entropy(head(x), y).backward()
-            opt.step()
+        with torch.enable_grad():
+            for _ in range(steps):
+                opt.zero_grad(set_to_none=True)
+                (F.cross_entropy(head(x), y, reduction="none") * w).sum().backward()
+                opt.step()
+        for p, g in zip(head.parameters(), was, strict=True):
+            p.requires_grad_(g)
+            p.grad = None
         with torch.no_grad():
-            return float((head(x).argmax(-1) == y).float().mean())
+            return float(((head(x).argmax(-1) == y).to(x.dtype) * w).sum())
 
     # --------------------------------------------------------------------------------------- save/load
     def inference_state_dict(self) -> dict[str, torch.Tensor]:

@@ -79,6 +79,18 @@ def build_optimizer(model: CompassNet, cfg: ExperimentConfig) -> torch.optim.Opt
     return torch.optim.AdamW(groups, weight_decay=t.weight_decay)
 
 
+def bank_weights(train_set: Dataset, n_texts: int, bank_share: float) -> list[float]:
+    """Per-text warm-start weights: the bank's texts (last in intents()) share `bank_share`, the rest 1 - it."""
+    bank = getattr(train_set, "bank", None)
+    if bank is None:
+        raise ValueError("train.intent_bank_weight needs a training set with a written intent bank (train.intents)")
+    nb = len(bank.intents()[0])
+    nq = n_texts - nb
+    if nb == 0 or nq <= 0:
+        return [1.0] * n_texts
+    return [(1.0 - bank_share) / nq] * nq + [bank_share / nb] * nb
+
+
 def cosine_lambda(total: int, warmup: int) -> Callable[[int], float]:
     """Linear warm-up then cosine decay to 0 over `total` steps."""
 
@@ -188,6 +200,10 @@ def train(
     seed_everything(t.seed + rank)
     out.mkdir(parents=True, exist_ok=True)
     model = CompassNet(cfg.model).to(device)
+    if t.freeze_intent_classifier:
+        if model.match is None or not cfg.model.head.match_categories:
+            raise ValueError("train.freeze_intent_classifier needs head.intent_match and head.match_categories")
+        model.match.text_category.requires_grad_(False)  # out of the optimizer; the warm start still fits it
     opt = build_optimizer(model, cfg)
     sampler = DistributedSampler(train_set, world, rank, shuffle=True, seed=t.seed) if world > 1 else None
     gen = torch.Generator().manual_seed(t.seed)
@@ -226,11 +242,14 @@ def train(
             raise ValueError(f"train.intent_warm_start_steps needs a training set with intents(); "
                              f"{type(train_set).__name__} has none (set it to 0)")
         texts, labels = intents()
+        weights = None if t.intent_bank_weight is None else bank_weights(train_set, len(texts), t.intent_bank_weight)
         if rank == 0:
             print(f"intent classifier warm start: encoding {len(set(texts))} distinct texts of {len(texts)} "
-                  "training intents", file=sys.stderr)
+                  "training intents" + ("" if weights is None else
+                                        f", written bank weighing {t.intent_bank_weight:.2f} of the loss"),
+                  file=sys.stderr)
         acc = model.warm_start_intent_classifier(texts, labels, steps=t.intent_warm_start_steps,
-                                                 progress=progress and rank == 0)
+                                                 progress=progress and rank == 0, weights=weights)
         if rank == 0:
             print(f"intent classifier warm start: {t.intent_warm_start_steps} steps, training accuracy {acc:.3f}",
                   file=sys.stderr)
