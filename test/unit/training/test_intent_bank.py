@@ -9,7 +9,7 @@ from compass_perception.benchmark.vocabulary import CATEGORY_INDEX
 from compass_perception.model.modeling_compassnet import CompassNet
 from compass_perception.training.intent_bank import EVALUATION_INTENTS, IntentBank, load_intents
 from compass_perception.training.multiquery import CompositionQueries
-from compass_perception.training.train import train
+from compass_perception.training.train import bank_weights, train
 from compassnet_helpers import SyntheticScenes, collate_scenes, tiny_config
 
 BANK = EVALUATION_INTENTS.with_name("training_intents.json")
@@ -67,6 +67,21 @@ def test_composition_queries_use_the_bank_and_its_warm_start_texts(tiny_bench, t
     negatives = sum(n for i in range(len(plain)) for n in plain[i]["negative"])
     assert 0 < texts.count("nothing here fits, walk my iguana") <= negatives
     assert len(swapped.intents()[0]) == len(plain.intents()[0]) + 1
+    n = len(swapped.intents()[0])
+    w = bank_weights(swapped, n, 0.25)  # the bank's one text carries a quarter of the warm start's loss
+    assert w[-1] == pytest.approx(0.25) and sum(w[:-1]) == pytest.approx(0.75) and len(set(w[:-1])) == 1
+    with pytest.raises(ValueError, match="written intent bank"):
+        bank_weights(plain, len(plain.intents()[0]), 0.25)
+
+
+def test_the_bank_weight_is_validated():
+    from compass_perception.model.configuration_compassnet import TrainConfig
+
+    assert TrainConfig(intents="bank.json", intent_bank_weight=0.5).intent_bank_weight == 0.5
+    with pytest.raises(ValueError, match="needs train.intents"):
+        TrainConfig(intent_bank_weight=0.5)
+    with pytest.raises(ValueError, match=r"in \[0, 1\]"):
+        TrainConfig(intents="bank.json", intent_bank_weight=1.5)
 
 
 def test_init_from_starts_from_the_checkpoint_weights(tiny_text_dir, tmp_path):
