@@ -1,3 +1,4 @@
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -25,6 +26,16 @@ def test_repo_configs_load_and_ablations_differ_from_base():
         assert cfg.model != base.model, p.name
         assert cfg.train == base.train, p.name
 
+
+
+def test_the_next_default_candidate_differs_from_the_default_only_in_its_intent_classifier():
+    """config/compassnet_default_next.yaml validates and is the default recipe plus the two classifier options."""
+    default = load_config(REPO / "config" / "compassnet_default.yaml")
+    nxt = load_config(REPO / "config" / "compassnet_default_next.yaml")
+    assert default.train.intent_bank_weight is None and not default.train.freeze_intent_classifier
+    assert nxt.train.intent_bank_weight == 0.5 and nxt.train.freeze_intent_classifier
+    assert nxt.model == default.model
+    assert dataclasses.replace(nxt.train, intent_bank_weight=None, freeze_intent_classifier=False) == default.train
 
 def test_overrides_and_round_trip(tmp_path):
     """Dotted overrides parse as YAML; the saved resolved config loads back equal."""
