@@ -2,7 +2,9 @@
 # from the partial-view procedural checkpoint (checkpoints/compassnet_small_partial) on a benchmark whose
 # compositions mix procedural and real training meshes, every training instance deformed (--shape-jitter),
 # seen by one noisy depth camera, with written training intents swapped in for half of the generated query
-# texts. docs/compassnet.md has the commands.
+# texts. The intent classifier is fitted to the written bank and the generated texts in equal shares before
+# the first step and then kept frozen (main training on templated texts drifts it away from people's words).
+# docs/compassnet.md has the commands.
 base: compassnet.yaml
 train:
   view: partial
@@ -16,3 +18,5 @@ train:
   init_from: checkpoints/compassnet_small_partial
   intents: benchmark/training_intents.json
   intent_rate: 0.5
+  intent_bank_weight: 0.5
+  freeze_intent_classifier: true

@@ -1,4 +1,3 @@
-import dataclasses
 from pathlib import Path
 
 import pytest
@@ -28,14 +27,15 @@ def test_repo_configs_load_and_ablations_differ_from_base():
 
 
 
-def test_the_next_default_candidate_differs_from_the_default_only_in_its_intent_classifier():
-    """config/compassnet_default_next.yaml validates and is the default recipe plus the two classifier options."""
+
+def test_the_default_recipe_fits_a_frozen_intent_classifier_and_its_baseline_shares_it():
+    """config/compassnet_default.yaml weighs the written bank and freezes the classifier; the baseline inherits that."""
     default = load_config(REPO / "config" / "compassnet_default.yaml")
-    nxt = load_config(REPO / "config" / "compassnet_default_next.yaml")
-    assert default.train.intent_bank_weight is None and not default.train.freeze_intent_classifier
-    assert nxt.train.intent_bank_weight == 0.5 and nxt.train.freeze_intent_classifier
-    assert nxt.model == default.model
-    assert dataclasses.replace(nxt.train, intent_bank_weight=None, freeze_intent_classifier=False) == default.train
+    baseline = load_config(REPO / "config" / "compassnet_default_baseline.yaml")
+    for cfg in (default, baseline):
+        assert cfg.train.intent_bank_weight == 0.5 and cfg.train.freeze_intent_classifier
+        assert cfg.train.intents == default.train.intents and cfg.model.head == default.model.head
+    assert baseline.model.fusion == "global" and default.model.fusion == "ici"
 
 def test_overrides_and_round_trip(tmp_path):
     """Dotted overrides parse as YAML; the saved resolved config loads back equal."""
