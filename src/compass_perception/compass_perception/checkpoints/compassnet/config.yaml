@@ -63,7 +63,7 @@ model:
     hidden: 64
     instance_score: max
     topk_fraction: 0.05
-    abstain_threshold: 0.22
+    abstain_threshold: 0.16
     intent_match: true
     match_dim: 128
     match_dropout: 0.1
@@ -91,6 +91,8 @@ train:
   val_max_samples: 200
   checkpoint_every_steps: 100
   intent_warm_start_steps: 300
+  intent_bank_weight: 0.5
+  freeze_intent_classifier: true
   intents: benchmark/training_intents.json
   intent_rate: 0.5
   init_from: checkpoints/compassnet_small_partial
