@@ -409,8 +409,8 @@ def grounding_section(results: Path) -> list[str]:
            "(procedural rows) and `compass-dataset generate --size small --compositions 400 --seed 101 --out",
            "data/real_heldout --real-meshes MESHES --real-split heldout --real-only` (real rows; docs/benchmark.md).",
            "The global-fusion baseline (`config/compassnet_default_baseline.yaml`: the default's data, views, written",
-           "intents and heads, PointRefer-style fusion over the whole cloud, no instance bounds, no BCR) was trained",
-           "from scratch for 1200 steps on the default's fine-tune data (the first 200 under a 2200-step schedule),",
+           "intents and heads, the frozen intent classifier included; PointRefer-style fusion over the whole cloud,",
+           "no instance bounds, no BCR) was trained from scratch for 1200 steps on the default's fine-tune data,",
            "against the default's 2200 in all (1600 procedural, 600 fine-tune): about half the budget, for lack of CPU",
            "time, not the same budget the comparison asks for.", "",
            "| rows | " + " | ".join(GROUNDING_MODELS[m] for m in g) + " |", "|---|" + "---|" * len(g)]

@@ -1,10 +1,9 @@
 # The global-fusion baseline of the default's comparison table: the default recipe's data, views, written
-# intents and heads (intent matching included), but PointRefer-style global fusion over the whole cloud, no
-# instance bounds in the encoder and no BCR, trained from scratch (no checkpoint of its kind to start from)
-# with the from-scratch learning rates of config/compassnet.yaml, on the default's fine-tune data. Trained
-# for 1200 steps (the stored run: its first 200 under a 2200-step schedule, then resumed with --max-steps
-# 1200), about half of the default's 2200 in all (procedural stage 1600, fine-tune 600): the same budget
-# would be 2200. BENCHMARKS.md states it.
+# intents and heads (intent matching and the frozen intent classifier included), but PointRefer-style global
+# fusion over the whole cloud, no instance bounds in the encoder and no BCR, trained from scratch (no
+# checkpoint of its kind to start from) with the from-scratch learning rates of config/compassnet.yaml, on
+# the default's fine-tune data, for 1200 steps: about half of the default's 2200 in all (procedural stage
+# 1600, fine-tune 600); the same budget would be 2200. BENCHMARKS.md states it.
 base: compassnet_default.yaml
 model:
   fusion: global
