@@ -31,7 +31,6 @@ def main(argv: list[str] | None = None) -> int:
     import torch
     from compass_perception.benchmark.vocabulary import CATEGORY_INDEX
     from compass_perception.model.modeling_compassnet import CompassNet
-    from compass_perception.model.text_encoder import sentence_embedding
     from compass_perception.training.intent_bank import load_intents
     from compass_perception.training.train import resolve_resource
 
@@ -44,10 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     texts = [e["text"] for e in intents]
     labels = [len(CATEGORY_INDEX) if e["category"] is None else CATEGORY_INDEX[e["category"]] for e in intents]
     with torch.no_grad():
-        pred = torch.cat([
-            model.match.text_category(sentence_embedding(*model.text_encoder.raw_features(texts[i : i + 128])))
-            .argmax(-1) for i in range(0, len(texts), 128)
-        ]).tolist()
+        pred = model.match.text_category(model.intent_embeddings(texts)).argmax(-1).tolist()
     by_style: dict[str, list[bool]] = defaultdict(list)
     for e, p, y in zip(intents, pred, labels, strict=True):
         by_style[e["style"]].append(p == y)

@@ -26,8 +26,6 @@ def test_repo_configs_load_and_ablations_differ_from_base():
         assert cfg.train == base.train, p.name
 
 
-
-
 def test_the_default_recipe_fits_a_frozen_intent_classifier_and_its_baseline_shares_it():
     """config/compassnet_default.yaml weighs the written bank and freezes the classifier; the baseline inherits that."""
     default = load_config(REPO / "config" / "compassnet_default.yaml")
@@ -36,6 +34,7 @@ def test_the_default_recipe_fits_a_frozen_intent_classifier_and_its_baseline_sha
         assert cfg.train.intent_bank_weight == 0.5 and cfg.train.freeze_intent_classifier
         assert cfg.train.intents == default.train.intents and cfg.model.head == default.model.head
     assert baseline.model.fusion == "global" and default.model.fusion == "ici"
+
 
 def test_overrides_and_round_trip(tmp_path):
     """Dotted overrides parse as YAML; the saved resolved config loads back equal."""

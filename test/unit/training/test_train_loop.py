@@ -92,8 +92,8 @@ def test_a_frozen_intent_classifier_keeps_its_warm_start_fit(tiny_text_dir, tmp_
     one, three, moved = run("one", 1, True), run("three", 3, True), run("moved", 3, False)
     w = [m.match.text_category.weight for m in (one, three, moved)]
     assert torch.equal(w[0], w[1]) and not torch.equal(w[1], w[2])
-    assert not torch.equal(one.point_encoder.state_dict()[next(iter(one.point_encoder.state_dict()))],
-                           three.point_encoder.state_dict()[next(iter(three.point_encoder.state_dict()))])
+    first = next(iter(one.point_encoder.state_dict()))  # the point encoder's first tensor did move
+    assert not torch.equal(one.point_encoder.state_dict()[first], three.point_encoder.state_dict()[first])
     with pytest.raises(ValueError, match="freeze_intent_classifier needs"):
         train(tiny_config(tiny_text_dir, train={"max_steps": 1, "freeze_intent_classifier": True}), data, None,
               tmp_path / "plain", collate_scenes, progress=False)

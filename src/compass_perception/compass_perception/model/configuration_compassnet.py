@@ -263,7 +263,8 @@ class TrainConfig:
     # dominate by number). Written intents are what users say, templates are not.
     intent_bank_weight: float | None = None
     # Keep the intent classifier as the warm start left it: main training's lambda_cat on templated texts
-    # otherwise drifts it towards the templates (on written validation intents 72% after, 89% before).
+    # otherwise drifts it towards the templates (category accuracy on the calibration intents: 72% for the
+    # previous default, trained unfrozen; 86% for the default trained frozen).
     freeze_intent_classifier: bool = False
     # Written training intents (training/intent_bank.py): a bank file swapped in for a query's generated
     # text with probability intent_rate (labels unchanged); null = the benchmark's texts only.

@@ -543,6 +543,20 @@ class CompassNet(nn.Module):
         m = mp & use.unsqueeze(1)
         return (per_pos * m).sum() / m.sum().clamp_min(1)
 
+    def intent_embeddings(self, texts: list[str], batch: int = 256, progress: bool = False) -> torch.Tensor:
+        """Frozen sentence embeddings (N, hidden) of N >= 1 texts: what the intent classifier reads.
+
+        Encoded `batch` texts at a time without gradients; `progress` shows a bar (minutes with a base-size
+        encoder on a CPU).
+        """
+        from tqdm import tqdm
+
+        with torch.no_grad():
+            rows = [sentence_embedding(*self.text_encoder.raw_features(texts[i : i + batch]))
+                    for i in tqdm(range(0, len(texts), batch), disable=not progress, desc="encode intents",
+                                  dynamic_ncols=True)]
+        return torch.cat(rows)
+
     def warm_start_intent_classifier(
         self, texts: list[str], labels: list[int], steps: int = 300, lr: float = 1e-2, weight_decay: float = 1e-4,
         batch: int = 256, progress: bool = False, weights: list[float] | None = None,
@@ -566,13 +580,7 @@ class CompassNet(nn.Module):
             raise ValueError("warm_start_intent_classifier: no labelled intents")
         unique = sorted({t for t, *_ in keep})
         dev = self.match.bias.device
-        from tqdm import tqdm
-
-        with torch.no_grad():
-            rows = [sentence_embedding(*self.text_encoder.raw_features(unique[i : i + batch]))
-                    for i in tqdm(range(0, len(unique), batch), disable=not progress, desc="encode intents",
-                                  dynamic_ncols=True)]
-        emb = dict(zip(unique, torch.cat(rows).to(dev), strict=True))
+        emb = dict(zip(unique, self.intent_embeddings(unique, batch, progress).to(dev), strict=True))
         x = torch.stack([emb[t] for t, *_ in keep])
         y = torch.tensor([y for _, y, _ in keep], device=dev)
         w = torch.tensor([w for *_, w in keep], device=dev, dtype=x.dtype)

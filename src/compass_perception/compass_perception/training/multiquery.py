@@ -67,7 +67,7 @@ class CompositionQueries(Dataset):
         return sum(len(qs) for qs in self.by_comp.values())
 
     def intents(self) -> tuple[list[str], list[int]]:
-        """Every query's text and intent_category (CompassNet's intent-classifier warm start), bank texts too."""
+        """Every query's text and intent_category (the intent classifier's warm start), the bank's texts last."""
         texts, labels = query_intents([q for comp in self.by_comp.values() for q in comp])
         if self.bank is not None:
             more_texts, more_labels = self.bank.intents()
