@@ -26,8 +26,10 @@ REFITS = 3
 
 def _inlier_counts(points: np.ndarray, normal: np.ndarray, offset: np.ndarray, distance: float) -> np.ndarray:
     """(H,) number of `points` within `distance` of each plane (normal (H, 3), offset (H,))."""
+    # counted along rows of the transposed (H, N) inliers: a bool sum down the columns is 3x slower
     return np.concatenate([
-        (np.abs(points @ normal[k : k + CHUNK].T + offset[k : k + CHUNK]) <= distance).sum(axis=0)
+        np.ascontiguousarray((np.abs(points @ normal[k : k + CHUNK].T + offset[k : k + CHUNK]) <= distance).T)
+        .sum(axis=1)
         for k in range(0, len(normal), CHUNK)
     ])
 
@@ -76,8 +78,9 @@ def ransac_plane(points: np.ndarray, distance: float, iterations: int, seed: int
     for _ in range(REFITS):  # least-squares refit: the smallest principal axis of the inliers
         if inliers.sum() < 3:
             break
-        centre = pts[inliers].mean(axis=0)
-        spread = pts[inliers] - centre
+        support = pts[inliers]
+        centre = support.mean(axis=0)
+        spread = support - centre
         refit = np.linalg.eigh(spread.T @ spread)[1][:, 0]  # the 3x3 scatter's smallest eigenvector
         if refit @ plane[:3] < 0:
             refit = -refit

@@ -15,15 +15,17 @@ import numpy as np
 from compass_common.camera import Intrinsics
 from scipy.spatial import cKDTree
 
-from compass_perception.backproject import backproject_image
+from compass_perception.backproject import backproject_image, valid_depth
 from compass_perception.segmentation.base import SegmentMask
 from compass_perception.segmentation.regions import (
     absorb_small,
     edge_tests,
     grid_lab,
     grid_normals,
+    hue_distance,
     join_fragments,
     neighbour_pairs,
+    relabel,
 )
 from compass_perception.segmentation.regions import regions as region_labels
 from compass_perception.segmentation.support import TableFrame, select_support_plane, table_frame
@@ -272,9 +274,11 @@ def merge_contained(labels: np.ndarray, points: np.ndarray, pixels: np.ndarray, 
              (foot, (int(foot[:, 0].max()) + 1, int(foot[:, 1].max()) + 1))]
     order = ids[np.argsort(-counts, kind="stable")]  # largest first: hosts before their contents
     stats = {}
+    cells = {}  # per region, its points' (rows, columns) on the grid and in the footprint raster
     kernel = np.ones((5, 5), np.uint8)  # "along": within two grid cells
     for k in order:
         member = labels == k
+        cells[int(k)] = ((pixels[member, 0], pixels[member, 1]), (foot[member, 0], foot[member, 1]))
         hulls = []
         for coords, shape in views:
             hull = np.zeros(shape, np.uint8)
@@ -288,24 +292,19 @@ def merge_contained(labels: np.ndarray, points: np.ndarray, pixels: np.ndarray, 
                          np.median(ab[member], axis=0) if ab is not None else None)
     host_of = {int(k): int(k) for k in ids}
     for rank, k in enumerate(order[1:], start=1):
-        member, _, depth, low, top, _, outline, _ = stats[int(k)]
+        _, _, depth, low, top, _, outline, _ = stats[int(k)]
+        on_grid, on_foot = cells[int(k)]
         for host in order[:rank]:
             _, (image_hull, foot_hull), host_depth, _, host_top, host_near, _, _ = stats[int(host)]
-            seen_inside = (image_hull[pixels[member, 0], pixels[member, 1]].mean() >= share
-                           and depth > host_depth and top <= host_top + margin)
-            stands_inside = (foot_hull[foot[member, 0], foot[member, 1]].mean() >= share
-                             and low < host_top - margin)
+            seen_inside = (image_hull[on_grid].mean() >= share and depth > host_depth and top <= host_top + margin)
+            stands_inside = foot_hull[on_foot].mean() >= share and low < host_top - margin
             held_inside = (low > lift and depth > host_depth and abs(top - host_top) <= margin
                            and (outline & host_near).sum() >= border * max(int(outline.sum()), 1))
             if seen_inside or stands_inside or held_inside or rim_closed(stats[int(k)], stats[int(host)], pixels,
                                                                           foot, height, margin):
                 host_of[int(k)] = host_of[int(host)]
                 break
-    out = labels.copy()
-    for k, host in host_of.items():
-        if host != k:
-            out[labels == k] = host
-    return out
+    return relabel(labels, host_of)
 
 
 def rim_closed(a: tuple, b: tuple, pixels: np.ndarray, foot: np.ndarray, height: np.ndarray, margin: float,
@@ -341,6 +340,37 @@ def rim_closed(a: tuple, b: tuple, pixels: np.ndarray, foot: np.ndarray, height:
     return True
 
 
+def region_members(labels: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The labels >= 0 of labels (P,), ascending, and for each the indices (ascending) holding it.
+
+    One stable sort instead of a full-size comparison per region: `labels == k` gives the same points
+    in the same order.
+    """
+    order = np.argsort(labels, kind="stable")
+    ranked = labels[order]
+    ids, starts = np.unique(ranked, return_index=True)
+    ends = np.append(starts[1:], len(ranked))
+    keep = ids >= 0
+    return ids[keep], [order[a:b] for a, b in zip(starts[keep], ends[keep], strict=True)]
+
+
+def filled_hull(mask: np.ndarray) -> np.ndarray:
+    """uint8 (h, w): 1 inside the convex hull of the true cells of mask (h, w) (zeros with fewer than 3).
+
+    The hull of each row's leftmost and rightmost cell, which is the hull of them all (the cells between
+    lie on the segment joining the two), at a fraction of cv2.convexHull's cost on every cell.
+    """
+    hull = np.zeros(mask.shape, np.uint8)
+    if np.count_nonzero(mask) < 3:
+        return hull
+    rows = np.flatnonzero(mask.any(axis=1))
+    left = mask.argmax(axis=1)[rows]
+    right = mask.shape[1] - 1 - mask[:, ::-1].argmax(axis=1)[rows]
+    corners = np.concatenate([np.stack([left, rows], 1), np.stack([right, rows], 1)]).astype(np.int32)
+    cv2.fillConvexPoly(hull, cv2.convexHull(corners), 1)
+    return hull
+
+
 class GeometricSegmenter:
     """Weight-free segmenter: one mask per surface region standing on the table, inside the table box."""
 
@@ -365,7 +395,7 @@ class GeometricSegmenter:
             height = table.height(xyz)
             above = height > cfg.plane_distance
             if lab is not None and table_ab is not None:
-                hue = np.linalg.norm(lab[..., 1:] - table_ab, axis=-1) > cfg.table_chroma
+                hue = hue_distance(lab[..., 1:], table_ab) > cfg.table_chroma
                 above |= (height > -cfg.plane_distance) & hue
             return (self.workspace.contains(xyz) & above
                     & (x >= cfg.box_x_min) & (x <= cfg.box_x_max) & (y >= cfg.box_y_min) & (y <= cfg.box_y_max))
@@ -437,8 +467,8 @@ class GeometricSegmenter:
         labels = absorb_small(region_labels(h * w, a, b, joined), fg.ravel(), small, a, b, near)
         if cfg.fragment_radius > 0:
             labels = join_fragments(labels, points, small, cfg.fragment_radius, min_points)
-        ids, inverse, counts = np.unique(labels, return_inverse=True, return_counts=True)
-        return np.where((counts[inverse] >= min_points) & (labels >= 0), labels, -1)  # noise out
+        counts = np.bincount(labels + 1)  # labels >= -1
+        return np.where((counts[labels + 1] >= min_points) & (labels >= 0), labels, -1)  # noise out
 
     def _keep(self, labels: np.ndarray, grid: np.ndarray, table: TableFrame, min_points: int,
               intrinsics: Intrinsics, s: int) -> np.ndarray:
@@ -451,31 +481,28 @@ class GeometricSegmenter:
         hand hanging from its arm).
         """
         cfg = self.config
-        ids, counts = np.unique(labels[labels >= 0], return_counts=True)
+        ids, members = region_members(labels.ravel())
+        points = grid.reshape(-1, 3)
         height = table.height(grid)
+        heights = [height.reshape(-1)[m] for m in members]  # per region, as height[labels == k]
         with np.errstate(invalid="ignore"):
-            tall = np.isin(labels, [k for k in ids if height[labels == k].max() > cfg.box_height])
+            tall = np.isin(labels, [k for k, hk in zip(ids, heights, strict=True) if hk.max() > cfg.box_height])
         tall_tree = cKDTree(grid[tall]) if tall.any() else None
-        tall_near = cv2.dilate(tall.astype(np.uint8), np.ones((7, 7), np.uint8)) > 0
-        on_table = np.abs(height) <= cfg.plane_distance
-        table_hull = np.zeros(labels.shape, np.uint8)
-        tv, tu = np.nonzero(on_table)
-        if tv.size >= 3:
-            cv2.fillConvexPoly(table_hull, cv2.convexHull(np.stack([tu, tv], 1).astype(np.int32)), 1)
+        tall_near = (cv2.dilate(tall.astype(np.uint8), np.ones((7, 7), np.uint8)) > 0).ravel()
+        table_hull = filled_hull(np.abs(height) <= cfg.plane_distance)
         kept = []
         normal = table.normal.astype(np.float32)
-        for k, n in zip(ids, counts, strict=True):
-            if n < min_points:
+        reach = cfg.attach_distance
+        for k, member, hk in zip(ids, members, heights, strict=True):
+            if member.size < min_points:
                 continue
-            member = labels == k
-            hk = height[member]
             if hk.max() > cfg.box_height:
                 continue  # reaches above the box: an arm, a person, a shelf
             if (tall_tree is not None and hk.min() > cfg.overhang_height
-                    and (tall_near[member].any() or tall_tree.query(
-                        grid[member], k=1, distance_upper_bound=cfg.attach_distance)[0].min() <= cfg.attach_distance)):
+                    and (tall_near[member].any()
+                         or tall_tree.query(points[member], k=1, distance_upper_bound=reach)[0].min() <= reach)):
                 continue  # hangs from something that is not on the table
-            base = grid[member][hk <= hk.min() + 0.02]
+            base = points[member][hk <= hk.min() + 0.02]
             foot = base - (table.height(base))[:, None] * normal  # straight down onto the plane
             with np.errstate(invalid="ignore", divide="ignore"):
                 uv = np.nan_to_num(np.round(project(foot, intrinsics) / s), nan=-1).astype(np.int64)
@@ -484,11 +511,11 @@ class GeometricSegmenter:
             over = np.zeros(len(foot), bool)
             over[ok] = table_hull[v[ok], u[ok]] > 0
             if over.mean() >= 0.5:
-                kept.append((int(n), int(k)))
+                kept.append((int(member.size), int(k), member))
         kept.sort(key=lambda c: -c[0])
         low = np.zeros(labels.shape, np.uint16)
-        for rank, (_, k) in enumerate(kept[: cfg.max_clusters]):
-            low[labels == k] = rank + 1
+        for rank, (_, _, member) in enumerate(kept[: cfg.max_clusters]):
+            low.reshape(-1)[member] = rank + 1  # a view: low is contiguous
         return low
 
     def _full_resolution(self, low: np.ndarray, rgb: np.ndarray, depth_m: np.ndarray, intrinsics: Intrinsics,
@@ -496,31 +523,70 @@ class GeometricSegmenter:
         """Full-resolution masks of the regions of `low` (h, w).
 
         A pixel joins region k when its own point is foreground and its strided cell, or a neighbouring
-        cell where its own is empty, belongs to k.
+        cell where its own is empty, belongs to k. Only the pixels of such cells are tested, each once
+        (not every pixel of each region's box), with the arithmetic of a box-by-box test: a point is
+        back-projected relative to its region's box corner (`_box_points`).
         """
         height, width = depth_m.shape
         n_regions = int(low.max())
         if s == 1:
             return [SegmentMask(low == k, "object", 1.0) for k in range(1, n_regions + 1)]
-        grown = cv2.dilate(low, np.ones((3, 3), np.uint8))
-        own = np.repeat(np.repeat(low, s, axis=0), s, axis=1)[:height, :width]
-        near = np.repeat(np.repeat(grown, s, axis=0), s, axis=1)[:height, :width]
+        cell_label = np.where(low > 0, low, cv2.dilate(low, np.ones((3, 3), np.uint8)))
+        v, u, k = _cell_pixels(cell_label, s, height, width)
+        points = _box_points(low, n_regions, s, depth_m, intrinsics, v, u, k)
+        lab = None
+        if table_ab is not None:  # per pixel, as cv2 converts a whole crop
+            lab = cv2.cvtColor(rgb[v, u][None].astype(np.float32) / 255.0, cv2.COLOR_RGB2LAB)[0]
+        fg = self._foreground(points, table, lab, table_ab)
+        v, u, k = v[fg], u[fg], k[fg]
+        order = np.argsort(k, kind="stable")
+        ends = np.cumsum(np.bincount(k, minlength=n_regions + 1))
         masks = []
-        for k in range(1, n_regions + 1):
-            rows = np.flatnonzero((low == k).any(axis=1))
-            cols = np.flatnonzero((low == k).any(axis=0))
-            v0, v1 = max(0, (rows[0] - 1) * s), min(height, (rows[-1] + 2) * s)
-            u0, u1 = max(0, (cols[0] - 1) * s), min(width, (cols[-1] + 2) * s)
-            crop = depth_m[v0:v1, u0:u1]
-            sub = Intrinsics(intrinsics.fx, intrinsics.fy, intrinsics.cx - u0, intrinsics.cy - v0,
-                             u1 - u0, v1 - v0)
-            lab = (cv2.cvtColor(rgb[v0:v1, u0:u1].astype(np.float32) / 255.0, cv2.COLOR_RGB2LAB)
-                   if table_ab is not None else None)
-            fg = self._foreground(backproject_image(crop, sub), table, lab, table_ab)
-            own_c, near_c = own[v0:v1, u0:u1], near[v0:v1, u0:u1]
-            label = np.where(own_c > 0, own_c, near_c)
-            mask = np.zeros((height, width), dtype=bool)
-            mask[v0:v1, u0:u1] = fg & (label == k)
-            if mask.any():
+        for region in range(1, n_regions + 1):
+            pick = order[ends[region - 1] : ends[region]]
+            if pick.size:
+                mask = np.zeros((height, width), dtype=bool)
+                mask[v[pick], u[pick]] = True
                 masks.append(SegmentMask(mask, "object", 1.0))
         return masks
+
+
+def _cell_pixels(cell_label: np.ndarray, s: int, height: int, width: int) -> tuple[np.ndarray, ...]:
+    """Rows (N,), columns (N,) and labels (N,) of the full-resolution pixels of the labelled cells (> 0).
+
+    Cell (i, j) of the stride-s grid covers pixels [i s, i s + s) x [j s, j s + s), clipped to the image.
+    """
+    rows, cols = np.nonzero(cell_label)
+    offsets = np.arange(s)
+    v = (rows[:, None, None] * s + offsets[None, :, None]).repeat(s, axis=2)
+    u = (cols[:, None, None] * s + offsets[None, None, :]).repeat(s, axis=1)
+    k = np.broadcast_to(cell_label[rows, cols][:, None, None], v.shape)
+    if (rows.max(initial=0) + 1) * s <= height and (cols.max(initial=0) + 1) * s <= width:
+        return v.ravel(), u.ravel(), k.ravel()  # no cell reaches over the image's edge
+    inside = (v < height) & (u < width)
+    return v[inside], u[inside], k[inside]
+
+
+def _box_points(low: np.ndarray, n_regions: int, s: int, depth_m: np.ndarray, intrinsics: Intrinsics,
+                v: np.ndarray, u: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """Points (N, 3) float32 of pixels (v, u) of regions k, NaN where the depth is invalid.
+
+    Bit for bit what `backproject_image` gives on region k's box (its cells plus one around, times s)
+    with the intrinsics shifted to the box corner (v0, u0): x = ((u - u0) - (cx - u0)) z / fx in
+    float32, which for a principal point off the half-pixel grid differs in the last bit from u - cx.
+    """
+    rows, cols = np.nonzero(low)
+    labels = low[rows, cols]
+    first_row = np.full(n_regions + 1, low.shape[0])  # every region 1..n_regions has a cell
+    first_col = np.full(n_regions + 1, low.shape[1])
+    np.minimum.at(first_row, labels, rows)
+    np.minimum.at(first_col, labels, cols)
+    v0 = np.maximum(0, (first_row - 1) * s)
+    u0 = np.maximum(0, (first_col - 1) * s)
+    cx = np.array([intrinsics.cx - c for c in u0.tolist()], np.float32)  # the box's cx, as Intrinsics holds it
+    cy = np.array([intrinsics.cy - r for r in v0.tolist()], np.float32)
+    z = depth_m[v, u].astype(np.float32)
+    z = np.where(valid_depth(z), z, np.float32(np.nan))
+    x = ((u - u0[k]).astype(np.float32) - cx[k]) * (z / np.float32(intrinsics.fx))
+    y = ((v - v0[k]).astype(np.float32) - cy[k]) * (z / np.float32(intrinsics.fy))
+    return np.stack([x, y, z], axis=-1)

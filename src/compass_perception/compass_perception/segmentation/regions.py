@@ -44,29 +44,39 @@ def grid_normals(grid: np.ndarray, reach: int = 2) -> tuple[np.ndarray, np.ndarr
 
     Central differences `reach` cells apart on the depth-smoothed grid; where one side is missing or
     beyond a depth step, the one-cell difference is used; normals stay invalid where neither exists.
+    Computed per coordinate plane (x, y, z images): the same float32 operations as on (h, w, 3) vectors,
+    without the strided access.
     """
-    h, w, _ = grid.shape
-    grid = smooth_depth(grid)
-    normals = np.full(grid.shape, np.nan, np.float32)
+    planes = smooth_depth(grid).transpose(2, 0, 1)  # (3, h, w)
+    normals = np.full(planes.shape, np.nan, np.float32)
     for r in (1, reach) if reach > 1 else (1,):
-        du = np.full(grid.shape, np.nan, np.float32)
-        dv = np.full(grid.shape, np.nan, np.float32)
-        du[:, r:-r] = grid[:, 2 * r :] - grid[:, : -2 * r]
-        dv[r:-r] = grid[2 * r :] - grid[: -2 * r]
-        n = np.cross(dv, du)  # x right, y down: du x dv points away from the camera, so dv x du faces it
+        du = np.full(planes.shape, np.nan, np.float32)
+        dv = np.full(planes.shape, np.nan, np.float32)
+        du[:, :, r:-r] = planes[:, :, 2 * r :] - planes[:, :, : -2 * r]
+        dv[:, r:-r] = planes[:, 2 * r :] - planes[:, : -2 * r]
+        n = _cross(dv, du)  # x right, y down: du x dv points away from the camera, so dv x du faces it
         with np.errstate(invalid="ignore", divide="ignore"):
-            n = n / _length(n)[..., None]
+            n /= _length(n)
             # a difference across a depth step is not a surface: reject steps much longer than the other side
             step = np.maximum(_length(du), _length(dv))
-            ok = np.isfinite(n).all(axis=2) & (step < 0.05 * r)
-        normals[ok] = n[ok]
-    valid = np.isfinite(normals).all(axis=2)
-    return normals, valid
+            ok = _finite(n) & (step < 0.05 * r)
+        np.copyto(normals, n, where=ok)
+    return np.ascontiguousarray(normals.transpose(1, 2, 0)), _finite(normals)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The cross product a x b (3, ...) of vectors stored as coordinate planes (np.cross's arithmetic)."""
+    return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def _length(v: np.ndarray) -> np.ndarray:
-    """Euclidean length (...,) of vectors v (..., 3) (faster than np.linalg.norm on large grids)."""
-    return np.sqrt(np.einsum("...k,...k->...", v, v))
+    """Euclidean length (...) of vectors stored as coordinate planes v (3, ...) (x^2 + y^2 first, as einsum)."""
+    return np.sqrt((v[0] * v[0] + v[1] * v[1]) + v[2] * v[2])
+
+
+def _finite(v: np.ndarray) -> np.ndarray:
+    """Boolean (...): all three coordinate planes of v (3, ...) are finite."""
+    return np.isfinite(v[0]) & np.isfinite(v[1]) & np.isfinite(v[2])
 
 
 def grid_lab(rgb: np.ndarray, shape: tuple[int, int], stride: int) -> np.ndarray:
@@ -74,6 +84,17 @@ def grid_lab(rgb: np.ndarray, shape: tuple[int, int], stride: int) -> np.ndarray
     h, w = shape
     small = cv2.resize(rgb[: h * stride, : w * stride], (w, h), interpolation=cv2.INTER_AREA)
     return cv2.cvtColor(small.astype(np.float32) / 255.0, cv2.COLOR_RGB2LAB)
+
+
+def hue_distance(ab: np.ndarray, other: np.ndarray) -> np.ndarray:
+    """Distance (...) between Lab a-b pairs ab (..., 2) and other (..., 2) or (2,).
+
+    np.linalg.norm's arithmetic on the two differences (square, add, root), without its reduction
+    over a length-2 axis, which costs more than the arithmetic.
+    """
+    da = ab[..., 0] - other[..., 0]
+    db = ab[..., 1] - other[..., 1]
+    return np.sqrt(da * da + db * db)
 
 
 def neighbour_pairs(shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
@@ -100,7 +121,7 @@ def edge_tests(points: np.ndarray, normals: np.ndarray, normal_ok: np.ndarray, l
     points (P, 3), normals (P, 3), normal_ok (P,), lab (P, 3) or None (no colour cue).
     """
     d = points[a] - points[b]
-    dist = _length(d)
+    dist = _length(d.T)
     near = dist <= 3 * gap
     dn = normals[a] - normals[b]
     both = normal_ok[a] & normal_ok[b]
@@ -109,7 +130,7 @@ def edge_tests(points: np.ndarray, normals: np.ndarray, normal_ok: np.ndarray, l
     concave = both & (convexity < 0)
     cut = concave & (cos < np.cos(np.radians(concave_deg)))
     if lab is not None and crease_chroma > 0:  # a crease with no change of hue is inside one object
-        cut &= np.linalg.norm(lab[a, 1:] - lab[b, 1:], axis=1) > crease_chroma
+        cut &= hue_distance(lab[a, 1:], lab[b, 1:]) > crease_chroma
     if lab is not None and colour_distance > 0:
         colour_edge = np.linalg.norm(lab[a] - lab[b], axis=1) > colour_distance
         weak = concave & (cos < np.cos(np.radians(colour_concave_deg)))
@@ -117,7 +138,7 @@ def edge_tests(points: np.ndarray, normals: np.ndarray, normal_ok: np.ndarray, l
             weak |= flat[a] | flat[b]
         cut |= colour_edge & weak
     if lab is not None and flat_chroma > 0 and flat is not None:  # two flat objects side by side
-        cut |= flat[a] & flat[b] & (np.linalg.norm(lab[a, 1:] - lab[b, 1:], axis=1) > flat_chroma)
+        cut |= flat[a] & flat[b] & (hue_distance(lab[a, 1:], lab[b, 1:]) > flat_chroma)
     return near, (dist <= gap) & ~cut
 
 
@@ -162,6 +183,18 @@ def absorb_small(labels: np.ndarray, member: np.ndarray, min_size: int, a: np.nd
     return np.where(out >= 0, remap[np.maximum(out, 0)], -1)
 
 
+def relabel(labels: np.ndarray, new: dict[int, int]) -> np.ndarray:
+    """Labels (P,) with each label k >= 0 in `new` replaced by new[k] (-1 and others unchanged).
+
+    One look-up instead of a `labels == k` pass per label; the replacements read the original labels,
+    so their order does not matter.
+    """
+    lut = np.arange(int(labels.max(initial=-1)) + 1)
+    for k, host in new.items():
+        lut[k] = host
+    return np.where(labels >= 0, lut[np.maximum(labels, 0)], labels).astype(labels.dtype)
+
+
 def join_fragments(labels: np.ndarray, points: np.ndarray, max_size: int, radius: float,
                    min_size: int = 1) -> np.ndarray:
     """Labels (n,) where each region of fewer than `max_size` members joins the nearest larger one.
@@ -185,9 +218,9 @@ def join_fragments(labels: np.ndarray, points: np.ndarray, max_size: int, radius
         frag = labels[member]
         order = np.lexsort((dist, frag))  # per fragment, its nearest point first
         first = np.r_[True, frag[order][1:] != frag[order][:-1]]
-        for k, d, i in zip(frag[order][first], dist[order][first], idx[order][first], strict=True):
-            if np.isfinite(d):
-                out[labels == k] = host_labels[i]
+        joins = np.isfinite(dist[order][first])
+        out = relabel(labels, dict(zip(frag[order][first][joins].tolist(),
+                                       host_labels[idx[order][first][joins]].tolist(), strict=True)))
     # fragments left alone: each joins the nearest larger fragment, smallest first
     ids, counts = np.unique(out[out >= 0], return_counts=True)
     keep = (counts < max_size) & (counts >= min_size)
