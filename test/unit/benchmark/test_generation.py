@@ -5,7 +5,14 @@ import json
 import numpy as np
 import pytest
 from compass_perception.benchmark.cli import main, stats
-from compass_perception.benchmark.dataset import BenchmarkDir, CompassDataset, collate, read_jsonl
+from compass_perception.benchmark.dataset import (
+    PERCEIVED_TABLE_BAND,
+    BenchmarkDir,
+    CompassDataset,
+    collate,
+    perceived_subset,
+    read_jsonl,
+)
 from compass_perception.benchmark.generate import SIZES, SPLITS, Plan, build_composition, generate
 from compass_perception.benchmark.queries import NameLeakFilter
 from compass_perception.benchmark.vocabulary import CATEGORIES, PAIRS_BY_NAME
@@ -185,6 +192,40 @@ def test_dataset_samples_and_collate(tiny_dir):
     texts, labels = ds.intents()
     assert len(texts) == len(ds) and texts[pos] == ds.queries[pos]["text"] and labels[pos] == ds[pos]["intent_category"]
     assert len(names) in labels or all(q["purpose_category"] for q in ds.queries if q["kind"] == "negative")
+
+
+def test_perceived_subset_drops_the_table_band_and_flying_pixels():
+    """What the perception stage removes goes: points within the table band, a point far off its object."""
+    rng = np.random.default_rng(0)
+    body = rng.uniform([0, 0, 0.01], [0.05, 0.05, 0.06], size=(300, 3))
+    band = np.c_[rng.uniform(0, 0.05, size=(40, 2)), rng.uniform(-0.01, PERCEIVED_TABLE_BAND * 0.9, size=40)]
+    flying = np.array([[0.025, 0.025, 0.3]])
+    flat = np.c_[rng.uniform(0.2, 0.3, size=(50, 2)), np.full(50, 0.001)]  # an object seen only within the band
+    pts = np.concatenate([body, band, flying, flat])
+    inst = np.r_[np.zeros(341, np.int64), np.ones(50, np.int64)]
+    keep = perceived_subset(pts, inst)
+    kept = set(keep.tolist())
+    assert 340 not in kept and not kept & set(range(300, 340))  # the flying pixel and the band
+    assert len(kept & set(range(300))) > 290  # the object itself stays
+    assert set(range(341, 391)) <= kept  # nothing of it lies above the band: it keeps its points
+
+
+def test_perceived_view_is_a_subset_of_the_partial_view(tiny_dir):
+    """view="perceived" draws from the partial view's points minus what perceived_subset drops, reproducibly."""
+    bench = BenchmarkDir(tiny_dir)
+    cid = next(iter(bench.compositions))
+    pts, inst, gt = bench.view(cid, "partial")
+    qp, qi, qg = bench.view(cid, "perceived")
+    sub = perceived_subset(pts, inst)
+    np.testing.assert_array_equal(qp, pts[sub])
+    np.testing.assert_array_equal(qg, gt[:, sub])
+    assert (qp[:, 2] >= PERCEIVED_TABLE_BAND).mean() > 0.99 and set(np.unique(qi)) == set(np.unique(inst))
+    ds = CompassDataset(tiny_dir, "train", points_per_object=None, view="perceived")
+    s = ds[0]
+    full = bench.view(ds.queries[0]["composition"], "perceived")[0]
+    assert len(s["points"]) == len(full)
+    with pytest.raises(ValueError, match="unknown view"):
+        bench.view(cid, "side")
 
 
 def test_dataset_bad_args(tiny_dir, tmp_path):

@@ -19,10 +19,29 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from compass_perception.backproject import OutlierFilter
 from compass_perception.benchmark.generate import FORMAT_VERSION, SPLITS
 from compass_perception.benchmark.vocabulary import CATEGORY_INDEX
 
-VIEWS = ("full", "partial")
+VIEWS = ("full", "partial", "perceived")
+#: The perception stage's view of a partial view ("perceived"): what its geometric segmenter counts as table
+#: (points within this height of the plane) and its per-object outlier filter (config/perception_node.yaml's
+#: defaults), applied to the benchmark's noisy camera views so that a model trains and is judged on clouds
+#: like those the stack hands it, without the flying pixels and the table band that the stack removes.
+PERCEIVED_TABLE_BAND = 0.004
+PERCEIVED_OUTLIERS = OutlierFilter()
+
+
+def perceived_subset(points: np.ndarray, instance: np.ndarray) -> np.ndarray:
+    """Indices of a partial view's points (table frame, z up) that the perception stage would keep."""
+    keep = []
+    for k in np.unique(instance):
+        idx = np.flatnonzero(instance == k)
+        above = idx[points[idx, 2] >= PERCEIVED_TABLE_BAND]
+        if len(above):  # an object seen only within the band keeps its points: the sample stays answerable
+            idx = above[PERCEIVED_OUTLIERS.inliers(points[above].astype(np.float64))]
+        keep.append(idx)
+    return np.sort(np.concatenate(keep)) if keep else np.zeros(0, np.int64)
 
 
 def read_jsonl(path: str | Path) -> list[dict]:
@@ -51,6 +70,7 @@ class BenchmarkDir:
         self._cache_size = cache_size
         self._npz: dict[str, np.lib.npyio.NpzFile] = {}
         self._pid = os.getpid()
+        self._perceived: dict[str, np.ndarray] = {}  # composition id -> kept indices of its partial view
 
     def arrays(self, composition_id: str) -> dict[str, np.ndarray]:
         """All stored arrays of one composition (see generate.py for keys and shapes)."""
@@ -72,6 +92,21 @@ class BenchmarkDir:
         if len(self._cache) > self._cache_size:
             self._cache.popitem(last=False)
         return out
+
+
+    def view(self, composition_id: str, view: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One composition's points (N, 3), instance (N,) int64 and gt (R, N) as `view` (one of VIEWS) shows it."""
+        if view not in VIEWS:
+            raise ValueError(f"unknown view {view!r}; choose one of {VIEWS}")
+        arr = self.arrays(composition_id)
+        pre = "" if view == "full" else "pv_"
+        pts, inst, gt = arr[pre + "points"], arr[pre + "instance"].astype(np.int64), arr[pre + "gt"]
+        if view == "perceived":
+            if composition_id not in self._perceived:
+                self._perceived[composition_id] = perceived_subset(pts, inst)
+            sub = self._perceived[composition_id]
+            pts, inst, gt = pts[sub], inst[sub], gt[:, sub]
+        return pts, inst, gt
 
 
 def instance_categories(composition: dict) -> np.ndarray:
@@ -145,9 +180,7 @@ class CompassDataset(Dataset):
         if not 0 <= index < len(self.queries):
             raise IndexError(index)
         q = self.queries[index]
-        arr = self.bench.arrays(q["composition"])
-        pre = "" if self.view == "full" else "pv_"
-        pts, inst, gt = arr[pre + "points"], arr[pre + "instance"].astype(np.int64), arr[pre + "gt"]
+        pts, inst, gt = self.bench.view(q["composition"], self.view)
         rng = np.random.default_rng([self.seed, self.epoch, index])
         sel = []
         for k in np.unique(inst):

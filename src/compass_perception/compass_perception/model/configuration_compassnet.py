@@ -285,7 +285,7 @@ class TrainConfig:
         _check(self.batch_size >= 1, "train.batch_size must be >= 1")
         _check(self.queries_per_composition >= 0, "train.queries_per_composition must be >= 0")
         _check(self.points_per_object >= 16, "train.points_per_object must be >= 16")
-        _check(self.view in ("full", "partial"), "train.view must be 'full' or 'partial'")
+        _check(self.view in ("full", "partial", "perceived"), "train.view must be 'full', 'partial' or 'perceived'")
         for name in ("lr_ici", "lr_bcr", "lr_text", "clip_backbone", "clip_auxiliary"):
             _check(getattr(self, name) > 0, f"train.{name} must be > 0")
 

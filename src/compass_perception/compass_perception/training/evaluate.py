@@ -168,7 +168,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--data", required=True, help="benchmark root")
     p.add_argument("--split", default="test_unseen", choices=SPLITS)
     p.add_argument("--points", type=int, help="points per object (default: the config's eval_points_per_object)")
-    p.add_argument("--view", choices=("full", "partial"), help="default: the config's train.view")
+    p.add_argument("--view", choices=("full", "partial", "perceived"),
+                   help="default: the config's train.view (perceived: the partial view as the perception stage "
+                        "hands it over, without the table band and flying pixels)")
     p.add_argument("--batch-size", type=int, default=8)
     p.add_argument(
         "--max-samples", type=int, help="evaluate N evenly spaced samples of the split (same subset every run)"

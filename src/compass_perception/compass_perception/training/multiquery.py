@@ -79,9 +79,7 @@ class CompositionQueries(Dataset):
 
     def __getitem__(self, index: int) -> dict:
         cid = self.compositions[index]
-        arr = self.bench.arrays(cid)
-        pre = "" if self.view == "full" else "pv_"
-        pts, inst, gt = arr[pre + "points"], arr[pre + "instance"].astype(np.int64), arr[pre + "gt"]
+        pts, inst, gt = self.bench.view(cid, self.view)
         rng = np.random.default_rng([self.seed, self.epoch, index, 7])
         sel = []
         for k in np.unique(inst):
