@@ -12,8 +12,8 @@ perception_node:
     depth_median_range: [0.1, 10.0]  # [low, high] m the median valid depth must fall in; outside: refused as a likely unit error
     segmenter: "geometric"  # segmentation backend
     depth_source: "sensor"  # depth source
-    points_per_object: 2048  # farthest-point samples per object cloud
-    max_object_candidates: 4096  # points per object kept (random subset) before outlier filter and FPS
+    points_per_object: 2048  # points per object cloud handed on (a seeded uniform subset, as training draws them)
+    max_object_candidates: 4096  # points per object kept (random subset) before the outlier filter
     min_object_points: 30  # objects with fewer points after filtering are dropped
     scene_pixel_stride: 4  # pixel stride of the scene cloud
     scene_voxel_size: 0.01  # voxel size (m) of the scene cloud

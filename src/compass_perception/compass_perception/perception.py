@@ -1,8 +1,9 @@
 """The perception pipeline: colour (+ depth) frame -> per-object camera-frame clouds (ROS-free core).
 
 Stages, each timed: depth (sensor check or Depth Anything), segmentation (geometric or Grounded-SAM),
-back-projection (mask pixels with valid depth -> points, outlier filter), sampling (farthest-point
-sampling to points_per_object), scene (workspace crop + voxel down-sampling for collision checks).
+back-projection (mask pixels with valid depth -> points, outlier filter), sampling (a seeded uniform subset
+of points_per_object: the way CompassNet's training draws an object's points from its camera view, so the
+model sees the density it learned on), scene (workspace crop + voxel down-sampling for collision checks).
 """
 
 from __future__ import annotations
@@ -17,7 +18,6 @@ from compass_common.camera import Intrinsics
 from compass_perception.backproject import OutlierFilter, backproject_image, mask_to_cloud, voxel_downsample
 from compass_perception.depth.base import DepthSource
 from compass_perception.depth.depth_anything import DepthAnythingSettings
-from compass_perception.sampling import farthest_point_sample
 from compass_perception.segmentation.base import Segmenter, mask_bbox
 from compass_perception.segmentation.geometric import GeometricConfig, Workspace
 from compass_perception.segmentation.grounded_sam import GroundedSamConfig
@@ -34,7 +34,7 @@ class PerceptionConfig:
     segmenter: str = "geometric"
     depth_source: str = "sensor"
     points_per_object: int = 2048
-    # FPS and outlier filtering run on at most this many points per object (a seeded random subset).
+    # The outlier filter runs on at most this many points per object (a seeded random subset).
     max_object_candidates: int = 4096
     # Objects with fewer points left after filtering are dropped.
     min_object_points: int = 30
@@ -203,7 +203,9 @@ class Perceiver:
             lap("backprojection")
             if points.shape[0] < cfg.min_object_points:
                 continue
-            chosen = farthest_point_sample(points, cfg.points_per_object)
+            n = points.shape[0]
+            chosen = np.sort(rng.choice(n, cfg.points_per_object, replace=False)) if n > cfg.points_per_object \
+                else np.arange(n)
             lap("sampling")
             objects.append(DetectedObject(
                 instance_id=len(objects), label=seg.label, score=float(seg.score), bbox=mask_bbox(seg.mask),

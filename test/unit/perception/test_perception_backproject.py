@@ -1,4 +1,4 @@
-"""Back-projection, outlier filtering and FPS: the pixel-centre convention and the sampling contract."""
+"""Back-projection and outlier filtering: the pixel-centre convention and the subset contract."""
 
 from __future__ import annotations
 
@@ -13,7 +13,6 @@ from compass_perception.backproject import (
     mask_to_cloud,
     voxel_downsample,
 )
-from compass_perception.sampling import farthest_point_sample, farthest_point_sample_reference
 from unit.perception.perception_synthetic import look_at
 
 
@@ -88,37 +87,6 @@ def test_outlier_filter_validates():
         OutlierFilter(method="median")
     with pytest.raises(ValueError, match="std_ratio"):
         OutlierFilter(std_ratio=0.0)
-
-
-def test_fps_fast_path_equals_reference():
-    """open3d legacy FPS picks the same set of indices as the numpy reference from the same start."""
-    points = np.random.default_rng(1).random((3000, 3)).astype(np.float32)
-    fast = farthest_point_sample(points, 256)
-    slow = farthest_point_sample_reference(points, 256)
-    np.testing.assert_array_equal(fast, np.sort(slow))
-    assert np.unique(fast).size == 256
-
-
-def test_fps_spreads_points_and_handles_small_clouds():
-    """FPS covers the extent better than the first points; fewer points than asked returns all."""
-    points = np.random.default_rng(2).random((2000, 3))
-    idx = farthest_point_sample(points, 64)
-    chosen = points[idx]
-    d = np.linalg.norm(chosen[:, None] - chosen[None], axis=-1) + np.eye(64) * 9
-    first = points[:64]
-    d0 = np.linalg.norm(first[:, None] - first[None], axis=-1) + np.eye(64) * 9
-    assert d.min() > d0.min()
-    np.testing.assert_array_equal(farthest_point_sample(points[:10], 64), np.arange(10))
-
-
-@pytest.mark.parametrize("points, n, match", [
-    (np.zeros((0, 3)), 4, "empty"), (np.zeros((5, 2)), 4, r"\(N, 3\)"),
-    (np.full((5, 3), np.nan), 4, "NaN"), (np.zeros((5, 3)), 0, "positive"),
-])
-def test_fps_rejects_bad_input(points, n, match):
-    """Empty, mis-shaped or NaN clouds and non-positive sample counts raise ValueError."""
-    with pytest.raises(ValueError, match=match):
-        farthest_point_sample(points, n)
 
 
 def test_voxel_downsample_bounds_density():

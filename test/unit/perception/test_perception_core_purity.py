@@ -6,7 +6,7 @@ import subprocess
 import sys
 
 CORE = [
-    "compass_perception.perception", "compass_perception.backproject", "compass_perception.sampling",
+    "compass_perception.perception", "compass_perception.backproject",
     "compass_perception.sync", "compass_perception.overlay", "compass_perception.perceive_cli",
     "compass_perception.segmentation.base", "compass_perception.segmentation.geometric",
     "compass_perception.segmentation.grounded_sam", "compass_perception.segmentation.weights",
