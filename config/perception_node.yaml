@@ -58,6 +58,9 @@ perception_node:
       seed: 0  # RANSAC seed
       overhang_height: 0.02  # a region this high above the plane with free space seen beneath it is a part (a handle) and joins its nearest region (m; 0 = off)
       attach_distance: 0.05  # farthest gap (m) from an overhanging part to the object it joins
+      piece_gap: 0.05  # same-colour regions apart in the image, gap level with them (not seen through), closer than this (m) are one object; 0 = off
+      occluded_gap: 0.10  # the same when a nearer region hides the gap (a handle behind a can), up to this (m)
+      piece_chroma: 8.0  # their median Lab a-b must agree within this; 0 = off
     grounded_sam:
       grounding_dino_path: ""  # local GroundingDINO directory (save_pretrained layout)
       sam_path: ""  # local SAM directory (save_pretrained layout)

@@ -132,6 +132,11 @@ PARAMETERS: dict[str, tuple[str, object]] = {
     "geometric.overhang_height": ("a region this high above the plane with free space seen beneath it is a part "
                                   "(a handle) and joins its nearest region (m; 0 = off)", (0.0, 10.0)),
     "geometric.attach_distance": ("farthest gap (m) from an overhanging part to the object it joins", (0.0, 10.0)),
+    "geometric.piece_gap": ("same-colour regions apart in the image whose gap is level with them and not seen "
+                            "through, closer than this (m), are one object; 0 = off", (0.0, 1.0)),
+    "geometric.occluded_gap": ("the same when a nearer region hides the gap (a handle behind a can), up to this "
+                               "(m)", (0.0, 1.0)),
+    "geometric.piece_chroma": ("pieces joined must agree in median Lab a-b within this; 0 = off", (0.0, 100.0)),
     "grounded_sam.grounding_dino_path": ("local GroundingDINO directory (save_pretrained layout)", None),
     "grounded_sam.sam_path": ("local SAM directory (save_pretrained layout)", None),
     "grounded_sam.phrases": ("object phrases to detect, e.g. [knife, scissors, cup]", None),

@@ -17,6 +17,7 @@ from scipy.spatial import cKDTree
 
 from compass_perception.backproject import backproject_image, valid_depth
 from compass_perception.segmentation.base import SegmentMask
+from compass_perception.segmentation.pieces import join_pieces
 from compass_perception.segmentation.regions import (
     absorb_small,
     edge_tests,
@@ -121,6 +122,13 @@ class GeometricConfig:
     # kettle's handle): it joins the nearest region within attach_distance. 0 turns this off.
     overhang_height: float = 0.02
     attach_distance: float = 0.05
+    # Regions of one colour apart in the image are pieces of one object (`pieces.join_pieces`) when the
+    # camera does not see past the gap between them: hidden by a nearer region and their points at most
+    # occluded_gap apart (a handle behind a can), or level with them and at most piece_gap apart (a
+    # spoon's neck lost in the table's noise). Colour: median Lab a-b within piece_chroma. 0 = off.
+    piece_gap: float = 0.05
+    occluded_gap: float = 0.10
+    piece_chroma: float = 8.0
 
     def __post_init__(self) -> None:
         if self.pixel_stride < 0 or self.pixel_stride > 16:
@@ -129,7 +137,7 @@ class GeometricConfig:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         for name in ("overhang_height", "attach_distance", "gap_spacings", "colour_distance", "crease_chroma",
-                     "table_chroma", "fragment_radius"):
+                     "table_chroma", "fragment_radius", "piece_gap", "occluded_gap", "piece_chroma"):
             if not (np.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ValueError(f"{name} must be >= 0 (0 = off), got {getattr(self, name)}")
         for name in ("max_tilt_deg", "concave_deg", "colour_concave_deg"):
@@ -443,6 +451,9 @@ class GeometricSegmenter:
                                              None if lab is None else lab[fg][:, 1:],
                                              lift=max(cfg.overhang_height, cfg.plane_distance))
         low = self._keep(labels.reshape(fg.shape), grid, table, min_points, intrinsics, s)
+        if lab is not None and cfg.piece_chroma > 0:
+            low = join_pieces(low, grid, lab, table.height(grid), intrinsics.fx, s, cfg.piece_gap, cfg.occluded_gap,
+                              cfg.piece_chroma)
         return self._full_resolution(low, rgb, depth_m, intrinsics, table, s, table_ab)
 
     def _regions(self, lab: np.ndarray | None, grid: np.ndarray, fg: np.ndarray, table: TableFrame,
