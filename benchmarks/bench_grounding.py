@@ -11,8 +11,11 @@ with commit, command, load and the checkpoint's weights sha256):
   real_full          held-out real objects (compass-dataset generate --real-only --real-split heldout),
                      test_unseen, full surfaces
   real_view          the same, one noisy camera view
-  real_people        the same view, people's intents (the headline row; its per-style table holds the
-                     explicit-name figure)
+  real_people        the same view, people's intents
+  real_perceived     the same view as the perception stage hands it over (--view perceived: the table band
+                     and the flying pixels the stack removes are removed), the benchmark's phrasings
+  real_perceived_people  the same, people's intents (the headline row: what the stack sees and hears; its
+                     per-style table holds the explicit-name figure)
 Every row uses the checkpoint's own abstention threshold, chosen on validation data before these runs.
 """
 
@@ -33,6 +36,8 @@ ROWS = {
     "real_full": ("real", "full", False),
     "real_view": ("real", "partial", False),
     "real_people": ("real", "partial", True),
+    "real_perceived": ("real", "perceived", False),
+    "real_perceived_people": ("real", "perceived", True),
 }
 
 

@@ -369,10 +369,15 @@ GROUNDING_ROWS = {
     "real_full": "held-out real objects, full surfaces",
     "real_view": "held-out real objects, one noisy camera view",
     "real_people": "held-out real objects, one noisy view, people's intents",
+    "real_perceived": "held-out real objects, one view as the stack perceives it",
+    "real_perceived_people": "held-out real objects, one view as the stack perceives it, people's intents",
 }
+#: The row the targets are stated on: real held-out objects, one view as the stack sees it, people's words.
+HEADLINE = "real_perceived_people"
 #: The checkpoints with stored grounding rows (folders of benchmarks/results/grounding/), in table order.
 GROUNDING_MODELS = {
     "compassnet": "`compassnet` (default)",
+    "previous_default": "previous default (c86d8b9a, raw views)",
     "compassnet_small_partial": "`compassnet_small_partial` (procedural stage)",
     "baseline": "global-fusion baseline",
 }
@@ -401,18 +406,22 @@ def grounding_section(results: Path) -> list[str]:
            "`benchmarks/bench_grounding.py` (each row one `compass-eval` run, evenly spaced samples, the checkpoint's",
            "own abstention threshold chosen on validation data). The held-out real objects (31 meshes, object- and",
            "shape-disjoint from training) and people's intents (590 positive and 120 negative, written blind and",
-           "frozen before these runs) judged nothing that was chosen. Cells: target-instance accuracy / abstention",
-           "accuracy / aIoU, in percent. Targets: real held-out objects, one view, people's intents: "
+           "frozen before these runs) judged nothing that was chosen. \"One noisy camera view\" is the benchmark's",
+           "rendered view with its depth-camera noise; \"as the stack perceives it\" is the same view without what",
+           "the stack's perception stage removes (the table band and flying pixels: `--view perceived`), the",
+           "clouds the nodes hand CompassNet. Cells: target-instance accuracy / abstention accuracy / aIoU, in",
+           "percent. Targets: real held-out objects, one view as the stack perceives it, people's intents: "
            f"{pct(REAL_TARGET)} target at >= {pct(GOAL)} abstention; explicit object names: {pct(NAMES_TARGET)} "
            "right object.", "",
            "Data: `compass-dataset generate --size small --compositions 1000 --seed 2027 --out data/small_s2027`",
            "(procedural rows) and `compass-dataset generate --size small --compositions 400 --seed 101 --out",
            "data/real_heldout --real-meshes MESHES --real-split heldout --real-only` (real rows; docs/benchmark.md).",
-           "The global-fusion baseline (`config/compassnet_default_baseline.yaml`: the default's data, views, written",
-           "intents and heads, the frozen intent classifier included; PointRefer-style fusion over the whole cloud,",
-           "no instance bounds, no BCR) was trained from scratch for 1200 steps on the default's fine-tune data,",
-           "against the default's 2200 in all (1600 procedural, 600 fine-tune): about half the budget, for lack of CPU",
-           "time, not the same budget the comparison asks for.", "",
+           "The global-fusion baseline (`config/compassnet_default_baseline.yaml`: the default's data, written intents",
+           "and heads, the frozen intent classifier included, on the raw noisy views the default trained on before",
+           "its `perceived` recipe; PointRefer-style fusion over the whole cloud, no instance bounds, no BCR) was",
+           "trained from scratch for 1200 steps on the default's fine-tune data, against the default's 2800 in all",
+           "(1600 procedural, 1200 fine-tune): less than half the budget, for lack of CPU time, not the same budget",
+           "the comparison asks for. Its threshold was calibrated on val's raw views, the view it trained on.", "",
            "| rows | " + " | ".join(GROUNDING_MODELS[m] for m in g) + " |", "|---|" + "---|" * len(g)]
     for row, label in GROUNDING_ROWS.items():
         cells = []
@@ -421,15 +430,15 @@ def grounding_section(results: Path) -> list[str]:
             cells.append("-" if r is None else f"{p2(r['target_instance_accuracy'])} / "
                          f"{p2(r['abstention_accuracy'])} / {p2(r['aiou'])}")
         out.append(f"| {label} | " + " | ".join(cells) + " |")
-    if "baseline" in g and "compassnet" in g and "real_people" in g["baseline"] and "real_people" in g["compassnet"]:
-        a, b = (g[m]["real_people"]["result"]["aiou"] for m in ("compassnet", "baseline"))
-        out += ["", f"aIoU of the default over the baseline's on the headline row (real held-out objects, one view, "
-                f"people's intents): {a / b:.2f}x (target 1.3x)."]
+    if "baseline" in g and "compassnet" in g and HEADLINE in g["baseline"] and HEADLINE in g["compassnet"]:
+        a, b = (g[m][HEADLINE]["result"]["aiou"] for m in ("compassnet", "baseline"))
+        out += ["", f"aIoU of the default over the baseline's on the headline row ({GROUNDING_ROWS[HEADLINE]}): "
+                f"{a / b:.2f}x (target 1.3x)."]
     out += ["", "Explicit object names (\"hand me the scissors\"; the `explicit` style of people's intents), right",
             "object (choice accuracy, abstention aside) / target-instance accuracy:", ""]
     for name, rows in g.items():
         parts = []
-        for row in ("procedural_people", "real_people"):
+        for row in ("procedural_people", "real_people", HEADLINE):
             st = rows.get(row, {}).get("result", {}).get("per_style", {}).get("explicit")
             if st:
                 parts.append(f"{GROUNDING_ROWS[row]}: {pct(st['choice_accuracy'])} / "
@@ -447,13 +456,47 @@ def grounding_section(results: Path) -> list[str]:
     for name, rows in g.items():
         first = next(iter(rows.values()))
         r = first["result"]
-        out.append(f"- {GROUNDING_MODELS[name]}: weights sha256 {r['checkpoint_sha256'][:16]}..., abstain_threshold "
-                   f"{r['threshold']:.2f}, rows stored at commit {first['provenance']['commit'][:10]}.")
+        out.append(f"- {GROUNDING_MODELS[name]}: weights sha256 {r['checkpoint_sha256'][:16]}...")
         for row, rec in rows.items():
             r = rec["result"]
             cmd = rec["provenance"]["command"].split(" -m ", 1)[-1]
-            out.append(f"  - {row} ({r['n_positive']} positives, {r['n_negative']} negatives): `{cmd}`")
+            out.append(f"  - {row} ({r['n_positive']} positives, {r['n_negative']} negatives; threshold "
+                       f"{r['threshold']:.2f}, commit {rec['provenance']['commit'][:7]}): `{cmd}`")
     return out + [""]
+
+
+#: The default recipe's module ablation (config/default_ablations/), each trained from scratch with the
+#: baseline's budget; folders of benchmarks/results/grounding/, in table order.
+ABLATION_MODELS = {
+    "baseline": "neither (global-fusion baseline)",
+    "default_no_bcr": "ICI, no BCR",
+    "default_full": "ICI + BCR",
+}
+ABLATION_ROWS = ("real_full", "real_view", "real_people")
+
+
+def ablation_section(results: Path) -> list[str]:
+    """What ICI and BCR each add on the real held-out rows, at one training budget."""
+    base = results / "grounding"
+    rows = {m: {r: _json(base / m / f"{r}.json") for r in ABLATION_ROWS if (base / m / f"{r}.json").is_file()}
+            for m in ABLATION_MODELS}
+    if not all(len(v) == len(ABLATION_ROWS) for v in rows.values()):
+        return []
+    out = ["## What ICI and BCR each add on real objects", "",
+           "The default's recipe (data, views, written intents, heads, frozen intent classifier) trained from scratch",
+           "for 1200 steps on its fine-tune data with and without the paper's two modules (`config/default_ablations/`",
+           "and the baseline's config), each row's abstention threshold calibrated on val with the calibration",
+           "intents (`compass-eval --calibrate --min-abstention 0.9`), then `benchmarks/bench_grounding.py --rows",
+           "real_full real_view real_people` once. Cells: target-instance accuracy / abstention accuracy / aIoU.", "",
+           "| rows | " + " | ".join(ABLATION_MODELS.values()) + " |", "|---|" + "---|" * len(ABLATION_MODELS)]
+    for row in ABLATION_ROWS:
+        cells = [f"{p2(r['target_instance_accuracy'])} / {p2(r['abstention_accuracy'])} / {p2(r['aiou'])}"
+                 for r in (rows[m][row]["result"] for m in ABLATION_MODELS)]
+        out.append(f"| {GROUNDING_ROWS[row]} | " + " | ".join(cells) + " |")
+    out += ["", "Weights sha256 and thresholds: " + "; ".join(
+        f"{label}: {rows[m][ABLATION_ROWS[0]]['result']['checkpoint_sha256'][:16]}..., "
+        f"{rows[m][ABLATION_ROWS[0]]['result']['threshold']:.2f}" for m, label in ABLATION_MODELS.items()) + ".", ""]
+    return out
 
 
 def grounding_figures(results: Path) -> dict[str, str]:
@@ -470,6 +513,17 @@ def grounding_figures(results: Path) -> dict[str, str]:
         st = r.get("per_style", {}).get("explicit")
         if st:
             out[f"grounding.{row}_explicit"] = pct(st["choice_accuracy"])
+    val, prev_cal = (results / "grounding" / "compassnet" / f for f in
+                     ("validation_compassnet.json", "eval_val_calibration_previous_perceived.json"))
+    if val.is_file() and prev_cal.is_file():  # the choice between defaults, on val
+        v = _json(val)["result"]
+        out["val.default_target"], out["val.default_abstention"] = (pct(v["target_instance_accuracy"]),
+                                                                    pct(v["abstention_accuracy"]))
+        prev = _json(prev_cal)
+        _, t, a = next(row for row in prev["sweep"] if abs(row[0] - prev["abstain_threshold"]) < 1e-9)
+        out["val.previous_target"], out["val.previous_abstention"] = pct(t), pct(a)
+    for row, rec in g.get("previous_default", {}).items():  # the default it replaced, same rows
+        out[f"grounding.previous.{row}_target"] = pct(rec["result"]["target_instance_accuracy"])
     for row, rec in g.get("baseline", {}).items():  # the global-fusion baseline of the same rows
         out[f"grounding.baseline.{row}_target"] = pct(rec["result"]["target_instance_accuracy"])
         if row in g.get("compassnet", {}):
@@ -503,6 +557,7 @@ def benchmarks_md(results: Path = RESULTS) -> str:
         "on a 2-core CPU shared with other jobs. Each result folder's `provenance.json` names the commit that",
         "stored it, the commands and, for a shipped checkpoint, the sha256 of its weights.", "",
         *grounding_section(results),
+        *ablation_section(results),
         "## The procedural stage on the procedural benchmark", "",
         "`compassnet_small_partial`, the default's starting point (shipped), on `small` (seed 0) partial views.",
         "test_seen uses the training phrasings on held-out scenes; test_unseen held-out",

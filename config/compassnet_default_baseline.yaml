@@ -1,9 +1,9 @@
-# The global-fusion baseline of the default's comparison table: the default recipe's data, views, written
-# intents and heads (intent matching and the frozen intent classifier included), but PointRefer-style global
-# fusion over the whole cloud, no instance bounds in the encoder and no BCR, trained from scratch (no
-# checkpoint of its kind to start from) with the from-scratch learning rates of config/compassnet.yaml, on
-# the default's fine-tune data, for 1200 steps: about half of the default's 2200 in all (procedural stage
-# 1600, fine-tune 600); the same budget would be 2200. BENCHMARKS.md states it.
+# The global-fusion baseline of the default's comparison table: the default recipe's data, written intents
+# and heads (intent matching and the frozen intent classifier included), on the raw partial views the default
+# used before its perceived-view recipe, but PointRefer-style global fusion over the whole cloud, no instance
+# bounds in the encoder and no BCR, trained from scratch (no checkpoint of its kind to start from) with the
+# from-scratch learning rates of config/compassnet.yaml, on the default's fine-tune data, for 1200 steps: less
+# than half of the default's 2800 in all (procedural stage 1600, fine-tune 1200). BENCHMARKS.md states it.
 base: compassnet_default.yaml
 model:
   fusion: global
@@ -14,6 +14,7 @@ model:
   bcr:
     enabled: false
 train:
+  view: partial               # as it was trained (the default then trained on partial views too)
   init_from: null
   max_steps: 1200
   checkpoint_every_steps: 200

@@ -63,7 +63,7 @@ model:
     hidden: 64
     instance_score: max
     topk_fraction: 0.05
-    abstain_threshold: 0.16
+    abstain_threshold: 0.2
     intent_match: true
     match_dim: 128
     match_dropout: 0.1
@@ -71,12 +71,12 @@ model:
     match_instance_level: true
 train:
   epochs: 15
-  max_steps: 600
+  max_steps: 1200
   batch_size: 8
   queries_per_composition: 6
   points_per_object: 512
   eval_points_per_object: 2048
-  view: partial
+  view: perceived
   lr_ici: 0.0005
   lr_bcr: 0.00015
   lr_text: 1.0e-06
@@ -89,7 +89,7 @@ train:
   log_every: 10
   val_every_epochs: 1
   val_max_samples: 200
-  checkpoint_every_steps: 100
+  checkpoint_every_steps: 200
   intent_warm_start_steps: 300
   intent_bank_weight: 0.5
   freeze_intent_classifier: true
