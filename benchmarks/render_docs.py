@@ -483,10 +483,12 @@ def ablation_section(results: Path) -> list[str]:
     if not all(len(v) == len(ABLATION_ROWS) for v in rows.values()):
         return []
     out = ["## What ICI and BCR each add on real objects", "",
-           "The default's recipe (data, views, written intents, heads, frozen intent classifier) trained from scratch",
-           "for 1200 steps on its fine-tune data with and without the paper's two modules (`config/default_ablations/`",
-           "and the baseline's config), each row's abstention threshold calibrated on val with the calibration",
-           "intents (`compass-eval --calibrate --min-abstention 0.9`), then `benchmarks/bench_grounding.py --rows",
+           "The default's recipe (data, written intents, heads, frozen intent classifier; the raw noisy views it used",
+           "before the perceived view) trained from scratch for 1200 steps on its fine-tune data with and without the",
+           "paper's two modules (`config/default_ablations/` and the baseline's config), at one budget and from one",
+           "seed each (one standard error of a target accuracy there is about 2 points), each row's abstention",
+           "threshold calibrated on val with the calibration intents (`compass-eval --calibrate --min-abstention",
+           "0.9`), then `benchmarks/bench_grounding.py --rows",
            "real_full real_view real_people` once. Cells: target-instance accuracy / abstention accuracy / aIoU.", "",
            "| rows | " + " | ".join(ABLATION_MODELS.values()) + " |", "|---|" + "---|" * len(ABLATION_MODELS)]
     for row in ABLATION_ROWS:
