@@ -15,6 +15,7 @@ regression that the contract checks alone would miss. Latency image -> result is
 import json
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -97,17 +98,28 @@ def test_replay_through_the_stack(spawn, ros_client, tmp_path, seed, mode, must_
     assert stack.alive(), stack.log_text()
 
     # A frame can be answered for two intents (the intent changed while it was the latest): a pose is
-    # published for every OK answer and for no other, so per stamp the counts agree.
+    # published for every OK answer and for no other, so per stamp the counts agree. Results and poses
+    # arrive on two topics in the executor's thread while the stack still answers the last frames, so
+    # the check runs on a snapshot of both taken when they agree and every answer's affordance cloud is
+    # in (a result whose pose is still on its way would otherwise read as a missing pose).
+    snapshot: dict[str, list] = {}
+
+    def poses_match_ok_answers() -> bool:
+        res, ps = list(results), list(poses)
+        ok = Counter(_stamp(m) for _, m in res if m.status == GraspResult.OK)
+        if ok != Counter(_stamp(p) for p in ps) or any((_stamp(m), m.intent) not in affordance for _, m in res):
+            return False
+        snapshot.update(results=res, poses=ps)
+        return True
+
+    ros_client.wait_for(poses_match_ok_answers, 60, what="a grasp pose for every OK result and for no other")
+    answered, published = snapshot["results"], snapshot["poses"]
     pose_by_stamp: dict[int, list[PoseStamped]] = {}
-    for p in poses:
+    for p in published:
         pose_by_stamp.setdefault(_stamp(p), []).append(p)
-    ok_per_stamp: dict[int, int] = {}
-    for _, m in results:
-        ok_per_stamp[_stamp(m)] = ok_per_stamp.get(_stamp(m), 0) + int(m.status == GraspResult.OK)
-    assert {k: len(v) for k, v in pose_by_stamp.items()} == {k: n for k, n in ok_per_stamp.items() if n}
     correct = []
     for intent in truth["intents"]:
-        answers = [m for _, m in results if m.intent == intent["text"]]
+        answers = [m for _, m in answered if m.intent == intent["text"]]
         for m in answers:
             assert m.header.frame_id == truth["frame_id"] and _stamp(m) in recorded_stamps
             cloud = affordance[(_stamp(m), m.intent)]
@@ -137,8 +149,8 @@ def test_replay_through_the_stack(spawn, ros_client, tmp_path, seed, mode, must_
             correct.append(chosen == intent["target_instance"] and pose is not None
                            and grasp_object(pose, gt, len(truth["objects"]))[0] == chosen)
 
-    latencies = [(t - image_seen[_stamp(m)]) * 1e3 for t, m in results if _stamp(m) in image_seen]
-    print(f"\nreplay seed {seed}, {mode} ({truth['composition']['pair']}): {len(results)} results, "
+    latencies = [(t - image_seen[_stamp(m)]) * 1e3 for t, m in answered if _stamp(m) in image_seen]
+    print(f"\nreplay seed {seed}, {mode} ({truth['composition']['pair']}): {len(answered)} results, "
           f"{sum(correct)}/{len(correct)} decisions match the ground truth; image -> grasp result latency "
           f"p50 {np.percentile(latencies, 50):.0f} ms, max {max(latencies):.0f} ms (replay at 0.5x)")
     if must_agree:
