@@ -22,13 +22,14 @@ from torch.utils.data import Dataset
 from compass_perception.backproject import OutlierFilter
 from compass_perception.benchmark.generate import FORMAT_VERSION, SPLITS
 from compass_perception.benchmark.vocabulary import CATEGORY_INDEX
+from compass_perception.segmentation.geometric import GeometricConfig
 
 VIEWS = ("full", "partial", "perceived")
 #: The perception stage's view of a partial view ("perceived"): what its geometric segmenter counts as table
-#: (points within this height of the plane) and its per-object outlier filter (config/perception_node.yaml's
-#: defaults), applied to the benchmark's noisy camera views so that a model trains and is judged on clouds
-#: like those the stack hands it, without the flying pixels and the table band that the stack removes.
-PERCEIVED_TABLE_BAND = 0.004
+#: (points within plane_distance of the plane) and its per-object outlier filter, at their defaults (which
+#: config/perception_node.yaml keeps), applied to the benchmark's noisy camera views so that a model trains
+#: and is judged on clouds like those the stack hands it, without the flying pixels and the table band.
+PERCEIVED_TABLE_BAND = GeometricConfig().plane_distance
 PERCEIVED_OUTLIERS = OutlierFilter()
 
 
@@ -92,7 +93,6 @@ class BenchmarkDir:
         if len(self._cache) > self._cache_size:
             self._cache.popitem(last=False)
         return out
-
 
     def view(self, composition_id: str, view: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One composition's points (N, 3), instance (N,) int64 and gt (R, N) as `view` (one of VIEWS) shows it."""
