@@ -69,10 +69,14 @@ def mask_to_cloud(
         v, u = v + rows[0], u + cols[0]
     n_valid = v.size
     if max_points is not None and n_valid > max_points:
-        rng = rng if rng is not None else np.random.default_rng(0)
-        pick = np.sort(rng.choice(n_valid, max_points, replace=False))
+        pick = uniform_subset(n_valid, max_points, rng if rng is not None else np.random.default_rng(0))
         v, u = v[pick], u[pick]
     return backproject_pixels(depth_m, intrinsics, v, u), rgb[v, u], n_valid
+
+
+def uniform_subset(n: int, k: int, rng: np.random.Generator) -> np.ndarray:
+    """Sorted indices of k of n items drawn uniformly without replacement (all n when n <= k)."""
+    return np.sort(rng.choice(n, k, replace=False)) if n > k else np.arange(n)
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from compass_common.camera import Intrinsics
 
-from compass_perception.backproject import OutlierFilter, backproject_image, mask_to_cloud, voxel_downsample
+from compass_perception.backproject import (
+    OutlierFilter,
+    backproject_image,
+    mask_to_cloud,
+    uniform_subset,
+    voxel_downsample,
+)
 from compass_perception.depth.base import DepthSource
 from compass_perception.depth.depth_anything import DepthAnythingSettings
 from compass_perception.segmentation.base import Segmenter, mask_bbox
@@ -203,9 +209,7 @@ class Perceiver:
             lap("backprojection")
             if points.shape[0] < cfg.min_object_points:
                 continue
-            n = points.shape[0]
-            chosen = np.sort(rng.choice(n, cfg.points_per_object, replace=False)) if n > cfg.points_per_object \
-                else np.arange(n)
+            chosen = uniform_subset(points.shape[0], cfg.points_per_object, rng)
             lap("sampling")
             objects.append(DetectedObject(
                 instance_id=len(objects), label=seg.label, score=float(seg.score), bbox=mask_bbox(seg.mask),
