@@ -71,6 +71,8 @@ train:
   points_per_object: 512
   eval_points_per_object: 2048
   view: full
+  augment_scale: 0.0          # online per-object stretch 1 +- this along random axes (multi-query training only)
+  augment_jitter: 0.0         # online Gaussian point jitter, metres
   lr_ici: 1.0e-3              # paper: 3e-4 at batch 96 with a pretrained encoder; from scratch at batch 16, 1e-3 learns faster
   lr_bcr: 3.0e-4              # paper: 1e-4 (same 3:1 ratio to lr_ici)
   lr_text: 1.0e-6

@@ -241,6 +241,12 @@ class TrainConfig:
     points_per_object: int = 512
     eval_points_per_object: int = 2048
     view: str = "full"
+    # Online shape augmentation of training compositions (CompositionQueries only; 0 = off): every object is
+    # stretched about its own centroid along three random orthogonal axes by factors in 1 +- augment_scale,
+    # and every point moves by Gaussian noise of augment_jitter metres. A fresh draw per step: far more shape
+    # variety per object than the benchmark's fixed instances, the lever for shapes training never saw.
+    augment_scale: float = 0.0
+    augment_jitter: float = 0.0
     lr_ici: float = 3e-4  # point encoder, ICI / fusion, heads
     lr_bcr: float = 1e-4
     lr_text: float = 1e-6  # only when the text encoder is unfrozen
@@ -286,6 +292,8 @@ class TrainConfig:
         _check(self.queries_per_composition >= 0, "train.queries_per_composition must be >= 0")
         _check(self.points_per_object >= 16, "train.points_per_object must be >= 16")
         _check(self.view in ("full", "partial", "perceived"), "train.view must be 'full', 'partial' or 'perceived'")
+        _check(0.0 <= self.augment_scale < 1.0, "train.augment_scale must be in [0, 1)")
+        _check(self.augment_jitter >= 0.0, "train.augment_jitter must be >= 0 (metres)")
         for name in ("lr_ici", "lr_bcr", "lr_text", "clip_backbone", "clip_auxiliary"):
             _check(getattr(self, name) > 0, f"train.{name} must be > 0")
 

@@ -36,11 +36,33 @@ from compass_perception.model.modeling_compassnet import (
 from compass_perception.training.intent_bank import IntentBank
 
 
+def stretch_instances(points: np.ndarray, instance: np.ndarray, rng: np.random.Generator, scale: float,
+                      jitter: float) -> np.ndarray:
+    """Points (N, 3) with each instance stretched about its centroid, plus Gaussian jitter (a new array).
+
+    Per instance: a random rotation R (QR of a Gaussian matrix) and factors f uniform in [1 - scale,
+    1 + scale], p' = c + (p - c) R diag(f) R^T; then every point moves by N(0, jitter^2) per coordinate.
+    Labels are per point, so the ground truth holds as it is.
+    """
+    out = points.astype(np.float64, copy=True)
+    for k in np.unique(instance):
+        idx = np.flatnonzero(instance == k)
+        q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+        q *= np.sign(np.diag(r))  # a uniformly random orthogonal matrix
+        stretch = (q * rng.uniform(1.0 - scale, 1.0 + scale, 3)) @ q.T
+        centre = out[idx].mean(axis=0)
+        out[idx] = centre + (out[idx] - centre) @ stretch
+    if jitter > 0:
+        out += rng.normal(0.0, jitter, out.shape)
+    return out.astype(points.dtype)
+
+
 class CompositionQueries(Dataset):
     """One item = one composition of `split` with up to `queries` of its queries (a fresh subset per epoch)."""
 
     def __init__(self, root: str | Path, split: str, points_per_object: int = 512, queries: int = 8,
-                 view: str = "full", seed: int = 0, bank: IntentBank | None = None):
+                 view: str = "full", seed: int = 0, bank: IntentBank | None = None, augment_scale: float = 0.0,
+                 augment_jitter: float = 0.0):
         if queries < 1:
             raise ValueError("queries per composition must be >= 1")
         self.bench = BenchmarkDir(root)
@@ -55,6 +77,7 @@ class CompositionQueries(Dataset):
         self.compositions = sorted(by_comp)
         self.by_comp = by_comp
         self.bank = bank
+        self.augment_scale, self.augment_jitter = float(augment_scale), float(augment_jitter)
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -95,8 +118,11 @@ class CompositionQueries(Dataset):
             gt[q["region"], sel].astype(np.float32) if q["region"] >= 0 else np.zeros(len(sel), np.float32)
             for q in queries
         ])
+        points = pts[sel].astype(np.float32)
+        if self.augment_scale > 0 or self.augment_jitter > 0:
+            points = stretch_instances(points, inst[sel], rng, self.augment_scale, self.augment_jitter)
         return {
-            "points": pts[sel].astype(np.float32),
+            "points": points,
             "instance": inst[sel],
             "affordance": aff,
             "text": [q["text"] if self.bank is None else self.bank.text(q, rng) for q in queries],
