@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import torch
 
+from .knn import squared_distances
+
 
 def ball_query(
     query: torch.Tensor, points: torch.Tensor, mask: torch.Tensor, radius: float, k: int
@@ -26,7 +28,7 @@ def ball_query(
         (G, S, k) int64 indices into P.
     """
     p = points.shape[1]
-    d2 = torch.cdist(query, points).pow(2)
+    d2 = squared_distances(query, points)
     inside = (d2 <= radius * radius) & mask.unsqueeze(1)
     order = torch.arange(p, device=points.device, dtype=query.dtype).expand_as(d2)
     key = torch.where(inside, order, torch.full_like(order, float(p)))

@@ -5,6 +5,17 @@ from __future__ import annotations
 import torch
 
 
+def squared_distances(query: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+    """Squared distances (G, S, P) between query (G, S, 3) and points (G, P, 3), as one batched product.
+
+    |q|^2 + |p|^2 - 2 q.p: the arithmetic torch.cdist uses for clouds this size, without its square root
+    (which knn_points squared again); about half the time of cdist(...).pow(2) on one thread. Values may
+    dip a rounding error below zero where points coincide.
+    """
+    d2 = torch.baddbmm((points * points).sum(-1).unsqueeze(1), query, points.transpose(1, 2), alpha=-2)
+    return d2.add_((query * query).sum(-1, keepdim=True))
+
+
 def knn_points(
     query: torch.Tensor, points: torch.Tensor, mask: torch.Tensor, k: int
 ) -> tuple[torch.Tensor, torch.Tensor]:
@@ -19,8 +30,8 @@ def knn_points(
     Returns:
         dist2 (G, S, k) squared distances, ascending, and idx (G, S, k) int64 into P.
     """
-    d2 = torch.cdist(query, points).pow(2)
-    d2 = d2.masked_fill(~mask.unsqueeze(1), float("inf"))
+    d2 = squared_distances(query, points)
+    d2.masked_fill_(~mask.unsqueeze(1), float("inf"))
     k_eff = min(k, points.shape[1])
     dist, idx = d2.topk(k_eff, dim=-1, largest=False)
     if k_eff < k:
