@@ -22,9 +22,9 @@ from torch.utils.data import Dataset
 from compass_perception.backproject import OutlierFilter
 from compass_perception.benchmark.generate import FORMAT_VERSION, SPLITS
 from compass_perception.benchmark.vocabulary import CATEGORY_INDEX
+from compass_perception.model.configuration_compassnet import VIEWS
 from compass_perception.segmentation.geometric import GeometricConfig
 
-VIEWS = ("full", "partial", "perceived")
 #: The perception stage's view of a partial view ("perceived"): what its geometric segmenter counts as table
 #: (points within plane_distance of the plane) and its per-object outlier filter, at their defaults (which
 #: config/perception_node.yaml keeps), applied to the benchmark's noisy camera views so that a model trains

@@ -19,6 +19,10 @@ from typing import Any
 
 import yaml
 
+#: How a benchmark composition's clouds can be read (benchmark/dataset.py, "Loading"): full surfaces, one
+#: noisy camera view, or that view as the perception stage hands it over.
+VIEWS = ("full", "partial", "perceived")
+
 
 def _check(cond: bool, msg: str) -> None:
     if not cond:
@@ -291,7 +295,7 @@ class TrainConfig:
         _check(self.batch_size >= 1, "train.batch_size must be >= 1")
         _check(self.queries_per_composition >= 0, "train.queries_per_composition must be >= 0")
         _check(self.points_per_object >= 16, "train.points_per_object must be >= 16")
-        _check(self.view in ("full", "partial", "perceived"), "train.view must be 'full', 'partial' or 'perceived'")
+        _check(self.view in VIEWS, f"train.view must be one of {VIEWS}")
         _check(0.0 <= self.augment_scale < 1.0, "train.augment_scale must be in [0, 1)")
         _check(self.augment_jitter >= 0.0, "train.augment_jitter must be >= 0 (metres)")
         for name in ("lr_ici", "lr_bcr", "lr_text", "clip_backbone", "clip_auxiliary"):

@@ -20,7 +20,7 @@ from torch.utils.data import DataLoader, Subset
 from tqdm import tqdm
 
 from compass_perception import metrics
-from compass_perception.model.configuration_compassnet import save_config
+from compass_perception.model.configuration_compassnet import VIEWS, save_config
 from compass_perception.model.modeling_compassnet import (
     AFFORDANCE,
     CONFIG_FILE,
@@ -168,7 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--data", required=True, help="benchmark root")
     p.add_argument("--split", default="test_unseen", choices=SPLITS)
     p.add_argument("--points", type=int, help="points per object (default: the config's eval_points_per_object)")
-    p.add_argument("--view", choices=("full", "partial", "perceived"),
+    p.add_argument("--view", choices=VIEWS,
                    help="default: the config's train.view (perceived: the partial view as the perception stage "
                         "hands it over, without the table band and flying pixels)")
     p.add_argument("--batch-size", type=int, default=8)
