@@ -141,6 +141,17 @@ def pad_categories(rows: list[np.ndarray]) -> torch.Tensor:
     return torch.from_numpy(out)
 
 
+def subsample_instances(instance: np.ndarray, per_object: int | None, rng: np.random.Generator) -> np.ndarray:
+    """Indices of at most `per_object` points of each instance (all of them when None), shuffled together."""
+    sel = []
+    for k in np.unique(instance):
+        idx = np.flatnonzero(instance == k)
+        if per_object is not None and len(idx) > per_object:
+            idx = rng.choice(idx, per_object, replace=False)
+        sel.append(idx)
+    return rng.permutation(np.concatenate(sel)) if sel else np.zeros(0, np.int64)
+
+
 class CompassDataset(Dataset):
     """Queries of one split as training/evaluation samples (see the module docstring for the keys)."""
 
@@ -182,13 +193,7 @@ class CompassDataset(Dataset):
         q = self.queries[index]
         pts, inst, gt = self.bench.view(q["composition"], self.view)
         rng = np.random.default_rng([self.seed, self.epoch, index])
-        sel = []
-        for k in np.unique(inst):
-            idx = np.flatnonzero(inst == k)
-            if self.points_per_object is not None and len(idx) > self.points_per_object:
-                idx = rng.choice(idx, self.points_per_object, replace=False)
-            sel.append(idx)
-        sel = rng.permutation(np.concatenate(sel)) if sel else np.zeros(0, np.int64)
+        sel = subsample_instances(inst, self.points_per_object, rng)
         region = q["region"]
         aff = gt[region, sel].astype(np.float32) if region >= 0 else np.zeros(len(sel), np.float32)
         return {

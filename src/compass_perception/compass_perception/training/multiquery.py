@@ -19,6 +19,7 @@ from compass_perception.benchmark.dataset import (
     instance_categories,
     intent_category,
     pad_categories,
+    subsample_instances,
     query_intents,
 )
 from compass_perception.model.modeling_compassnet import (
@@ -104,13 +105,7 @@ class CompositionQueries(Dataset):
         cid = self.compositions[index]
         pts, inst, gt = self.bench.view(cid, self.view)
         rng = np.random.default_rng([self.seed, self.epoch, index, 7])
-        sel = []
-        for k in np.unique(inst):
-            idx = np.flatnonzero(inst == k)
-            if len(idx) > self.points_per_object:
-                idx = rng.choice(idx, self.points_per_object, replace=False)
-            sel.append(idx)
-        sel = rng.permutation(np.concatenate(sel))
+        sel = subsample_instances(inst, self.points_per_object, rng)
         qs = self.by_comp[cid]
         pick = rng.choice(len(qs), min(self.queries, len(qs)), replace=False)
         queries = [qs[i] for i in pick]
