@@ -377,9 +377,9 @@ HEADLINE = "real_perceived_people"
 #: The checkpoints with stored grounding rows (folders of benchmarks/results/grounding/), in table order.
 GROUNDING_MODELS = {
     "compassnet": "`compassnet` (default)",
-    "previous_default": "previous default (c86d8b9a, raw views)",
+    "previous_default": "previous default (ab319bc8)",
     "compassnet_small_partial": "`compassnet_small_partial` (procedural stage)",
-    "baseline": "global-fusion baseline",
+    "baseline_budget": "global-fusion baseline, same budget",
 }
 #: The target of the real-world rows (target-instance accuracy at >= GOAL abstention) and of explicit names.
 REAL_TARGET, NAMES_TARGET = 0.85, 0.95
@@ -417,11 +417,12 @@ def grounding_section(results: Path) -> list[str]:
            "(procedural rows) and `compass-dataset generate --size small --compositions 400 --seed 101 --out",
            "data/real_heldout --real-meshes MESHES --real-split heldout --real-only` (real rows; docs/benchmark.md).",
            "The global-fusion baseline (`config/compassnet_default_baseline.yaml`: the default's data, written intents",
-           "and heads, the frozen intent classifier included, on the raw noisy views the default trained on before",
-           "its `perceived` recipe; PointRefer-style fusion over the whole cloud, no instance bounds, no BCR) was",
-           "trained from scratch for 1200 steps on the default's fine-tune data, against the default's 2800 in all",
-           "(1600 procedural, 1200 fine-tune): less than half the budget, for lack of CPU time, not the same budget",
-           "the comparison asks for. Its threshold was calibrated on val's raw views, the view it trained on.", "",
+           "and heads, the frozen intent classifier included; PointRefer-style fusion over the whole cloud, no",
+           "instance bounds, no BCR) had the default's budget: 4000 steps of 8 compositions x 6 queries, as three",
+           "stages like the default's (1200 steps on `data/mixed_jit`'s raw views from scratch, the ablation table's",
+           "baseline; 1600 more on its perceived views; 1200 more on `data/mixed_jit13`'s, the default's last stage),",
+           "against the default's 1600 procedural, 1200 and 1200. Its threshold was calibrated on val the same",
+           "way.", "",
            "| rows | " + " | ".join(GROUNDING_MODELS[m] for m in g) + " |", "|---|" + "---|" * len(g)]
     for row, label in GROUNDING_ROWS.items():
         cells = []
@@ -430,8 +431,8 @@ def grounding_section(results: Path) -> list[str]:
             cells.append("-" if r is None else f"{p2(r['target_instance_accuracy'])} / "
                          f"{p2(r['abstention_accuracy'])} / {p2(r['aiou'])}")
         out.append(f"| {label} | " + " | ".join(cells) + " |")
-    if "baseline" in g and "compassnet" in g and HEADLINE in g["baseline"] and HEADLINE in g["compassnet"]:
-        a, b = (g[m][HEADLINE]["result"]["aiou"] for m in ("compassnet", "baseline"))
+    if all(HEADLINE in g.get(m, {}) for m in ("compassnet", "baseline_budget")):
+        a, b = (g[m][HEADLINE]["result"]["aiou"] for m in ("compassnet", "baseline_budget"))
         out += ["", f"aIoU of the default over the baseline's on the headline row ({GROUNDING_ROWS[HEADLINE]}): "
                 f"{a / b:.2f}x (target 1.3x)."]
     out += ["", "Explicit object names (\"hand me the scissors\"; the `explicit` style of people's intents), right",
@@ -515,8 +516,13 @@ def grounding_figures(results: Path) -> dict[str, str]:
         st = r.get("per_style", {}).get("explicit")
         if st:
             out[f"grounding.{row}_explicit"] = pct(st["choice_accuracy"])
-    val, prev_cal = (results / "grounding" / "compassnet" / f for f in
-                     ("validation_compassnet.json", "eval_val_calibration_previous_perceived.json"))
+    for other in sorted((results / "grounding" / "compassnet").glob("validation_candidate_*.json")):
+        v = _json(other)["result"]  # a candidate the default was chosen over, on the same val
+        name = other.stem.removeprefix("validation_candidate_")
+        out[f"val.{name}_target"], out[f"val.{name}_abstention"] = (pct(v["target_instance_accuracy"]),
+                                                                  pct(v["abstention_accuracy"]))
+    val = results / "grounding" / "compassnet" / "validation_compassnet.json"
+    prev_cal = results / "grounding" / "previous_default" / "eval_val_calibration.json"
     if val.is_file() and prev_cal.is_file():  # the choice between defaults, on val
         v = _json(val)["result"]
         out["val.default_target"], out["val.default_abstention"] = (pct(v["target_instance_accuracy"]),
@@ -526,7 +532,7 @@ def grounding_figures(results: Path) -> dict[str, str]:
         out["val.previous_target"], out["val.previous_abstention"] = pct(t), pct(a)
     for row, rec in g.get("previous_default", {}).items():  # the default it replaced, same rows
         out[f"grounding.previous.{row}_target"] = pct(rec["result"]["target_instance_accuracy"])
-    for row, rec in g.get("baseline", {}).items():  # the global-fusion baseline of the same rows
+    for row, rec in g.get("baseline_budget", {}).items():  # the global-fusion baseline of the same rows
         out[f"grounding.baseline.{row}_target"] = pct(rec["result"]["target_instance_accuracy"])
         if row in g.get("compassnet", {}):
             out[f"grounding.{row}_aiou_vs_baseline"] = \

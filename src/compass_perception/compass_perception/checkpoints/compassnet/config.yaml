@@ -63,7 +63,7 @@ model:
     hidden: 64
     instance_score: max
     topk_fraction: 0.05
-    abstain_threshold: 0.2
+    abstain_threshold: 0.28
     intent_match: true
     match_dim: 128
     match_dropout: 0.1
@@ -77,6 +77,8 @@ train:
   points_per_object: 512
   eval_points_per_object: 2048
   view: perceived
+  augment_scale: 0.0
+  augment_jitter: 0.0
   lr_ici: 0.0005
   lr_bcr: 0.00015
   lr_text: 1.0e-06
@@ -95,4 +97,4 @@ train:
   freeze_intent_classifier: true
   intents: benchmark/training_intents.json
   intent_rate: 0.5
-  init_from: checkpoints/compassnet_small_partial
+  init_from: checkpoints/compassnet
