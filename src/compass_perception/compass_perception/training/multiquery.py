@@ -19,8 +19,8 @@ from compass_perception.benchmark.dataset import (
     instance_categories,
     intent_category,
     pad_categories,
-    subsample_instances,
     query_intents,
+    subsample_instances,
 )
 from compass_perception.model.modeling_compassnet import (
     AFFORDANCE,
