@@ -397,6 +397,11 @@ def grounding(results: Path) -> dict[str, dict[str, dict]]:
     return out
 
 
+def _cell(r: dict) -> str:
+    """A grounding table cell: target-instance accuracy / abstention accuracy / aIoU of one eval result."""
+    return f"{p2(r['target_instance_accuracy'])} / {p2(r['abstention_accuracy'])} / {p2(r['aiou'])}"
+
+
 def grounding_section(results: Path) -> list[str]:
     """BENCHMARKS.md's first section: the default checkpoint where a robot user meets it."""
     g = grounding(results)
@@ -428,8 +433,7 @@ def grounding_section(results: Path) -> list[str]:
         cells = []
         for rows in g.values():
             r = rows[row]["result"] if row in rows else None
-            cells.append("-" if r is None else f"{p2(r['target_instance_accuracy'])} / "
-                         f"{p2(r['abstention_accuracy'])} / {p2(r['aiou'])}")
+            cells.append("-" if r is None else _cell(r))
         out.append(f"| {label} | " + " | ".join(cells) + " |")
     if all(HEADLINE in g.get(m, {}) for m in ("compassnet", "baseline_budget")):
         a, b = (g[m][HEADLINE]["result"]["aiou"] for m in ("compassnet", "baseline_budget"))
@@ -493,8 +497,7 @@ def ablation_section(results: Path) -> list[str]:
            "real_full real_view real_people` once. Cells: target-instance accuracy / abstention accuracy / aIoU.", "",
            "| rows | " + " | ".join(ABLATION_MODELS.values()) + " |", "|---|" + "---|" * len(ABLATION_MODELS)]
     for row in ABLATION_ROWS:
-        cells = [f"{p2(r['target_instance_accuracy'])} / {p2(r['abstention_accuracy'])} / {p2(r['aiou'])}"
-                 for r in (rows[m][row]["result"] for m in ABLATION_MODELS)]
+        cells = [_cell(rows[m][row]["result"]) for m in ABLATION_MODELS]
         out.append(f"| {GROUNDING_ROWS[row]} | " + " | ".join(cells) + " |")
     out += ["", "Weights sha256 and thresholds: " + "; ".join(
         f"{label}: {rows[m][ABLATION_ROWS[0]]['result']['checkpoint_sha256'][:16]}..., "

@@ -50,7 +50,9 @@ def test_composition_queries_augment_only_when_asked(tiny_bench):
 
 
 def test_augment_settings_are_validated():
-    assert TrainConfig(augment_scale=0.15, augment_jitter=0.001).augment_scale == 0.15
+    assert TrainConfig(augment_scale=0.15, augment_jitter=0.001, queries_per_composition=6).augment_scale == 0.15
+    with pytest.raises(ValueError, match="need train.queries_per_composition"):
+        TrainConfig(augment_scale=0.15)  # single-query training draws through CompassDataset, unaugmented
     with pytest.raises(ValueError, match="augment_scale"):
         TrainConfig(augment_scale=1.0)
     with pytest.raises(ValueError, match="augment_jitter"):

@@ -298,6 +298,8 @@ class TrainConfig:
         _check(self.view in VIEWS, f"train.view must be one of {VIEWS}")
         _check(0.0 <= self.augment_scale < 1.0, "train.augment_scale must be in [0, 1)")
         _check(self.augment_jitter >= 0.0, "train.augment_jitter must be >= 0 (metres)")
+        _check(self.queries_per_composition > 0 or (self.augment_scale == 0 and self.augment_jitter == 0),
+               "train.augment_scale and train.augment_jitter need train.queries_per_composition > 0")
         for name in ("lr_ici", "lr_bcr", "lr_text", "clip_backbone", "clip_auxiliary"):
             _check(getattr(self, name) > 0, f"train.{name} must be > 0")
 

@@ -372,8 +372,6 @@ def main(argv: list[str] | None = None) -> int:
         )
         train_collate = collate_multi
     else:
-        if t.augment_scale > 0 or t.augment_jitter > 0:
-            raise ValueError("train.augment_scale and train.augment_jitter need train.queries_per_composition > 0")
         train_set = CompassDataset(root, "train", points_per_object=t.points_per_object, view=t.view, seed=t.seed)
         train_collate = collate
     try:
