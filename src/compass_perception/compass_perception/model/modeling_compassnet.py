@@ -16,8 +16,8 @@ import torch.nn.functional as F
 from torch import nn
 
 from .configuration_compassnet import CompassNetConfig, ExperimentConfig, config_from_dict, save_config
-from .ops import InstanceBatch, group_by_instance, inverse_distance_interpolate, knn_points, sample_farthest_points
-from .point_encoder import _gather, build_point_encoder, mlp
+from .ops import InstanceBatch, group_by_instance, interpolation_weights, knn_points, sample_farthest_points
+from .point_encoder import _gather, build_point_encoder, linear_of_interpolated, mlp
 from .text_encoder import TextEncoder, masked_mean, resolve_text_path, sentence_embedding
 
 # batch keys (docs/DEVELOPING.md, benchmark collate)
@@ -139,11 +139,13 @@ class ICI(nn.Module):
             out["region_logits"] = self.region_head(g_hat).squeeze(-1)
         k = self.cfg.k_p if self.cfg.propagation == "idw" else 1
         cmask = torch.ones(centres.shape[:2], dtype=torch.bool, device=xyz.device)
-        f_lang = inverse_distance_interpolate(xyz, centres, cmask, g_hat, k=k, power=self.cfg.idw_power)
+        weights = interpolation_weights(xyz, centres, cmask, k=k, power=self.cfg.idw_power)  # (G, P, Ng)
+        # MLP(f_lang) with f_lang = g_hat interpolated at the points; its first layer runs on the Ng regions
+        lang = self.gate_mlp[1:](linear_of_interpolated(self.gate_mlp[0], weights, g_hat))  # (G, P, D)
         if self.alpha is not None:
-            out["fused"] = feats + self.alpha * (feats * torch.sigmoid(self.gate_mlp(f_lang)))
+            out["fused"] = feats + self.alpha * (feats * torch.sigmoid(lang))
         else:
-            out["fused"] = feats + self.gate_mlp(f_lang)
+            out["fused"] = feats + lang
         return out
 
 
@@ -318,12 +320,20 @@ class CompassNet(nn.Module):
             scene = group_by_instance(inst)
         else:
             scene = group_by_instance(torch.where(valid, 0, -1))
-        feats = scene.scatter(self.point_encoder(scene.gather(xyz), scene.mask), n)  # (S, N, D)
-        if batch.get(SCENE_INDEX) is not None:  # one row per query from here on
-            idx = batch[SCENE_INDEX].to(dev)
-            points, xyz, feats, inst, valid = points[idx], xyz[idx], feats[idx], inst[idx], valid[idx]
-        ib = group_by_instance(inst)
-        xyz_i, feats_i = ib.gather(xyz), ib.gather(feats)  # (G, P, 3), (G, P, D)
+        xyz_e = scene.gather(xyz)
+        feats_e = self.point_encoder(xyz_e, scene.mask)  # (Ge, P, D)
+        multi_query = batch.get(SCENE_INDEX) is not None
+        if self.cfg.encoder.instance_bounded and not multi_query and self.global_fusion is None:
+            # the encoder's groups are already the instances (same layout; only padding rows differ, and
+            # everything downstream masks them): skip scattering to the scene and gathering back
+            ib, xyz_i, feats_i = scene, xyz_e, feats_e
+        else:
+            feats = scene.scatter(feats_e, n)  # (S, N, D)
+            if multi_query:  # one row per query from here on
+                idx = batch[SCENE_INDEX].to(dev)
+                points, xyz, feats, inst, valid = points[idx], xyz[idx], feats[idx], inst[idx], valid[idx]
+            ib = group_by_instance(inst)
+            xyz_i, feats_i = ib.gather(xyz), ib.gather(feats)  # (G, P, 3), (G, P, D)
         out = {"ib": ib, "valid": valid, "inst": inst, "tokens": tokens, "tmask": tmask, "n": n}
         if self.ici is not None:
             ici = self.ici(xyz_i, feats_i, ib.mask, tokens[ib.batch], tmask[ib.batch])

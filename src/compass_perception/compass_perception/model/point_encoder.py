@@ -7,10 +7,11 @@ pretrained encoder (the paper's Uni3D) plugs in by adding a kind whose module ha
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from .configuration_compassnet import PointEncoderConfig
-from .ops import ball_query, inverse_distance_interpolate, knn_points, sample_farthest_points
+from .ops import ball_query, interpolation_weights, inverse_distance_interpolate, knn_points, sample_farthest_points
 
 
 def mlp(dims: list[int], last_act: bool = True) -> nn.Sequential:
@@ -24,9 +25,29 @@ def mlp(dims: list[int], last_act: bool = True) -> nn.Sequential:
 
 
 def _gather(x: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
-    """X (G, P, C), idx (G, S, K) -> (G, S, K, C)."""
-    g, s, k = idx.shape
-    return torch.gather(x, 1, idx.reshape(g, s * k, 1).expand(-1, -1, x.shape[-1])).reshape(g, s, k, -1)
+    """X (G, P, C), idx (G, S, K) -> (G, S, K, C).
+
+    Picks whole rows of the flattened (G * P, C) tensor with index_select, which copies each row in one
+    go: an order of magnitude faster than torch.gather with an index expanded over C.
+    """
+    g, p, c = x.shape
+    rows = idx + torch.arange(g, device=idx.device).view(g, 1, 1) * p
+    return x.reshape(g * p, c).index_select(0, rows.flatten()).view(*idx.shape, c)
+
+
+def linear_of_interpolated(
+    linear: nn.Linear, weights: torch.Tensor, sparse: torch.Tensor, dense: torch.Tensor | None = None
+) -> torch.Tensor:
+    """`linear(cat([weights @ sparse, dense], -1))` without interpolating `sparse` to every point first.
+
+    weights (G, P, S) (interpolation_weights), sparse (G, S, Cs), dense (G, P, Cd) or None -> (G, P, out).
+    Matrix products associate, so the layer's columns for the interpolated part multiply the S sparse
+    rows instead of the P interpolated ones: with S << P this removes the layer's largest product and the
+    (G, P, Cs + Cd) concatenation.
+    """
+    w_sparse, w_dense = linear.weight.split([sparse.shape[-1], linear.in_features - sparse.shape[-1]], dim=1)
+    base = linear.bias if dense is None else F.linear(dense, w_dense, linear.bias)
+    return torch.baddbmm(base, weights, F.linear(sparse, w_sparse))
 
 
 class SetAbstraction(nn.Module):
@@ -94,8 +115,9 @@ class PointNet2Encoder(nn.Module):
         glob = h2.amax(dim=1, keepdim=True)  # (G, 1, d2)
         up2 = inverse_distance_interpolate(c1, c2, m2, h2, k=3)
         h1 = self.fp2(torch.cat([up2, h1, glob.expand(-1, h1.shape[1], -1)], dim=-1))  # (G, S1, d2)
-        up1 = inverse_distance_interpolate(frame, c1, m1, h1, k=3)
-        return self.fp1(torch.cat([up1, feats], dim=-1))  # (G, P, dim)
+        # fp1 on [h1 interpolated at every point, feats]; its first layer folded into the interpolation
+        weights = interpolation_weights(frame, c1, m1, k=3)  # (G, P, S1)
+        return self.fp1[1:](linear_of_interpolated(self.fp1[0], weights, h1, feats))  # (G, P, dim)
 
 
 def build_point_encoder(cfg: PointEncoderConfig) -> nn.Module:

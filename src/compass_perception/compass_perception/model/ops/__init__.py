@@ -3,7 +3,7 @@
 from .ball_query import ball_query, ball_query_reference
 from .components import radius_graph_components
 from .instances import InstanceBatch, group_by_instance
-from .interpolate import inverse_distance_interpolate
+from .interpolate import interpolation_weights, inverse_distance_interpolate
 from .knn import knn_points, knn_points_reference
 from .sample_farthest_points import sample_farthest_points, sample_farthest_points_reference
 
@@ -12,6 +12,7 @@ __all__ = [
     "ball_query",
     "ball_query_reference",
     "group_by_instance",
+    "interpolation_weights",
     "inverse_distance_interpolate",
     "knn_points",
     "knn_points_reference",
