@@ -32,6 +32,7 @@ setup(
             "compass-infer = compass_perception.training.infer:main",
             "compass-perceive = compass_perception.perceive_cli:main",
             "compass-render-scene = compass_perception.render_scene:main",
+            "compass-train-merge = compass_perception.segmentation.train_merge:main",
         ],
     },
 )

@@ -17,6 +17,7 @@ from scipy.spatial import cKDTree
 
 from compass_perception.backproject import backproject_image, valid_depth
 from compass_perception.segmentation.base import SegmentMask
+from compass_perception.segmentation.merging import DEFAULT_MODEL, EdgeGeometry, MergeModel, merge_regions, pair_features
 from compass_perception.segmentation.pieces import join_pieces
 from compass_perception.segmentation.regions import (
     absorb_small,
@@ -93,16 +94,21 @@ class GeometricConfig:
     # times the grid spacing at their depth and not folded inwards (concave) by more than concave_deg.
     # Across a colour edge (Lab distance > colour_distance; 0 = off) a fold of colour_concave_deg
     # separates them, and on the table's plane (the points table_chroma adds) the colour edge alone
-    # does. Off by default: it splits objects whose parts differ in colour more often than it keeps
-    # flat objects of different colours apart (docs/perception.md).
+    # does. The defaults over-segment (a two-coloured object in two regions) for merge_model to join;
+    # without a merge model, colour_distance 0, concave_deg 25 and crease_chroma 5 keep more objects whole
+    # at the cost of more merges (docs/perception.md).
     cluster_eps: float = 0.004
     gap_spacings: float = 2.0
-    concave_deg: float = 25.0
-    colour_distance: float = 0.0
+    concave_deg: float = 20.0
+    colour_distance: float = 15.0
     colour_concave_deg: float = 10.0
     # A concave crease is cut only where the hue changes across it by more than this (Lab a-b distance;
     # 0 = cut every crease): a handle of its mug's colour stays on the mug.
-    crease_chroma: float = 5.0
+    crease_chroma: float = 0.0
+    # Adjacent regions are joined where the learned region-merge model (`merging.MergeModel`, trained by
+    # compass-train-merge on rendered clutter) says they are one object: "default" = the shipped model,
+    # a folder = another one, "" = no merging.
+    merge_model: str = ""
     # On the table's plane hue is the cue: points within plane_distance of the table whose hue differs
     # from the table's (Lab a-b distance from its median) by more than this are object points too (the
     # flat blade of a spatula, a fork lying flat, thinner than the depth noise), and two neighbouring
@@ -389,6 +395,12 @@ class GeometricSegmenter:
         self.workspace = workspace or Workspace()
         self.last_plane: np.ndarray | None = None
         self.last_upright = True
+        name = self.config.merge_model.strip()
+        self.merge_model = MergeModel.load(DEFAULT_MODEL if name == "default" else name) if name else None
+        # compass-train-merge sets keep_pairs: each frame then leaves (stride, region labels (h * w,) before
+        # merging, adjacent pairs (M, 2), their features (M, F)) in last_pairs
+        self.keep_pairs = False
+        self.last_pairs: tuple[int, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def _foreground(self, xyz: np.ndarray, table: TableFrame, lab: np.ndarray | None = None,
                     table_ab: np.ndarray | None = None) -> np.ndarray:
@@ -429,7 +441,8 @@ class GeometricSegmenter:
             cfg.plane_candidates, np.asarray(cfg.up_hint), cfg.max_tilt_deg)
         self.last_plane = plane
         table = table_frame(plane)
-        colour = cfg.colour_distance > 0 or cfg.crease_chroma > 0 or cfg.table_chroma > 0
+        colour = (cfg.colour_distance > 0 or cfg.crease_chroma > 0 or cfg.table_chroma > 0
+                  or self.merge_model is not None or self.keep_pairs)
         lab = grid_lab(rgb, grid.shape[:2], s) if colour else None
         table_ab = None
         if cfg.table_chroma > 0:
@@ -466,16 +479,24 @@ class GeometricSegmenter:
         a, b = neighbour_pairs((h, w))
         both = fg.ravel()[a] & fg.ravel()[b]
         a, b = a[both], b[both]
-        spacing = points[a, 2] * s / intrinsics.fx  # grid spacing at the pair's depth
+        gap = cfg.cluster_eps + cfg.gap_spacings * points[a, 2] * s / intrinsics.fx  # grid spacing at its depth
         lab = lab.reshape(-1, 3) if lab is not None else None
         with np.errstate(invalid="ignore"):
-            flat = (np.abs(table.height(grid)) <= cfg.plane_distance).ravel()
-        near, joined = edge_tests(points, np.nan_to_num(normals.reshape(-1, 3)), normal_ok.ravel(), lab, a, b,
-                                  cfg.cluster_eps + cfg.gap_spacings * spacing, cfg.concave_deg,
-                                  cfg.colour_distance, cfg.colour_concave_deg, cfg.crease_chroma, flat,
-                                  cfg.table_chroma)
+            height = table.height(grid).ravel()
+            flat = np.abs(height) <= cfg.plane_distance
+        normals, normal_ok = np.nan_to_num(normals.reshape(-1, 3)), normal_ok.ravel()
+        near, joined = edge_tests(points, normals, normal_ok, lab, a, b, gap, cfg.concave_deg, cfg.colour_distance,
+                                  cfg.colour_concave_deg, cfg.crease_chroma, flat, cfg.table_chroma)
         small = max(1, cfg.absorb_pixels // (s * s))
         labels = absorb_small(region_labels(h * w, a, b, joined), fg.ravel(), small, a, b, near)
+        if lab is not None and (self.merge_model is not None or self.keep_pairs):
+            edges = EdgeGeometry.of(points, normals, normal_ok, a, b, gap)
+            pairs, features = pair_features(labels, a, b, near, edges, lab, np.nan_to_num(height))
+            if self.keep_pairs:
+                self.last_pairs = (s, labels.copy(), pairs, features)
+            if self.merge_model is not None and len(pairs):
+                labels = merge_regions(labels, pairs, self.merge_model.probability(features),
+                                       self.merge_model.threshold)
         if cfg.fragment_radius > 0:
             labels = join_fragments(labels, points, small, cfg.fragment_radius, min_points)
         counts = np.bincount(labels + 1)  # labels >= -1

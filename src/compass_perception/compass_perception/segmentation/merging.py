@@ -1,0 +1,180 @@
+"""Learned merging of over-segmented regions: a region adjacency graph scored by a small classifier.
+
+Region growing with one threshold per cue either merges touching objects or splits multi-coloured and
+creased ones; no single setting does both on real clutter. So the geometric segmenter over-segments
+first (colour edges and every sharp concave crease cut) and then decides, for every pair of adjacent
+regions, whether they are one object from what their whole shared boundary and the two regions look
+like: how much of the boundary is close in 3D, concave or sharply folded, the colour change across it
+and between the regions' median colours, their sizes, heights and how long the boundary is relative to
+them. A two-layer perceptron (`MergeModel`) trained on rendered clutter frames with ground-truth
+instances (`compass-train-merge`) gives each pair a probability; pairs above the threshold are joined,
+most probable first (union-find, so chains join too).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from compass_perception.segmentation.regions import hue_distance
+
+#: Region-pair features, in the order `pair_features` stacks them (the model card lists them too).
+FEATURES = (
+    "log boundary edges", "share of boundary edges close in 3D", "share concave", "share concave and sharper than 25 deg",
+    "mean normal angle / 90 deg", "mean hue step / 20", "mean lightness step / 20", "mean 3D gap / joining gap",
+    "hue distance of the region medians / 20", "lightness distance of the region medians / 20",
+    "log size of the smaller region", "log size of the larger region", "boundary edges / sqrt(smaller size)",
+    "lower top height (m x 20)", "higher top height (m x 20)", "lower base height (m x 20)",
+    "higher base height (m x 20)", "summed chroma of the region medians / 20",
+)
+#: Where the shipped model lives (trained by compass-train-merge; see its README.md model card).
+DEFAULT_MODEL = Path(__file__).resolve().parent.parent / "checkpoints" / "region_merge"
+
+
+@dataclass(frozen=True)
+class EdgeGeometry:
+    """Per grid edge (a, b): 3D distance (E,), the joining gap (E,), LCCP convexity (E,), normal angle (E,) deg."""
+
+    dist: np.ndarray
+    gap: np.ndarray
+    convexity: np.ndarray
+    angle: np.ndarray
+    normals_ok: np.ndarray
+
+    @classmethod
+    def of(cls, points: np.ndarray, normals: np.ndarray, normal_ok: np.ndarray, a: np.ndarray, b: np.ndarray,
+           gap: np.ndarray) -> EdgeGeometry:
+        """From flat points (P, 3), unit normals (P, 3) (any value where not normal_ok (P,)) and pairs (a, b)."""
+        d = points[a] - points[b]
+        both = normal_ok[a] & normal_ok[b]
+        cos = np.clip(np.einsum("ij,ij->i", normals[a], normals[b]), -1.0, 1.0)
+        return cls(dist=np.linalg.norm(d, axis=1), gap=gap,
+                   convexity=np.einsum("ij,ij->i", normals[a] - normals[b], d),
+                   angle=np.where(both, np.degrees(np.arccos(cos)), 0.0), normals_ok=both)
+
+
+def pair_features(labels: np.ndarray, a: np.ndarray, b: np.ndarray, near: np.ndarray, edges: EdgeGeometry,
+                  lab: np.ndarray, height: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Adjacent region pairs (M, 2) (smaller label first) and their features (M, len(FEATURES)) float32.
+
+    labels (P,) region of each grid point (-1 none); (a, b) the grid's neighbour pairs with `near` (E,)
+    marking those within reach (the boundary); edges their geometry; lab (P, 3) Lab colour; height (P,)
+    metres above the table.
+    """
+    la, lb = labels[a], labels[b]
+    on = near & (la >= 0) & (lb >= 0) & (la != lb)
+    n = int(labels.max(initial=-1)) + 1
+    if not on.any():
+        return np.zeros((0, 2), np.int64), np.zeros((0, len(FEATURES)), np.float32)
+    lo, hi = np.minimum(la[on], lb[on]), np.maximum(la[on], lb[on])
+    keys, inv = np.unique(lo.astype(np.int64) * n + hi, return_inverse=True)
+    count = np.bincount(inv).astype(np.float64)
+
+    def boundary_mean(values: np.ndarray) -> np.ndarray:
+        return np.bincount(inv, weights=values[on].astype(np.float64)) / count
+
+    concave = edges.normals_ok & (edges.convexity < 0)
+    hue_step = hue_distance(lab[a, 1:], lab[b, 1:])
+    x, y = keys // n, keys % n
+    stats = _region_stats(labels, n, np.unique(np.r_[x, y]), lab, height)
+    size, med_a, med_b, med_l, top, base = stats
+    smaller = np.minimum(size[x], size[y])
+    features = np.stack([
+        np.log1p(count), boundary_mean(edges.dist <= edges.gap), boundary_mean(concave),
+        boundary_mean(concave & (edges.angle > 25.0)), boundary_mean(edges.angle) / 90,
+        boundary_mean(hue_step) / 20, boundary_mean(np.abs(lab[a, 0] - lab[b, 0])) / 20,
+        boundary_mean(edges.dist / edges.gap), np.hypot(med_a[x] - med_a[y], med_b[x] - med_b[y]) / 20,
+        np.abs(med_l[x] - med_l[y]) / 20, np.log1p(smaller), np.log1p(np.maximum(size[x], size[y])),
+        count / np.sqrt(smaller), np.minimum(top[x], top[y]) * 20, np.maximum(top[x], top[y]) * 20,
+        np.minimum(base[x], base[y]) * 20, np.maximum(base[x], base[y]) * 20,
+        (np.hypot(med_a[x], med_b[x]) + np.hypot(med_a[y], med_b[y])) / 20,
+    ], axis=1)
+    return np.stack([x, y], axis=1), np.nan_to_num(features).astype(np.float32)
+
+
+def _region_stats(labels: np.ndarray, n: int, ids: np.ndarray, lab: np.ndarray,
+                  height: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Per label (n,): size, median a, b and L, top (98th percentile height), base (2nd); filled for ids only."""
+    labelled = labels >= 0
+    size = np.bincount(labels[labelled], minlength=n).astype(np.float64)
+    med_a, med_b, med_l, top, base = (np.zeros(n) for _ in range(5))
+    order = np.argsort(labels, kind="stable")
+    ranked = labels[order]
+    starts, ends = np.searchsorted(ranked, ids), np.searchsorted(ranked, ids, side="right")
+    for k, start, end in zip(ids.tolist(), starts.tolist(), ends.tolist(), strict=True):
+        members = order[start:end]
+        med_l[k], med_a[k], med_b[k] = np.median(lab[members], axis=0)
+        base[k], top[k] = np.percentile(height[members], [2, 98])
+    return size, med_a, med_b, med_l, top, base
+
+
+def merge_regions(labels: np.ndarray, pairs: np.ndarray, probability: np.ndarray, threshold: float) -> np.ndarray:
+    """Labels (P,) with every pair (M, 2) whose probability (M,) exceeds threshold joined (chains too).
+
+    Each joined group takes its smallest label; -1 stays -1.
+    """
+    n = int(labels.max(initial=-1)) + 1
+    root = np.arange(max(n, 1))
+
+    def find(k: int) -> int:
+        while root[k] != k:
+            root[k] = root[root[k]]
+            k = int(root[k])
+        return k
+
+    for i in np.flatnonzero(probability > threshold)[np.argsort(-probability[probability > threshold])]:
+        x, y = find(int(pairs[i, 0])), find(int(pairs[i, 1]))
+        if x != y:
+            root[max(x, y)] = min(x, y)
+    lut = np.array([find(k) for k in range(len(root))])
+    return np.where(labels >= 0, lut[np.maximum(labels, 0)], -1)
+
+
+@dataclass(frozen=True)
+class MergeModel:
+    """A two-hidden-layer ReLU perceptron over standardised `FEATURES`; probability that a pair is one object."""
+
+    mean: np.ndarray
+    std: np.ndarray
+    layers: tuple[tuple[np.ndarray, np.ndarray], ...]  # (weight (out, in), bias (out,)) per layer
+    threshold: float
+
+    def probability(self, features: np.ndarray) -> np.ndarray:
+        """(M,) for features (M, len(FEATURES))."""
+        h = (features.astype(np.float32) - self.mean) / self.std
+        for i, (weight, bias) in enumerate(self.layers):
+            h = h @ weight.T + bias
+            if i < len(self.layers) - 1:
+                h = np.maximum(h, 0.0)
+        return 1.0 / (1.0 + np.exp(-h[:, 0]))
+
+    def save(self, folder: Path, card: dict) -> None:
+        """weights.npz and config.json (threshold, features, and `card`: how it was trained) in folder."""
+        folder.mkdir(parents=True, exist_ok=True)
+        arrays = {"mean": self.mean, "std": self.std}
+        for i, (weight, bias) in enumerate(self.layers):
+            arrays[f"weight{i}"], arrays[f"bias{i}"] = weight, bias
+        np.savez(folder / "weights.npz", **arrays)
+        (folder / "config.json").write_text(json.dumps(
+            {"threshold": self.threshold, "features": list(FEATURES), **card}, indent=1) + "\n")
+
+    @classmethod
+    def load(cls, folder: str | Path) -> MergeModel:
+        """From a folder written by `save`; FileNotFoundError / ValueError name what is wrong."""
+        folder = Path(folder).expanduser()
+        if not (folder / "weights.npz").is_file() or not (folder / "config.json").is_file():
+            raise FileNotFoundError(f"region-merge model folder '{folder}' needs weights.npz and config.json "
+                                    "(written by compass-train-merge)")
+        config = json.loads((folder / "config.json").read_text())
+        if list(config.get("features", [])) != list(FEATURES):
+            raise ValueError(f"region-merge model '{folder}' was trained on other features than this version "
+                             "computes; retrain it with compass-train-merge")
+        with np.load(folder / "weights.npz", allow_pickle=False) as data:
+            depth = sum(1 for key in data.files if key.startswith("weight"))
+            layers = tuple((data[f"weight{i}"].astype(np.float32), data[f"bias{i}"].astype(np.float32))
+                           for i in range(depth))
+            return cls(data["mean"].astype(np.float32), data["std"].astype(np.float32), layers,
+                       float(config["threshold"]))
