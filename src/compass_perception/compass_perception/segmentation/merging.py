@@ -6,9 +6,9 @@ first (colour edges and every sharp concave crease cut) and then decides, for ev
 regions, whether they are one object from what their whole shared boundary and the two regions look
 like: how much of the boundary is close in 3D, concave or sharply folded, the colour change across it
 and between the regions' median colours, their sizes, heights and how long the boundary is relative to
-them. A two-layer perceptron (`MergeModel`) trained on rendered clutter frames with ground-truth
-instances (`compass-train-merge`) gives each pair a probability; pairs above the threshold are joined,
-most probable first (union-find, so chains join too).
+them. A few two-layer perceptrons (`MergeModel`, trained from different seeds on rendered clutter
+frames with ground-truth instances by `compass-train-merge`) give each pair a probability, their mean;
+pairs above the threshold are joined, most probable first (union-find, so chains join too).
 """
 
 from __future__ import annotations
@@ -133,30 +133,42 @@ def merge_regions(labels: np.ndarray, pairs: np.ndarray, probability: np.ndarray
     return np.where(labels >= 0, lut[np.maximum(labels, 0)], -1)
 
 
+Layers = tuple[tuple[np.ndarray, np.ndarray], ...]  # (weight (out, in), bias (out,)) per layer
+
+
 @dataclass(frozen=True)
 class MergeModel:
-    """A two-hidden-layer ReLU perceptron over standardised `FEATURES`; probability that a pair is one object."""
+    """ReLU perceptrons over standardised `FEATURES`; their mean probability that a pair is one object.
+
+    Several members trained from different seeds vote because one is noticeably seed-dependent at
+    the threshold (on the validation frames, single members ranged over 4 points of clean frames).
+    """
 
     mean: np.ndarray
     std: np.ndarray
-    layers: tuple[tuple[np.ndarray, np.ndarray], ...]  # (weight (out, in), bias (out,)) per layer
+    members: tuple[Layers, ...]
     threshold: float
 
     def probability(self, features: np.ndarray) -> np.ndarray:
         """(M,) for features (M, len(FEATURES))."""
-        h = (features.astype(np.float32) - self.mean) / self.std
-        for i, (weight, bias) in enumerate(self.layers):
-            h = h @ weight.T + bias
-            if i < len(self.layers) - 1:
-                h = np.maximum(h, 0.0)
-        return 1.0 / (1.0 + np.exp(-h[:, 0]))
+        x = (features.astype(np.float32) - self.mean) / self.std
+        total = np.zeros(len(x), np.float64)
+        for layers in self.members:
+            h = x
+            for i, (weight, bias) in enumerate(layers):
+                h = h @ weight.T + bias
+                if i < len(layers) - 1:
+                    h = np.maximum(h, 0.0)
+            total += 1.0 / (1.0 + np.exp(-h[:, 0].astype(np.float64)))
+        return total / len(self.members)
 
     def save(self, folder: Path, card: dict) -> None:
         """weights.npz and config.json (threshold, features, and `card`: how it was trained) in folder."""
         folder.mkdir(parents=True, exist_ok=True)
         arrays = {"mean": self.mean, "std": self.std}
-        for i, (weight, bias) in enumerate(self.layers):
-            arrays[f"weight{i}"], arrays[f"bias{i}"] = weight, bias
+        for j, layers in enumerate(self.members):
+            for i, (weight, bias) in enumerate(layers):
+                arrays[f"member{j}_weight{i}"], arrays[f"member{j}_bias{i}"] = weight, bias
         np.savez(folder / "weights.npz", **arrays)
         (folder / "config.json").write_text(json.dumps(
             {"threshold": self.threshold, "features": list(FEATURES), **card}, indent=1) + "\n")
@@ -173,8 +185,11 @@ class MergeModel:
             raise ValueError(f"region-merge model '{folder}' was trained on other features than this version "
                              "computes; retrain it with compass-train-merge")
         with np.load(folder / "weights.npz", allow_pickle=False) as data:
-            depth = sum(1 for key in data.files if key.startswith("weight"))
-            layers = tuple((data[f"weight{i}"].astype(np.float32), data[f"bias{i}"].astype(np.float32))
-                           for i in range(depth))
-            return cls(data["mean"].astype(np.float32), data["std"].astype(np.float32), layers,
+            count = len({key.split("_")[0] for key in data.files if key.startswith("member")})
+            members = []
+            for j in range(count):
+                depth = sum(1 for key in data.files if key.startswith(f"member{j}_weight"))
+                members.append(tuple((data[f"member{j}_weight{i}"].astype(np.float32),
+                                      data[f"member{j}_bias{i}"].astype(np.float32)) for i in range(depth)))
+            return cls(data["mean"].astype(np.float32), data["std"].astype(np.float32), tuple(members),
                        float(config["threshold"]))

@@ -68,24 +68,27 @@ def region_majority(labels: np.ndarray, truth: np.ndarray) -> np.ndarray:
     return np.where(counts.sum(axis=1) > 0, counts.argmax(axis=1) - offset, -9)
 
 
-def fit(features: np.ndarray, labels: np.ndarray, hidden: int, epochs: int, seed: int) -> MergeModel:
-    """A two-hidden-layer perceptron fitted with Adam on binary cross-entropy (threshold 0.5 until chosen)."""
-    torch.manual_seed(seed)
+def fit(features: np.ndarray, labels: np.ndarray, hidden: int, epochs: int, seed: int, members: int = 5) -> MergeModel:
+    """`members` two-hidden-layer perceptrons (seeds seed, seed + 1, ...) fitted with Adam on binary
+    cross-entropy; threshold 0.5 until one is chosen."""
     mean, std = features.mean(axis=0), features.std(axis=0) + 1e-6
     x = torch.from_numpy((features - mean) / std)
     y = torch.from_numpy(labels)
-    net = torch.nn.Sequential(torch.nn.Linear(x.shape[1], hidden), torch.nn.ReLU(), torch.nn.Linear(hidden, hidden),
-                              torch.nn.ReLU(), torch.nn.Linear(hidden, 1))
-    optimiser = torch.optim.Adam(net.parameters(), 3e-3, weight_decay=1e-4)
-    for _ in tqdm(range(epochs), desc="epochs", unit="epoch"):
-        for idx in torch.randperm(len(x)).split(512):
-            loss = torch.nn.functional.binary_cross_entropy_with_logits(net(x[idx])[:, 0], y[idx])
-            optimiser.zero_grad()
-            loss.backward()
-            optimiser.step()
-    layers = tuple((m.weight.detach().numpy().copy(), m.bias.detach().numpy().copy())
-                   for m in net if isinstance(m, torch.nn.Linear))
-    return MergeModel(mean.astype(np.float32), std.astype(np.float32), layers, 0.5)
+    fitted = []
+    for member in range(members):
+        torch.manual_seed(seed + member)
+        net = torch.nn.Sequential(torch.nn.Linear(x.shape[1], hidden), torch.nn.ReLU(),
+                                  torch.nn.Linear(hidden, hidden), torch.nn.ReLU(), torch.nn.Linear(hidden, 1))
+        optimiser = torch.optim.Adam(net.parameters(), 3e-3, weight_decay=1e-4)
+        for _ in tqdm(range(epochs), desc=f"member {member + 1}/{members}", unit="epoch"):
+            for idx in torch.randperm(len(x)).split(512):
+                loss = torch.nn.functional.binary_cross_entropy_with_logits(net(x[idx])[:, 0], y[idx])
+                optimiser.zero_grad()
+                loss.backward()
+                optimiser.step()
+        fitted.append(tuple((m.weight.detach().numpy().copy(), m.bias.detach().numpy().copy())
+                            for m in net if isinstance(m, torch.nn.Linear)))
+    return MergeModel(mean.astype(np.float32), std.astype(np.float32), tuple(fitted), 0.5)
 
 
 def choose_threshold(model: MergeModel, seeds: range, meshes: list[Path],
@@ -110,7 +113,8 @@ def model_card(card: dict) -> str:
     return f"""# Region-merge model of the geometric segmenter
 
 Decides whether two adjacent over-segmented regions are one object (`compass_perception.segmentation.merging`).
-A two-hidden-layer perceptron ({card["hidden"]} units) over {len(FEATURES)} region-pair features (config.json lists them).
+The mean of {card["members"]} two-hidden-layer perceptrons ({card["hidden"]} units each, seeds {card["seed"]}-{card["seed"] + card["members"] - 1}) over
+{len(FEATURES)} region-pair features (config.json lists them).
 
 - **Trained by:** `{card["command"]}` at commit {card["commit"]} (MESHES: a folder of real meshes laid
   out as household/*/textured.obj and tools_parts/*/mesh.ply).
@@ -140,10 +144,12 @@ def main(argv: list[str] | None = None) -> int:
                    help="candidate thresholds (default 0.5 0.6 0.7 0.8 0.9)")
     p.add_argument("--hidden", type=int, default=32, help="hidden units per layer (default 32)")
     p.add_argument("--epochs", type=int, default=60, help="passes over the examples (default 60)")
+    p.add_argument("--members", type=int, default=5, help="perceptrons trained from successive seeds whose "
+                   "probabilities are averaged (default 5)")
     p.add_argument("--seed", type=int, default=0, help="initialisation and shuffling seed")
     args = p.parse_args(argv)
-    if args.frames < 1 or args.val_frames < 1 or args.epochs < 1 or args.hidden < 1:
-        p.error("--frames, --val-frames, --epochs and --hidden must be >= 1")
+    if min(args.frames, args.val_frames, args.epochs, args.hidden, args.members) < 1:
+        p.error("--frames, --val-frames, --epochs, --hidden and --members must be >= 1")
     if not all(0.0 < t < 1.0 for t in args.thresholds):
         p.error("--thresholds must lie in (0, 1)")
     meshes = find_meshes(args.meshes) if args.meshes else []
@@ -162,7 +168,7 @@ def main(argv: list[str] | None = None) -> int:
                          "render more frames (--frames)")
     print(f"[train-merge] {len(labels)} region pairs from {args.frames} frames, {100 * labels.mean():.1f}% one "
           f"object ({time.time() - started:.0f} s)", flush=True)
-    model = fit(features, labels, args.hidden, args.epochs, args.seed)
+    model = fit(features, labels, args.hidden, args.epochs, args.seed, args.members)
     val_seeds = range(args.val_first_seed, args.val_first_seed + args.val_frames)
     threshold, table = choose_threshold(model, val_seeds, meshes, sorted(args.thresholds))
     for row in table:
@@ -176,6 +182,7 @@ def main(argv: list[str] | None = None) -> int:
         given = ["MESHES" if Path(v) == args.meshes else v for v in given]
     card = {"command": " ".join(["compass-train-merge", *given]),
             "commit": commit, "hidden": args.hidden, "epochs": args.epochs, "seed": args.seed,
+            "members": args.members,
             "train_frames": args.frames, "first_seed": args.first_seed, "mesh_files": len(meshes),
             "train_mesh_files": len(train_meshes), "examples": int(len(labels)),
             "positive_share": float(labels.mean()), "val_frames": args.val_frames,
