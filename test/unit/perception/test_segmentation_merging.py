@@ -40,15 +40,14 @@ def _two_regions(step: float):
     height = np.where(labels == 0, 0.02, 0.02 + step)
     a, b = neighbour_pairs((4, 6))
     gap = np.full(len(a), 0.008)
-    edges = EdgeGeometry.of(points, normals, np.ones(len(points), bool), a, b, gap)
-    near = edges.dist <= 3 * gap
-    return labels, a, b, near, edges, lab, height
+    near = EdgeGeometry.of(points, normals, np.ones(len(points), bool), a, b, gap).dist <= 3 * gap
+    return labels, a, b, near, (points, normals, np.ones(len(points), bool), gap), lab, height
 
 
 def test_pair_features_describe_the_shared_boundary_and_both_regions():
     """One adjacent pair with 4 boundary edges; closeness, colour step and heights read as built."""
     labels, a, b, near, edges, lab, height = _two_regions(step=0.0)
-    pairs, features = pair_features(labels, a, b, near, edges, lab, height)
+    pairs, features = pair_features(labels, a, b, near, *edges, lab, height)
     assert pairs.tolist() == [[0, 1]] and features.shape == (1, len(FEATURES)) and np.isfinite(features).all()
     row = dict(zip(FEATURES, features[0], strict=True))
     assert row["log boundary edges"] == pytest.approx(np.log1p(4))
@@ -57,10 +56,10 @@ def test_pair_features_describe_the_shared_boundary_and_both_regions():
     assert row["lower top height (m x 20)"] == pytest.approx(0.4, rel=1e-5)
     # a 2 cm step between the halves: the boundary is no longer close in 3D
     labels, a, b, near, edges, lab, height = _two_regions(step=0.02)
-    _, stepped = pair_features(labels, a, b, np.ones(len(a), bool), edges, lab, height)
+    _, stepped = pair_features(labels, a, b, np.ones(len(a), bool), *edges, lab, height)
     assert dict(zip(FEATURES, stepped[0], strict=True))["share of boundary edges close in 3D"] == 0.0
     # no second region: no pair, features with the right width
-    pairs, features = pair_features(np.zeros(24, np.int64), a, b, near, edges, lab, height)
+    pairs, features = pair_features(np.zeros(24, np.int64), a, b, near, *edges, lab, height)
     assert pairs.shape == (0, 2) and features.shape == (0, len(FEATURES))
 
 

@@ -17,7 +17,7 @@ from scipy.spatial import cKDTree
 
 from compass_perception.backproject import backproject_image, valid_depth
 from compass_perception.segmentation.base import SegmentMask
-from compass_perception.segmentation.merging import DEFAULT_MODEL, EdgeGeometry, MergeModel, merge_regions, pair_features
+from compass_perception.segmentation.merging import DEFAULT_MODEL, MergeModel, merge_regions, pair_features
 from compass_perception.segmentation.pieces import join_pieces
 from compass_perception.segmentation.regions import (
     absorb_small,
@@ -490,8 +490,8 @@ class GeometricSegmenter:
         small = max(1, cfg.absorb_pixels // (s * s))
         labels = absorb_small(region_labels(h * w, a, b, joined), fg.ravel(), small, a, b, near)
         if lab is not None and (self.merge_model is not None or self.keep_pairs):
-            edges = EdgeGeometry.of(points, normals, normal_ok, a, b, gap)
-            pairs, features = pair_features(labels, a, b, near, edges, lab, np.nan_to_num(height))
+            pairs, features = pair_features(labels, a, b, near, points, normals, normal_ok, gap, lab,
+                                            np.nan_to_num(height))
             if self.keep_pairs:
                 self.last_pairs = (s, labels.copy(), pairs, features)
             if self.merge_model is not None and len(pairs):

@@ -56,13 +56,15 @@ class EdgeGeometry:
                    angle=np.where(both, np.degrees(np.arccos(cos)), 0.0), normals_ok=both)
 
 
-def pair_features(labels: np.ndarray, a: np.ndarray, b: np.ndarray, near: np.ndarray, edges: EdgeGeometry,
-                  lab: np.ndarray, height: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def pair_features(labels: np.ndarray, a: np.ndarray, b: np.ndarray, near: np.ndarray, points: np.ndarray,
+                  normals: np.ndarray, normal_ok: np.ndarray, gap: np.ndarray, lab: np.ndarray,
+                  height: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Adjacent region pairs (M, 2) (smaller label first) and their features (M, len(FEATURES)) float32.
 
-    labels (P,) region of each grid point (-1 none); (a, b) the grid's neighbour pairs with `near` (E,)
-    marking those within reach (the boundary); edges their geometry; lab (P, 3) Lab colour; height (P,)
-    metres above the table.
+    labels (P,) region of each grid point (-1 none); (a, b) the grid's neighbour pairs (E,), `near` (E,)
+    marking those within reach, gap (E,) their joining distance; points (P, 3), unit normals (P, 3)
+    (any value where not normal_ok (P,)), lab (P, 3) Lab colour and height (P,) metres above the table
+    of the grid points. Only the boundary edges (near, two different regions) are measured.
     """
     la, lb = labels[a], labels[b]
     on = near & (la >= 0) & (lb >= 0) & (la != lb)
@@ -70,11 +72,13 @@ def pair_features(labels: np.ndarray, a: np.ndarray, b: np.ndarray, near: np.nda
     if not on.any():
         return np.zeros((0, 2), np.int64), np.zeros((0, len(FEATURES)), np.float32)
     lo, hi = np.minimum(la[on], lb[on]), np.maximum(la[on], lb[on])
+    a, b = a[on], b[on]
+    edges = EdgeGeometry.of(points, normals, normal_ok, a, b, gap[on])
     keys, inv = np.unique(lo.astype(np.int64) * n + hi, return_inverse=True)
     count = np.bincount(inv).astype(np.float64)
 
     def boundary_mean(values: np.ndarray) -> np.ndarray:
-        return np.bincount(inv, weights=values[on].astype(np.float64)) / count
+        return np.bincount(inv, weights=values.astype(np.float64)) / count
 
     concave = edges.normals_ok & (edges.convexity < 0)
     hue_step = hue_distance(lab[a, 1:], lab[b, 1:])
@@ -186,6 +190,9 @@ class MergeModel:
                              "computes; retrain it with compass-train-merge")
         with np.load(folder / "weights.npz", allow_pickle=False) as data:
             count = len({key.split("_")[0] for key in data.files if key.startswith("member")})
+            if count == 0:
+                raise ValueError(f"region-merge model '{folder}' holds no member weights (an older layout?); "
+                                 "retrain it with compass-train-merge")
             members = []
             for j in range(count):
                 depth = sum(1 for key in data.files if key.startswith(f"member{j}_weight"))
