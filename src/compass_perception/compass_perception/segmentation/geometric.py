@@ -28,6 +28,7 @@ from compass_perception.segmentation.regions import (
     join_fragments,
     neighbour_pairs,
     relabel,
+    smallest_joined,
 )
 from compass_perception.segmentation.regions import regions as region_labels
 from compass_perception.segmentation.support import TableFrame, select_support_plane, table_frame
@@ -225,22 +226,9 @@ def attach_overhangs(labels: np.ndarray, points: np.ndarray, plane: np.ndarray, 
             host_of[int(k)] = int(labels[others][idx[int(np.argmin(gap))]])
     if not host_of:
         return labels
-    # Each part and its host are one object: union-find over the joins (chains and mutual joins included).
-    root = {int(k): int(k) for k in ids}
-
-    def find(k: int) -> int:
-        while root[k] != k:
-            root[k] = root[root[k]]
-            k = root[k]
-        return k
-
-    for k, host in host_of.items():
-        a, b = find(k), find(host)
-        root[max(a, b)] = min(a, b)
-    out = labels.copy()
-    for k in ids:  # parts, and hosts that joined a part's chain, take the chain's label
-        out[labels == k] = find(int(k))
-    return out
+    # Each part and its host are one object (chains and mutual joins included): the group's smallest label
+    lut = smallest_joined(int(labels.max()) + 1, list(host_of), list(host_of.values()))
+    return np.where(labels >= 0, lut[np.maximum(labels, 0)], labels)
 
 
 def merge_contained(labels: np.ndarray, points: np.ndarray, pixels: np.ndarray, table: TableFrame,

@@ -8,7 +8,7 @@ like: how much of the boundary is close in 3D, concave or sharply folded, the co
 and between the regions' median colours, their sizes, heights and how long the boundary is relative to
 them. A few two-layer perceptrons (`MergeModel`, trained from different seeds on rendered clutter
 frames with ground-truth instances by `compass-train-merge`) give each pair a probability, their mean;
-pairs above the threshold are joined, most probable first (union-find, so chains join too).
+pairs above the threshold are joined (chains too).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compass_perception.segmentation.regions import hue_distance
+from compass_perception.segmentation.regions import hue_distance, smallest_joined
 
 #: Region-pair features, in the order `pair_features` stacks them (the model card lists them too).
 FEATURES = (
@@ -120,20 +120,8 @@ def merge_regions(labels: np.ndarray, pairs: np.ndarray, probability: np.ndarray
 
     Each joined group takes its smallest label; -1 stays -1.
     """
-    n = int(labels.max(initial=-1)) + 1
-    root = np.arange(max(n, 1))
-
-    def find(k: int) -> int:
-        while root[k] != k:
-            root[k] = root[root[k]]
-            k = int(root[k])
-        return k
-
-    for i in np.flatnonzero(probability > threshold)[np.argsort(-probability[probability > threshold])]:
-        x, y = find(int(pairs[i, 0])), find(int(pairs[i, 1]))
-        if x != y:
-            root[max(x, y)] = min(x, y)
-    lut = np.array([find(k) for k in range(len(root))])
+    keep = probability > threshold
+    lut = smallest_joined(int(labels.max(initial=-1)) + 1, pairs[keep, 0], pairs[keep, 1])
     return np.where(labels >= 0, lut[np.maximum(labels, 0)], -1)
 
 

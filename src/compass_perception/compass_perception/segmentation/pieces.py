@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from compass_perception.segmentation.regions import hue_distance
+from compass_perception.segmentation.regions import hue_distance, smallest_joined
 
 
 @dataclass(frozen=True)
@@ -145,21 +145,11 @@ def join_pieces(low: np.ndarray, grid: np.ndarray, lab: np.ndarray, height: np.n
         return low
     z_near = float(np.nanmin(grid[..., 2][low > 0]))
     max_gap = int(np.ceil(max(level_gap, occluded_gap) * fx / (stride * z_near)))
-    root = list(range(n + 1))
-
-    def find(k: int) -> int:
-        while root[k] != k:
-            root[k] = root[root[k]]
-            k = root[k]
-        return k
-
-    for p in pair_features(low, grid, lab, height, max_gap):
-        if one_object(p, level_gap, occluded_gap, chroma):
-            a, b = find(p.a), find(p.b)
-            root[max(a, b)] = min(a, b)
-    lut = np.array([find(k) for k in range(n + 1)])
-    if (lut == np.arange(n + 1)).all():
+    joins = [(p.a, p.b) for p in pair_features(low, grid, lab, height, max_gap)
+             if one_object(p, level_gap, occluded_gap, chroma)]
+    if not joins:
         return low
+    lut = smallest_joined(n + 1, *zip(*joins, strict=True))
     joined = lut[low]
     ids, counts = np.unique(joined[joined > 0], return_counts=True)
     rank = np.zeros(n + 1, low.dtype)

@@ -148,6 +148,19 @@ def regions(n: int, a: np.ndarray, b: np.ndarray, joined: np.ndarray) -> np.ndar
     return connected_components(graph, directed=False)[1]
 
 
+def smallest_joined(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(n,) for each label 0..n-1 the smallest label joined to it through the pairs (a, b) (chains too).
+
+    The look-up the region joins share (overhanging parts, pieces, learned merges): a joined group
+    takes its smallest label, a label in no pair keeps its own.
+    """
+    graph = coo_matrix((np.ones(len(a), np.int8), (np.asarray(a, np.int64), np.asarray(b, np.int64))), shape=(n, n))
+    component = connected_components(graph, directed=False)[1]
+    smallest = np.full(int(component.max(initial=0)) + 1, n, np.int64)
+    np.minimum.at(smallest, component, np.arange(n))
+    return smallest[component]
+
+
 def absorb_small(labels: np.ndarray, member: np.ndarray, min_size: int, a: np.ndarray, b: np.ndarray,
                  near: np.ndarray) -> np.ndarray:
     """Labels (n,) where each region of fewer than `min_size` members joins the large one it borders most.
