@@ -46,10 +46,10 @@ perception_node:
       box_height: 0.4  # regions reaching higher (m) above the table are not on it (an arm)
       cluster_eps: 0.004  # largest gap (m) between neighbouring points of one surface, plus gap_spacings
       gap_spacings: 2.0  # grid spacings added to cluster_eps at each point's depth
-      concave_deg: 25.0  # concave creases sharper than this (deg) separate objects
-      colour_distance: 0.0  # Lab colour edge that separates on the table plane or at gentle folds; 0 = off
+      concave_deg: 20.0  # concave creases sharper than this (deg) separate regions (merge_model may join them again)
+      colour_distance: 15.0  # Lab colour edge that separates regions on the table plane or at gentle folds; 0 = off
       colour_concave_deg: 10.0  # fold (deg) that separates across a colour edge
-      crease_chroma: 5.0  # a crease is cut only where hue changes by more (Lab a-b); 0 = always
+      crease_chroma: 0.0  # a crease is cut only where hue changes by more (Lab a-b); 0 = always
       table_chroma: 12.0  # on-plane points of another hue than the table's are object points; 0 = off
       absorb_pixels: 800  # smaller regions join the neighbour they border most
       fragment_radius: 0.02  # smaller regions bordering none join the nearest within this (m); 0 = off
@@ -61,6 +61,7 @@ perception_node:
       piece_gap: 0.05  # same-colour regions apart in the image, gap level with them (not seen through), closer than this (m) are one object; 0 = off
       occluded_gap: 0.10  # the same when a nearer region hides the gap (a handle behind a can), up to this (m)
       piece_chroma: 8.0  # their median Lab a-b must agree within this; 0 = off
+      merge_model: "default"  # learned model joining adjacent regions of one object: "default" = shipped, a folder, "" = off
     grounded_sam:
       grounding_dino_path: ""  # local GroundingDINO directory (save_pretrained layout)
       sam_path: ""  # local SAM directory (save_pretrained layout)

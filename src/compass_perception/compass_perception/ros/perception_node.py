@@ -115,9 +115,10 @@ PARAMETERS: dict[str, tuple[str, object]] = {
     "geometric.cluster_eps": ("largest gap (m) between neighbouring points of one surface, plus gap_spacings",
                               (0.0001, 1.0)),
     "geometric.gap_spacings": ("grid spacings added to cluster_eps at each point's depth", (0.0, 100.0)),
-    "geometric.concave_deg": ("concave creases sharper than this (deg) separate objects", (0.0, 180.0)),
-    "geometric.colour_distance": ("Lab colour edge that separates on the table plane or at gentle folds; 0 = off",
-                                  (0.0, 300.0)),
+    "geometric.concave_deg": ("concave creases sharper than this (deg) separate regions (merge_model may join "
+                              "them again)", (0.0, 180.0)),
+    "geometric.colour_distance": ("Lab colour edge that separates regions on the table plane or at gentle folds; "
+                                  "0 = off", (0.0, 300.0)),
     "geometric.colour_concave_deg": ("fold (deg) that separates across a colour edge", (0.0, 180.0)),
     "geometric.crease_chroma": ("a crease is cut only where hue changes by more (Lab a-b); 0 = always",
                                 (0.0, 300.0)),
@@ -137,6 +138,8 @@ PARAMETERS: dict[str, tuple[str, object]] = {
     "geometric.occluded_gap": ("the same when a nearer region hides the gap (a handle behind a can), up to this "
                                "(m)", (0.0, 1.0)),
     "geometric.piece_chroma": ("pieces joined must agree in median Lab a-b within this; 0 = off", (0.0, 100.0)),
+    "geometric.merge_model": ("learned model joining adjacent regions of one object: \"default\" = shipped, a "
+                              "folder, \"\" = off", None),
     "grounded_sam.grounding_dino_path": ("local GroundingDINO directory (save_pretrained layout)", None),
     "grounded_sam.sam_path": ("local SAM directory (save_pretrained layout)", None),
     "grounded_sam.phrases": ("object phrases to detect, e.g. [knife, scissors, cup]", None),

@@ -109,7 +109,7 @@ class GeometricConfig:
     # Adjacent regions are joined where the learned region-merge model (`merging.MergeModel`, trained by
     # compass-train-merge on rendered clutter) says they are one object: "default" = the shipped model,
     # a folder = another one, "" = no merging.
-    merge_model: str = ""
+    merge_model: str = "default"
     # On the table's plane hue is the cue: points within plane_distance of the table whose hue differs
     # from the table's (Lab a-b distance from its median) by more than this are object points too (the
     # flat blade of a spatula, a fork lying flat, thinner than the depth noise), and two neighbouring

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import hashlib
 import subprocess
 import sys
 import time
@@ -121,6 +122,7 @@ The mean of {card["members"]} two-hidden-layer perceptrons ({card["hidden"]} uni
 - **Training data:** {card["train_frames"]} rendered clutter frames (seeds {card["first_seed"]}-{card["first_seed"] + card["train_frames"] - 1},
   4-8 touching objects, RealSense-like depth noise), {card["train_mesh_files"]} of {card["mesh_files"]} mesh files plus the
   procedural library; {card["examples"]} region pairs, {100 * card["positive_share"]:.1f}% one object.
+- **Weights:** weights.npz, sha256 {card["weights_sha256"]}.
 - **Threshold:** {card["threshold"]}, chosen on {card["val_frames"]} validation frames (seeds {card["val_first_seed"]}-{card["val_first_seed"] + card["val_frames"] - 1}, all
   mesh files) by the share of frames with no merge and no split: {100 * val["clean_frame_share"]:.1f}% there,
   {val["objects_found"]}/{val["objects"]} objects found, mean IoU of matched objects {val["mean_iou_matched"]:.3f}.
@@ -156,6 +158,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.meshes and not meshes:
         p.error(f"no household/*/textured.obj or tools_parts/*/mesh.ply under {args.meshes}")
     train_meshes = training_meshes(meshes)
+    # the code that runs is the code at the start (a commit made during the run is not it)
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                            cwd=Path(__file__).resolve().parent).stdout.strip() or "unknown"
     segmenter = GeometricSegmenter(dataclasses.replace(GeometricConfig(), merge_model=""))
     started = time.time()
     chunks = [pair_examples(segmenter, render_clutter(seed, train_meshes))
@@ -175,8 +180,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[train-merge] threshold {row['threshold']}: clean frames {100 * row['clean_frame_share']:.1f}%, "
               f"found {row['objects_found']}/{row['objects']}, merges in {row['frames_with_merge']} frames, "
               f"splits in {row['frames_with_split']}", flush=True)
-    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                            cwd=Path(__file__).resolve().parent).stdout.strip() or "unknown"
     given = list(sys.argv[1:] if argv is None else argv)
     if args.meshes:  # the card names the mesh folder by role, not by this machine's path
         given = ["MESHES" if Path(v) == args.meshes else v for v in given]
@@ -189,7 +192,8 @@ def main(argv: list[str] | None = None) -> int:
             "val_first_seed": args.val_first_seed, "validation": table}
     final = dataclasses.replace(model, threshold=threshold)
     final.save(args.out, card)
-    (args.out / "README.md").write_text(model_card({**card, "threshold": threshold}))
+    digest = hashlib.sha256((args.out / "weights.npz").read_bytes()).hexdigest()
+    (args.out / "README.md").write_text(model_card({**card, "threshold": threshold, "weights_sha256": digest}))
     print(f"[train-merge] threshold {threshold} chosen on validation; wrote {args.out}", flush=True)
     return 0
 
