@@ -467,7 +467,7 @@ class GeometricSegmenter:
         a, b = neighbour_pairs((h, w))
         both = fg.ravel()[a] & fg.ravel()[b]
         a, b = a[both], b[both]
-        gap = cfg.cluster_eps + cfg.gap_spacings * points[a, 2] * s / intrinsics.fx  # grid spacing at its depth
+        gap = cfg.cluster_eps + cfg.gap_spacings * points[a, 2] * s / intrinsics.fx  # grid spacings at its depth
         lab = lab.reshape(-1, 3) if lab is not None else None
         with np.errstate(invalid="ignore"):
             height = table.height(grid).ravel()
