@@ -23,7 +23,8 @@ from compass_perception.segmentation.regions import hue_distance, smallest_joine
 
 #: Region-pair features, in the order `pair_features` stacks them (the model card lists them too).
 FEATURES = (
-    "log boundary edges", "share of boundary edges close in 3D", "share concave", "share concave and sharper than 25 deg",
+    "log boundary edges", "share of boundary edges close in 3D", "share concave",
+    "share concave and sharper than 25 deg",
     "mean normal angle / 90 deg", "mean hue step / 20", "mean lightness step / 20", "mean 3D gap / joining gap",
     "hue distance of the region medians / 20", "lightness distance of the region medians / 20",
     "log size of the smaller region", "log size of the larger region", "boundary edges / sqrt(smaller size)",

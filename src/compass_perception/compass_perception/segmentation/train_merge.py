@@ -69,9 +69,12 @@ def region_majority(labels: np.ndarray, truth: np.ndarray) -> np.ndarray:
     return np.where(counts.sum(axis=1) > 0, counts.argmax(axis=1) - offset, -9)
 
 
-def fit(features: np.ndarray, labels: np.ndarray, hidden: int, epochs: int, seed: int, members: int = 5) -> MergeModel:
-    """`members` two-hidden-layer perceptrons (seeds seed, seed + 1, ...) fitted with Adam on binary
-    cross-entropy; threshold 0.5 until one is chosen."""
+def fit(features: np.ndarray, labels: np.ndarray, hidden: int, epochs: int, seed: int,
+        members: int = 5) -> MergeModel:
+    """A merge model of `members` perceptrons fitted with Adam on binary cross-entropy.
+
+    Member j starts from seed + j; the threshold is 0.5 until one is chosen on validation frames.
+    """
     mean, std = features.mean(axis=0), features.std(axis=0) + 1e-6
     x = torch.from_numpy((features - mean) / std)
     y = torch.from_numpy(labels)
@@ -111,32 +114,38 @@ def choose_threshold(model: MergeModel, seeds: range, meshes: list[Path],
 def model_card(card: dict) -> str:
     """README.md of a trained merge model."""
     val = next(r for r in card["validation"] if r["threshold"] == card["threshold"])
+    seeds = f"{card['seed']}-{card['seed'] + card['members'] - 1}"
+    train = f"{card['first_seed']}-{card['first_seed'] + card['train_frames'] - 1}"
+    val_seeds = f"{card['val_first_seed']}-{card['val_first_seed'] + card['val_frames'] - 1}"
     return f"""# Region-merge model of the geometric segmenter
 
 Decides whether two adjacent over-segmented regions are one object (`compass_perception.segmentation.merging`).
-The mean of {card["members"]} two-hidden-layer perceptrons ({card["hidden"]} units each, seeds {card["seed"]}-{card["seed"] + card["members"] - 1}) over
+The mean of {card["members"]} two-hidden-layer perceptrons ({card["hidden"]} units each, seeds {seeds}) over
 {len(FEATURES)} region-pair features (config.json lists them).
 
 - **Trained by:** `{card["command"]}` at commit {card["commit"]} (MESHES: a folder of real meshes laid
   out as household/*/textured.obj and tools_parts/*/mesh.ply).
-- **Training data:** {card["train_frames"]} rendered clutter frames (seeds {card["first_seed"]}-{card["first_seed"] + card["train_frames"] - 1},
-  4-8 touching objects, RealSense-like depth noise), {card["train_mesh_files"]} of {card["mesh_files"]} mesh files plus the
-  procedural library; {card["examples"]} region pairs, {100 * card["positive_share"]:.1f}% one object.
+- **Training data:** {card["train_frames"]} rendered clutter frames (seeds {train}, 4-8 touching objects,
+  RealSense-like depth noise), {card["train_mesh_files"]} of {card["mesh_files"]} mesh files plus the procedural
+  library; {card["examples"]} region pairs, {100 * card["positive_share"]:.1f}% one object.
 - **Weights:** weights.npz, sha256 {card["weights_sha256"]}.
-- **Threshold:** {card["threshold"]}, chosen on {card["val_frames"]} validation frames (seeds {card["val_first_seed"]}-{card["val_first_seed"] + card["val_frames"] - 1}, all
-  mesh files) by the share of frames with no merge and no split: {100 * val["clean_frame_share"]:.1f}% there,
+- **Threshold:** {card["threshold"]}, chosen on {card["val_frames"]} validation frames (seeds {val_seeds}, all mesh
+  files) by the share of frames with no merge and no split: {100 * val["clean_frame_share"]:.1f}% there,
   {val["objects_found"]}/{val["objects"]} objects found, mean IoU of matched objects {val["mean_iou_matched"]:.3f}.
 - **Limits:** trained on rendered frames only; the features are geometric and colour statistics, nothing
-  about object categories. Frames unlike the renderer's (other sensors, other lighting) may need retraining
-  on their own labelled frames with this command's code.
+  about object categories. Frames unlike the renderer's (another camera, lighting or table) may be served
+  worse; the command renders its own frames, so retraining adapts it to other meshes (--meshes), not to
+  another camera.
 """
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Render training frames, fit the model, choose its threshold on validation frames, write the folder."""
     p = argparse.ArgumentParser(prog="compass-train-merge", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
     p.add_argument("--meshes", type=Path, default=None,
-                   help="data folder with household/*/textured.obj and tools_parts/*/mesh.ply (default: procedural only)")
+                   help="data folder with household/*/textured.obj and tools_parts/*/mesh.ply (default: "
+                   "procedural objects only)")
     p.add_argument("--out", type=Path, required=True, help="output folder (weights.npz, config.json, README.md)")
     p.add_argument("--frames", type=int, default=1200, help="training frames (default 1200)")
     p.add_argument("--first-seed", type=int, default=20000, help="first training frame seed (default 20000)")
