@@ -27,6 +27,7 @@ from compass_perception.segmentation.regions import (
     hue_distance,
     join_fragments,
     neighbour_pairs,
+    region_members,
     relabel,
     smallest_joined,
 )
@@ -340,20 +341,6 @@ def rim_closed(a: tuple, b: tuple, pixels: np.ndarray, foot: np.ndarray, height:
         if hull[coords[rest, 0], coords[rest, 1]].mean() < share:
             return False
     return True
-
-
-def region_members(labels: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
-    """The labels >= 0 of labels (P,), ascending, and for each the indices (ascending) holding it.
-
-    One stable sort instead of a full-size comparison per region: `labels == k` gives the same points
-    in the same order.
-    """
-    order = np.argsort(labels, kind="stable")
-    ranked = labels[order]
-    ids, starts = np.unique(ranked, return_index=True)
-    ends = np.append(starts[1:], len(ranked))
-    keep = ids >= 0
-    return ids[keep], [order[a:b] for a, b in zip(starts[keep], ends[keep], strict=True)]
 
 
 def filled_hull(mask: np.ndarray) -> np.ndarray:

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compass_perception.segmentation.regions import hue_distance, smallest_joined
+from compass_perception.segmentation.regions import hue_distance, region_members, smallest_joined
 
 #: Region-pair features, in the order `pair_features` stacks them (the model card lists them too).
 FEATURES = (
@@ -106,13 +106,12 @@ def _region_stats(labels: np.ndarray, n: int, ids: np.ndarray, lab: np.ndarray,
     labelled = labels >= 0
     size = np.bincount(labels[labelled], minlength=n).astype(np.float64)
     med_a, med_b, med_l, top, base = (np.zeros(n) for _ in range(5))
-    order = np.argsort(labels, kind="stable")
-    ranked = labels[order]
-    starts, ends = np.searchsorted(ranked, ids), np.searchsorted(ranked, ids, side="right")
-    for k, start, end in zip(ids.tolist(), starts.tolist(), ends.tolist(), strict=True):
-        members = order[start:end]
-        med_l[k], med_a[k], med_b[k] = np.median(lab[members], axis=0)
-        base[k], top[k] = np.percentile(height[members], [2, 98])
+    wanted = np.zeros(n, bool)
+    wanted[ids] = True
+    for k, members in zip(*region_members(labels), strict=True):
+        if wanted[k]:
+            med_l[k], med_a[k], med_b[k] = np.median(lab[members], axis=0)
+            base[k], top[k] = np.percentile(height[members], [2, 98])
     return size, med_a, med_b, med_l, top, base
 
 

@@ -148,6 +148,20 @@ def regions(n: int, a: np.ndarray, b: np.ndarray, joined: np.ndarray) -> np.ndar
     return connected_components(graph, directed=False)[1]
 
 
+def region_members(labels: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The labels >= 0 of labels (P,), ascending, and for each the indices (ascending) holding it.
+
+    One stable sort instead of a full-size comparison per region: `labels == k` gives the same points
+    in the same order.
+    """
+    order = np.argsort(labels, kind="stable")
+    ranked = labels[order]
+    ids, starts = np.unique(ranked, return_index=True)
+    ends = np.append(starts[1:], len(ranked))
+    keep = ids >= 0
+    return ids[keep], [order[a:b] for a, b in zip(starts[keep], ends[keep], strict=True)]
+
+
 def smallest_joined(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(n,) for each label 0..n-1 the smallest label joined to it through the pairs (a, b) (chains too).
 
