@@ -195,9 +195,16 @@ class HeadConfig:
     # the sentence-level match, the part map from ICI. Token cross-attention then cannot override, with
     # training-phrasing words, the choice the sentence embedding carries to held-out phrasings.
     match_instance_level: bool = False
+    # project addition: weight of the shape-profile prior (model/shape_prior.py) in category-factorised
+    # matching; 0 = off. The category head's distribution is multiplied by the prior's to this power. The
+    # prior is fitted by compass-fit-shape-prior, never by compass-train (its weights stay fixed there).
+    shape_prior: float = 0.0
 
     def __post_init__(self) -> None:
         _check(self.match_dim > 0, "head.match_dim must be > 0")
+        _check(self.shape_prior >= 0, "head.shape_prior must be >= 0")
+        _check(self.shape_prior == 0 or (self.intent_match and self.match_categories),
+               "head.shape_prior needs head.intent_match and head.match_categories")
         _check(0 <= self.match_dropout < 1, "head.match_dropout must be in [0, 1)")
         _check(
             self.instance_score in ("max", "topk_mean", "region_max"),

@@ -18,6 +18,7 @@ from torch import nn
 from .configuration_compassnet import CompassNetConfig, ExperimentConfig, config_from_dict, save_config
 from .ops import InstanceBatch, group_by_instance, interpolation_weights, knn_points, sample_farthest_points
 from .point_encoder import _gather, build_point_encoder, linear_of_interpolated, mlp
+from .shape_prior import ShapePrior
 from .text_encoder import TextEncoder, masked_mean, resolve_text_path, sentence_embedding
 
 # batch keys (docs/DEVELOPING.md, benchmark collate)
@@ -203,6 +204,8 @@ class IntentMatch(nn.Module):
         self.instance = mlp([2 * d + 3, d, dm], last_act=False)
         self.bias = nn.Parameter(torch.zeros(()))
         self.category_head = nn.Linear(dm, len(CATEGORIES))
+        self.shape_prior_weight = cfg.head.shape_prior
+        self.shape_prior = ShapePrior(len(CATEGORIES)).requires_grad_(False) if cfg.head.shape_prior else None
         if self.categories:
             self.text_category = nn.Linear(text_hidden, len(CATEGORIES) + 1)  # last class: "none"
             self.log_scale = nn.Parameter(torch.zeros(()))  # a = exp(log_scale)
@@ -233,10 +236,18 @@ class IntentMatch(nn.Module):
         if self.categories:
             text_logits = self.text_category(s)  # (B, C+1)
             p_t = text_logits.softmax(-1)[:, :-1]
-            p_g = self.category_head(emb).softmax(-1)  # (G, C)
+            p_g = self.category_probabilities(emb, metric_i, mask_i)  # (G, C)
             agree = (p_t[batch_of] * p_g).sum(-1).clamp_min(1e-6)
             return emb, self.log_scale.exp() * agree.log() + self.bias, text_logits
         return emb, (self.query(s)[batch_of] * emb).sum(-1) * self.scale + self.bias, None
+
+    def category_probabilities(self, emb: torch.Tensor, metric_i: torch.Tensor, mask_i: torch.Tensor) -> torch.Tensor:
+        """p_geom (G, C): the category head's softmax, times the shape-profile prior's when head.shape_prior."""
+        logits = self.category_head(emb)
+        if self.shape_prior is None:
+            return logits.softmax(-1)
+        prior = self.shape_prior(metric_i, mask_i)
+        return (logits.log_softmax(-1) + self.shape_prior_weight * prior).softmax(-1)
 
 
 def focal_loss(p: torch.Tensor, y: torch.Tensor, valid: torch.Tensor, alpha: float, gamma: float) -> torch.Tensor:
