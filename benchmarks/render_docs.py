@@ -377,7 +377,7 @@ HEADLINE = "real_perceived_people"
 #: The checkpoints with stored grounding rows (folders of benchmarks/results/grounding/), in table order.
 GROUNDING_MODELS = {
     "compassnet": "`compassnet` (default)",
-    "previous_default": "previous default (ab319bc8)",
+    "previous_default": "previous default (5868dec4, no shape prior)",
     "compassnet_small_partial": "`compassnet_small_partial` (procedural stage)",
     "baseline_budget": "global-fusion baseline, same budget",
 }

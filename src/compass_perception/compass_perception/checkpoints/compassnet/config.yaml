@@ -63,12 +63,13 @@ model:
     hidden: 64
     instance_score: max
     topk_fraction: 0.05
-    abstain_threshold: 0.28
+    abstain_threshold: 0.26
     intent_match: true
     match_dim: 128
     match_dropout: 0.1
     match_categories: true
     match_instance_level: true
+    shape_prior: 1.0
 train:
   epochs: 15
   max_steps: 1200
