@@ -34,11 +34,15 @@ from compass_perception.model.shape_prior import N_FEATURES, ShapePrior, profile
 MIN_POINTS = 5
 
 
-def profile_dataset(data: Path, split: str, view: str, progress: bool = True) -> tuple[np.ndarray, np.ndarray, dict]:
-    """Outline features (N, F) and category labels (N,) of every instance of `split`, one view each."""
+def profile_dataset(data: Path, split: str, view: str,
+                    progress: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+    """Outline features (N, F), category labels (N,) and real-mesh flags (N,) of every instance of `split`.
+
+    One view per scene (the instances of a scene are seen together).
+    """
     ds = CompassDataset(data, split, points_per_object=2048, view=view, seed=0)
     ids = sorted({q["composition"] for q in ds.queries})
-    feats, labels, few, real = [], [], 0, 0
+    feats, labels, real, few = [], [], [], 0
     for cid in tqdm(ids, desc=f"profiles {data.name}/{split}", disable=not progress, unit="scene"):
         pts, inst, _ = ds.bench.view(cid, view)
         comp = ds.bench.compositions[cid]
@@ -50,10 +54,11 @@ def profile_dataset(data: Path, split: str, view: str, progress: bool = True) ->
                 continue
             feats.append(profile_descriptor(torch.from_numpy(pts[m].astype(np.float32))).numpy())
             labels.append(int(cats[int(s["slot"])]))
-            real += s.get("source", "procedural") != "procedural"
+            real.append(s.get("source", "procedural") != "procedural")
     info = {"data": str(data), "split": split, "view": view, "scenes": len(ids), "instances": len(labels),
-            "real_instances": real, "left_out_few_points": few}
-    return np.asarray(feats, np.float32).reshape(-1, N_FEATURES), np.asarray(labels, np.int64), info
+            "real_instances": int(sum(real)), "left_out_few_points": few}
+    return (np.asarray(feats, np.float32).reshape(-1, N_FEATURES), np.asarray(labels, np.int64),
+            np.asarray(real, bool), info)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -98,8 +103,8 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError) as exc:
         print(f"compass-fit-shape-prior: {exc}", file=sys.stderr)
         return 2
-    feats = torch.from_numpy(np.concatenate([f for f, _, _ in parts]))
-    labels = torch.from_numpy(np.concatenate([y for _, y, _ in parts]))
+    feats = torch.from_numpy(np.concatenate([part[0] for part in parts]))
+    labels = torch.from_numpy(np.concatenate([part[1] for part in parts]))
     if len(labels) == 0:
         print("compass-fit-shape-prior: no instance with enough points in the data", file=sys.stderr)
         return 2
@@ -121,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     report = {
         "command": "compass-fit-shape-prior " + " ".join(argv if argv is not None else sys.argv[1:]),
         "commit": commit, "checkpoint": str(args.checkpoint), "weight": args.weight, "steps": args.steps,
-        "seed": args.seed, "data": [info for _, _, info in parts], "instances": int(len(labels)),
+        "seed": args.seed, "data": [part[3] for part in parts], "instances": int(len(labels)),
         "training_accuracy": round(accuracy, 4), "seconds": round(time.perf_counter() - t0, 1),
     }
     (args.out / "shape_prior_fit.json").write_text(json.dumps(report, indent=1))
