@@ -533,6 +533,12 @@ def grounding_figures(results: Path) -> dict[str, str]:
         prev = _json(prev_cal)
         _, t, a = next(row for row in prev["sweep"] if abs(row[0] - prev["abstain_threshold"]) < 1e-9)
         out["val.previous_target"], out["val.previous_abstention"] = pct(t), pct(a)
+    transfer = results / "grounding" / "shape_prior_transfer.json"
+    if transfer.is_file():  # the shape prior fitted on procedural shapes alone, on real training-split objects
+        t = _json(transfer)["result"]
+        for steps, rec in t["prior"].items():
+            out[f"prior.transfer_{steps}"] = f"{100 * rec['mean']:.0f}%"
+        out["prior.transfer_head"] = f"{100 * t['category_head']['accuracy']:.0f}%"
     for row, rec in g.get("previous_default", {}).items():  # the default it replaced, same rows
         out[f"grounding.previous.{row}_target"] = pct(rec["result"]["target_instance_accuracy"])
     for row, rec in g.get("baseline_budget", {}).items():  # the global-fusion baseline of the same rows

@@ -69,8 +69,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--split", default="train", help="split to fit on (default train; never a test split)")
     p.add_argument("--weight", type=float, default=1.0, help="head.shape_prior of the written checkpoint (default 1)")
     p.add_argument("--steps", type=int, default=150,
-                   help="full-batch optimiser steps (default 150: fitted on procedural objects only, 150, 300 and "
-                   "600 steps named 56, 55 and 53%% of real ones right; the longer, the more it learns the generator)")
+                   help="full-batch optimiser steps (default 150, chosen by benchmarks/bench_shape_prior.py: fitted on "
+                   "procedural objects alone, longer fits named fewer real ones right)")
     p.add_argument("--seed", type=int, default=0, help="initialisation seed (default 0)")
     p.add_argument("--out", type=Path, required=True, help="checkpoint folder to write")
     p.add_argument("--threads", type=int, default=0, help="torch threads (default: torch's)")
