@@ -380,6 +380,7 @@ GROUNDING_MODELS = {
     "previous_default": "previous default (5868dec4, no shape prior)",
     "compassnet_small_partial": "`compassnet_small_partial` (procedural stage)",
     "baseline_budget": "global-fusion baseline, same budget",
+    "baseline_prior": "the same baseline with the default's shape prior",
 }
 #: The target of the real-world rows (target-instance accuracy at >= GOAL abstention) and of explicit names.
 REAL_TARGET, NAMES_TARGET = 0.85, 0.95
@@ -435,10 +436,11 @@ def grounding_section(results: Path) -> list[str]:
             r = rows[row]["result"] if row in rows else None
             cells.append("-" if r is None else _cell(r))
         out.append(f"| {label} | " + " | ".join(cells) + " |")
-    if all(HEADLINE in g.get(m, {}) for m in ("compassnet", "baseline_budget")):
-        a, b = (g[m][HEADLINE]["result"]["aiou"] for m in ("compassnet", "baseline_budget"))
+    if all(HEADLINE in g.get(m, {}) for m in ("compassnet", "baseline_budget", "baseline_prior")):
+        a, b, c = (g[m][HEADLINE]["result"]["aiou"] for m in ("compassnet", "baseline_budget", "baseline_prior"))
         out += ["", f"aIoU of the default over the baseline's on the headline row ({GROUNDING_ROWS[HEADLINE]}): "
-                f"{a / b:.2f}x (target 1.3x)."]
+                f"{a / c:.2f}x against the baseline with the same shape prior, the fair comparison (target 1.3x); "
+                f"{a / b:.2f}x against the baseline without it."]
     out += ["", "Explicit object names (\"hand me the scissors\"; the `explicit` style of people's intents), right",
             "object (choice accuracy, abstention aside) / target-instance accuracy:", ""]
     for name, rows in g.items():
@@ -541,11 +543,13 @@ def grounding_figures(results: Path) -> dict[str, str]:
         out["prior.transfer_head"] = f"{100 * t['category_head']['accuracy']:.0f}%"
     for row, rec in g.get("previous_default", {}).items():  # the default it replaced, same rows
         out[f"grounding.previous.{row}_target"] = pct(rec["result"]["target_instance_accuracy"])
-    for row, rec in g.get("baseline_budget", {}).items():  # the global-fusion baseline of the same rows
-        out[f"grounding.baseline.{row}_target"] = pct(rec["result"]["target_instance_accuracy"])
-        if row in g.get("compassnet", {}):
-            out[f"grounding.{row}_aiou_vs_baseline"] = \
-                f"{g['compassnet'][row]['result']['aiou'] / rec['result']['aiou']:.2f}x"
+    for name, key in (("baseline_budget", "baseline"), ("baseline_prior", "baseline_prior")):  # global fusion
+        for row, rec in g.get(name, {}).items():
+            out[f"grounding.{key}.{row}_target"] = pct(rec["result"]["target_instance_accuracy"])
+            out[f"grounding.{key}.{row}_abstention"] = pct(rec["result"]["abstention_accuracy"])
+            if row in g.get("compassnet", {}):
+                out[f"grounding.{row}_aiou_vs_{key}"] = \
+                    f"{g['compassnet'][row]['result']['aiou'] / rec['result']['aiou']:.2f}x"
     return out
 
 
