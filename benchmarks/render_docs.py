@@ -459,16 +459,36 @@ def grounding_section(results: Path) -> list[str]:
         out += ["", f"Inference of the default on one CPU thread, 4 objects x 2048 points (`{prov['command']}`, load "
                 f"{prov['load_average_1min']:.1f}): p50 {cell['with_bcr/cached_intent']['p50']:.0f} ms with a cached "
                 f"intent, {cell['with_bcr/new_intent']['p50']:.0f} ms with a new one (goal: 100 ms)."]
-    out += ["", "Per model: weights sha256, threshold, samples and the command of every row:", ""]
+    out += ["", "Every row is one `compass_perception.training.evaluate --checkpoint CHECKPOINT --split test_unseen "
+            "--max-samples 600 --json --no-progress` with the row's own arguments:", ""]
+    args_of: dict[str, str] = {}
+    for rows in g.values():
+        for row, rec in rows.items():
+            cmd = rec["provenance"]["command"].split(" -m ", 1)[-1].split()
+            keep, i = [], 0
+            while i < len(cmd):
+                if cmd[i] in ("--data", "--view", "--intents"):
+                    keep += [cmd[i], cmd[i + 1]]
+                    i += 2
+                else:
+                    i += 1
+            args_of.setdefault(row, " ".join(keep))
+    out += [f"- {row}: `{args}`" for row, args in args_of.items()]
+    out += ["", "Per model: checkpoint, weights sha256, threshold (chosen on val), and per row positives / negatives, "
+            "the commit that stored it and the threads:", ""]
     for name, rows in g.items():
         first = next(iter(rows.values()))
+        cmd = first["provenance"]["command"].split()
+        ck = cmd[cmd.index("--checkpoint") + 1] if "--checkpoint" in cmd else "?"
         r = first["result"]
-        out.append(f"- {GROUNDING_MODELS[name]}: weights sha256 {r['checkpoint_sha256'][:16]}...")
+        cells = []
         for row, rec in rows.items():
-            r = rec["result"]
-            cmd = rec["provenance"]["command"].split(" -m ", 1)[-1]
-            out.append(f"  - {row} ({r['n_positive']} positives, {r['n_negative']} negatives; threshold "
-                       f"{r['threshold']:.2f}, commit {rec['provenance']['commit'][:7]}): `{cmd}`")
+            c = rec["provenance"]["command"].split()
+            threads = c[c.index("--threads") + 1] if "--threads" in c else "?"
+            cells.append(f"{row} {rec['result']['n_positive']}/{rec['result']['n_negative']} "
+                         f"{rec['provenance']['commit'][:7]} {threads}t")
+        out.append(f"- {GROUNDING_MODELS[name]}: `{ck}`, sha256 {r['checkpoint_sha256'][:16]}..., threshold "
+                   f"{r['threshold']:.2f}; " + ", ".join(cells))
     return out + [""]
 
 
