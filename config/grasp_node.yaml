@@ -59,6 +59,7 @@ grasp_node:
       weight_antipodal: 0.5  # confidence weight of antipodality
       weight_support: 0.3  # confidence weight of contact support
       weight_clearance: 0.2  # confidence weight of clearance
+      weight_centre: 0.0  # confidence weight of closeness to the object's centroid (torque)
       clearance_ref: 0.01  # clearance (m) at which the clearance term is 1
     anygrasp:
       checkpoint_path: ""  # AnyGrasp SDK checkpoint (licensed; backend anygrasp)

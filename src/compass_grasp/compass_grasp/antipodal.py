@@ -12,10 +12,12 @@ Steps (all vectorised over points and candidates):
 3. Several approach directions per pair, perpendicular to the closing axis (spread over the half circle
    facing the support plane when one is known), each at several finger depths.
 4. Collision check of fingers and palm against the whole scene (collision.SceneModel).
-5. Grasp confidence in [0, 1]: w_a * antipodality + w_s * contact support + w_c * clearance, where
-   antipodality = how far inside the friction cones the pair is, contact support = how much of the finger
-   pads the target covers (extent of the target points between the fingers along x and z, relative to the
-   pad), clearance = distance from fingers and palm to the nearest obstacle, saturating at clearance_ref.
+5. Grasp confidence in [0, 1]: w_a * antipodality + w_s * contact support + w_c * clearance + w_m * centring,
+   where antipodality = how far inside the friction cones the pair is, contact support = how much of the
+   finger pads the target covers (extent of the target points between the fingers along x and z, relative
+   to the pad), clearance = distance from fingers and palm to the nearest obstacle, saturating at
+   clearance_ref, and centring = 1 - (distance from the grasp centre to the target's centroid) / (the
+   target's radius): a grasp far from the centre of mass must resist the object's weight as a torque.
 """
 
 from __future__ import annotations
@@ -55,7 +57,7 @@ class AntipodalConfig:
         orient_k, orient_tau: neighbourhood size and offset threshold (metres) of the local orientation.
         camera_position: camera centre in the cloud's frame (the origin for camera-frame clouds).
     Confidence:
-        weight_antipodal, weight_support, weight_clearance: non-negative, summing to 1.
+        weight_antipodal, weight_support, weight_clearance, weight_centre: non-negative, summing to 1.
         clearance_ref: obstacle distance (metres) at which the clearance term reaches 1.
     """
 
@@ -76,6 +78,7 @@ class AntipodalConfig:
     weight_antipodal: float = 0.5
     weight_support: float = 0.3
     weight_clearance: float = 0.2
+    weight_centre: float = 0.0
     clearance_ref: float = 0.01
 
     def __post_init__(self) -> None:
@@ -106,7 +109,7 @@ class AntipodalConfig:
             )
         if len(self.camera_position) != 3 or not all(math.isfinite(v) for v in self.camera_position):
             raise ValueError(f"AntipodalConfig.camera_position must be 3 finite numbers, got {self.camera_position}")
-        weights = (self.weight_antipodal, self.weight_support, self.weight_clearance)
+        weights = (self.weight_antipodal, self.weight_support, self.weight_clearance, self.weight_centre)
         if min(weights) < 0 or abs(sum(weights) - 1) > 1e-6:
             raise ValueError(f"AntipodalConfig weights must be >= 0 and sum to 1, got {weights}")
         if self.clearance_ref <= 0:
@@ -374,6 +377,8 @@ class AntipodalSampler:
             + cfg.weight_support * support
             + cfg.weight_clearance * report.clearance / cfg.clearance_ref
         )
+        if cfg.weight_centre > 0:
+            confidence = confidence + cfg.weight_centre * centring(points, translations)
         affordance = np.ones(g)
         if target_affordance is not None:
             # Same definition as ranking.affordance_at_grasps, from the points the check already found.
@@ -400,4 +405,16 @@ class AntipodalSampler:
         return f"AntipodalSampler({self.config!r}, {self.gripper!r})"
 
 
-__all__ = ["FREE", "AntipodalConfig", "AntipodalSampler", "SamplerStats", "estimate_normals", "perpendicular"]
+def centring(points: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """1 at the centroid of `points` (M, 3), falling linearly to 0 at their radius, for each centre (G, 3).
+
+    The radius is the 95th percentile of the points' distances from their centroid (robust to a few
+    stray points); the centroid stands in for the centre of mass of an object of even density.
+    """
+    centroid = points.mean(axis=0)
+    radius = max(float(np.percentile(np.linalg.norm(points - centroid, axis=1), 95)), 1e-6)
+    return np.clip(1.0 - np.linalg.norm(centres - centroid, axis=1) / radius, 0.0, 1.0)
+
+
+__all__ = ["FREE", "AntipodalConfig", "AntipodalSampler", "SamplerStats", "centring", "estimate_normals",
+           "perpendicular"]

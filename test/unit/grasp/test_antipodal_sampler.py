@@ -228,3 +228,21 @@ def test_too_low_to_grasp_says_so():
     funnel = d.stats["pair_funnel"]
     assert funnel["antipodal"] > 0 and funnel["above_plane"] == 0, funnel  # opposed faces exist, all too low
     assert "0 with both contacts at least 5 mm above the support plane" in d.reason
+
+
+def test_centring_term_moves_the_best_grasp_towards_the_centroid():
+    """With weight_centre, the best grasp on a long bar lies nearer its middle than without it."""
+    bar = make_box(N, size=(0.30, 0.03, 0.03))
+    scene = SyntheticScene([bar], make_table([bar], extent=0.5, spacing=0.01, seed=5))
+    aff = np.ones(len(scene.points))
+    near = []
+    for weights in ((0.5, 0.3, 0.2, 0.0), (0.3, 0.2, 0.1, 0.4)):
+        cfg = GraspConfig(antipodal=AntipodalConfig(
+            weight_antipodal=weights[0], weight_support=weights[1], weight_clearance=weights[2],
+            weight_centre=weights[3]))
+        decision = plan_grasps(scene.points, aff, scene.instance, 0, scene.scene_points, cfg)
+        assert decision.status == "ok", decision.reason
+        near.append(float(np.abs(decision.grasps.translations[:5, 0]).mean()))
+    assert near[1] < near[0] / 2 and near[1] < 0.05, near  # the bar is 15 cm either side of its centre
+    with pytest.raises(ValueError, match="sum to 1"):
+        AntipodalConfig(weight_centre=0.2)

@@ -151,6 +151,7 @@ PARAMETERS: dict[str, tuple[str, object]] = {
     "antipodal.weight_antipodal": ("confidence weight of antipodality", (0.0, 1.0)),
     "antipodal.weight_support": ("confidence weight of contact support", (0.0, 1.0)),
     "antipodal.weight_clearance": ("confidence weight of clearance", (0.0, 1.0)),
+    "antipodal.weight_centre": ("confidence weight of closeness to the object's centroid (torque)", (0.0, 1.0)),
     "antipodal.clearance_ref": ("clearance (m) at which the clearance term is 1", (1e-4, 1.0)),
     "anygrasp.checkpoint_path": ("AnyGrasp SDK checkpoint (licensed; backend anygrasp)", None),
     "anygrasp.max_gripper_width": ("SDK opening limit (m, <= 0.1)", (0.001, 0.1)),
