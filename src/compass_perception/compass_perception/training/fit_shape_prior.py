@@ -114,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     exp = dataclasses.replace(exp, model=dataclasses.replace(
         exp.model, head=dataclasses.replace(exp.model.head, shape_prior=args.weight)))
     out_model = CompassNet(exp.model)
-    state = {k: v for k, v in model.state_dict().items()}
+    state = dict(model.state_dict())
     state.update({f"match.shape_prior.{k}": v for k, v in prior.state_dict().items()})
     out_model.load_state_dict(state, strict=False)
     if args.out.resolve() != args.checkpoint.resolve():
