@@ -498,6 +498,9 @@ ABLATION_MODELS = {
     "baseline": "neither (global-fusion baseline)",
     "default_no_bcr": "ICI, no BCR",
     "default_full": "ICI + BCR",
+    "ablation_neither_prior": "neither, with the shape prior",
+    "default_no_bcr_prior": "ICI, no BCR, with the shape prior",
+    "default_full_prior": "ICI + BCR, with the shape prior",
 }
 ABLATION_ROWS = ("real_full", "real_view", "real_people")
 
@@ -507,7 +510,8 @@ def ablation_section(results: Path) -> list[str]:
     base = results / "grounding"
     rows = {m: {r: _json(base / m / f"{r}.json") for r in ABLATION_ROWS if (base / m / f"{r}.json").is_file()}
             for m in ABLATION_MODELS}
-    if not all(len(v) == len(ABLATION_ROWS) for v in rows.values()):
+    rows = {m: v for m, v in rows.items() if len(v) == len(ABLATION_ROWS)}
+    if not all(m in rows for m in list(ABLATION_MODELS)[:3]):
         return []
     out = ["## What ICI and BCR each add on real objects", "",
            "The default's recipe (data, written intents, heads, frozen intent classifier; the raw noisy views it used",
@@ -516,7 +520,10 @@ def ablation_section(results: Path) -> list[str]:
            "seed each (one standard error of a target accuracy there is about 2 points), each row's abstention",
            "threshold calibrated on val with the calibration intents (`compass-eval --calibrate --min-abstention",
            "0.9`), then `benchmarks/bench_grounding.py --rows",
-           "real_full real_view real_people` once. Cells: target-instance accuracy / abstention accuracy / aIoU.", "",
+           "real_full real_view real_people` once. The last three columns are the same three networks with the",
+           "default's shape prior fitted to each (`compass-fit-shape-prior --data data/mixed_jit data/mixed_jit13",
+           "--weight 1.0`, on each network's own training view), calibrated the same way and run once.",
+           "Cells: target-instance accuracy / abstention accuracy / aIoU.", "",
            "| rows | " + " | ".join(ABLATION_MODELS.values()) + " |", "|---|" + "---|" * len(ABLATION_MODELS)]
     for row in ABLATION_ROWS:
         cells = [_cell(rows[m][row]["result"]) for m in ABLATION_MODELS]
@@ -555,6 +562,11 @@ def grounding_figures(results: Path) -> dict[str, str]:
         prev = _json(prev_cal)
         _, t, a = next(row for row in prev["sweep"] if abs(row[0] - prev["abstain_threshold"]) < 1e-9)
         out["val.previous_target"], out["val.previous_abstention"] = pct(t), pct(a)
+    for key, name in (("neither", "ablation_neither_prior"), ("ici", "default_no_bcr_prior"),
+                      ("ici_bcr", "default_full_prior")):  # the module ablation with the shape prior
+        f = results / "grounding" / name / "real_people.json"
+        if f.is_file():
+            out[f"ablation.prior.{key}"] = pct(_json(f)["result"]["target_instance_accuracy"])
     transfer = results / "grounding" / "shape_prior_transfer.json"
     if transfer.is_file():  # the shape prior fitted on procedural shapes alone, on real training-split objects
         t = _json(transfer)["result"]
