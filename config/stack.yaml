@@ -27,9 +27,8 @@ grasp_node:
       normal_orientation: "camera"  # orient normals towards the camera (the cloud's frame origin)
       camera_position: [0.0, 0.0, 0.0]
       # Prefer grasps near the object's centroid: a tool held at one end of its handle turns in the fingers
-      # as it lifts. The other three weights keep their ratio. On validation scenes (compass-sim-grasp
-      # --seed 1000 and 1100, --objects MESHES, and procedural --seed 1000; 300 trials) 0.35 held 193 against
-      # 188 without it (0.2: 61 and 65 against 60 and 65 on the first two hundred), docs/simulation.md.
+      # as it lifts. The other three weights keep their ratio. Chosen on validation scenes, never the
+      # stored seeds (docs/simulation.md).
       weight_antipodal: 0.325
       weight_support: 0.195
       weight_clearance: 0.13
