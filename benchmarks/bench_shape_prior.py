@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from compass_perception.benchmark.dataset import CompassDataset, collate, instance_categories
+from compass_perception.benchmark.dataset import CompassDataset, collate, instance_categories, is_real_mesh
 from compass_perception.benchmark.vocabulary import CATEGORIES
 from compass_perception.model.modeling_compassnet import CompassNet
 from compass_perception.model.shape_prior import ShapePrior
@@ -39,7 +39,7 @@ def head_accuracy(checkpoint: Path, data: Path, split: str, view: str) -> tuple[
     with torch.no_grad():
         for cid, i in first.items():
             comp = ds.bench.compositions[cid]
-            real = {int(s["slot"]) for s in comp["instances"] if s.get("source", "procedural") != "procedural"}
+            real = {int(s["slot"]) for s in comp["instances"] if is_real_mesh(s)}
             if not real:
                 continue
             out = model._run(collate([ds[i]]))

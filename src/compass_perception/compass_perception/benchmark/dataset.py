@@ -117,6 +117,11 @@ def instance_categories(composition: dict) -> np.ndarray:
     return out
 
 
+def is_real_mesh(instance: dict) -> bool:
+    """Whether a composition's instance is a real mesh (compass-dataset --real-meshes) rather than generated."""
+    return str(instance.get("source", "")).startswith("real:")
+
+
 def intent_category(query: dict) -> int:
     """Category index the intent asks for (CompassNet's intent_category label).
 

@@ -26,7 +26,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from compass_perception.benchmark.dataset import CompassDataset, instance_categories
+from compass_perception.benchmark.dataset import CompassDataset, instance_categories, is_real_mesh
 from compass_perception.model.modeling_compassnet import CONFIG_FILE, WEIGHTS_FILE, CompassNet
 from compass_perception.model.shape_prior import N_FEATURES, ShapePrior, profile_descriptor
 
@@ -54,7 +54,7 @@ def profile_dataset(data: Path, split: str, view: str,
                 continue
             feats.append(profile_descriptor(torch.from_numpy(pts[m].astype(np.float32))).numpy())
             labels.append(int(cats[int(s["slot"])]))
-            real.append(s.get("source", "procedural") != "procedural")
+            real.append(is_real_mesh(s))
     info = {"data": str(data), "split": split, "view": view, "scenes": len(ids), "instances": len(labels),
             "real_instances": int(sum(real)), "left_out_few_points": few}
     return (np.asarray(feats, np.float32).reshape(-1, N_FEATURES), np.asarray(labels, np.int64),
