@@ -286,3 +286,50 @@ def test_shape_jitter_deforms_train_only(tmp_path):
     assert all(moved["train"]) and not any(any(v) for s, v in moved.items() if s != "train")
     with pytest.raises(ValueError, match="shape jitter"):
         generate("tiny", 3, tmp_path / "bad", workers=1, progress=False, compositions=2, shape_jitter=0.7)
+
+
+def test_subdivide_splits_long_edges_without_moving_the_surface():
+    """subdivide: every edge at most max_edge, same area and bounds, each interior edge shared by two faces."""
+    from compass_perception.benchmark.meshes.primitives import box, subdivide
+
+    m = box(0.2, 0.01, 0.004)
+    s = subdivide(m, 0.02)
+    e = np.concatenate([s.f[:, [0, 1]], s.f[:, [1, 2]], s.f[:, [2, 0]]])
+    assert np.linalg.norm(s.v[e[:, 0]] - s.v[e[:, 1]], axis=1).max() <= 0.02 + 1e-12
+    assert np.isclose(s.areas().sum(), m.areas().sum())
+    assert np.allclose(s.v.min(0), m.v.min(0)) and np.allclose(s.v.max(0), m.v.max(0))
+    _, counts = np.unique(np.sort(e, axis=1), axis=0, return_counts=True)
+    assert (counts == 2).all()  # closed and conforming: no T-junction, no crack
+
+
+def test_bend_flat_bows_and_thickens_thin_objects_only():
+    """bend_flat raises a fork's ends and thickens it, keeps it on the table, and leaves a mug alone."""
+    from compass_perception.benchmark.generate import THICK_HEIGHT, bend_flat
+    from compass_perception.benchmark.meshes import build_object
+
+    rng = np.random.default_rng(0)
+    fork = list(build_object("fork", rng).values())
+    before = np.concatenate([m.v for m in fork])
+    after = np.concatenate([m.v for m in bend_flat(fork, 0.1, np.random.default_rng(1))])
+    h0, h1 = np.ptp(before[:, 2]), np.ptp(after[:, 2])
+    assert h1 > 2 * h0 and abs(after[:, 2].min() - before[:, 2].min()) < 1e-9
+    assert np.allclose(np.ptp(after[:, :2], 0), np.ptp(before[:, :2], 0))  # same footprint
+    assert h1 <= THICK_HEIGHT + 0.1 * np.ptp(before[:, 0])
+    mug = list(build_object("mug", rng).values())
+    assert bend_flat(mug, 0.1, np.random.default_rng(1)) is mug
+    assert bend_flat(fork, 0.0, np.random.default_rng(1)) is fork
+
+
+def test_flat_bend_changes_train_split_only(tmp_path):
+    """--flat-bend changes some train-split shapes, no val/test shape, and is recorded in the manifest."""
+    plain = generate("tiny", 5, tmp_path / "plain", workers=1, progress=False, compositions=16)
+    bent = generate("tiny", 5, tmp_path / "bent", workers=1, progress=False, compositions=16, flat_bend=0.1)
+    assert bent["settings"]["flat_bend"] == 0.1 and plain["settings"]["flat_bend"] == 0.0
+    a, b = BenchmarkDir(tmp_path / "plain"), BenchmarkDir(tmp_path / "bent")
+    moved: dict[str, list[bool]] = {}
+    for c in read_jsonl(tmp_path / "plain" / "compositions.jsonl"):
+        pa, pb = a.arrays(c["id"]), b.arrays(c["id"])
+        moved.setdefault(c["split"], []).append(not all(np.array_equal(pa[k], pb[k]) for k in pa))
+    assert any(moved["train"]) and not any(any(v) for s, v in moved.items() if s != "train")
+    with pytest.raises(ValueError, match="flat bend"):
+        generate("tiny", 5, tmp_path / "bad", workers=1, progress=False, compositions=2, flat_bend=0.5)

@@ -119,6 +119,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="deform every train-split instance smoothly (per-axis scale 1±S, taper ±S, shear ±S/4): "
                         "more shape variety per category for training; val and test shapes are kept "
                         "(default 0: none)")
+    g.add_argument("--flat-bend", type=float, default=0.0, metavar="S",
+                   help="thicken (height x U(1, 1+10S)) and bow (ends rise up to S x length) every flat procedural "
+                        "train-split instance, as real cutlery and pliers lie on a table; val and test shapes are "
+                        "kept (default 0: none)")
     g.add_argument("--no-progress", action="store_true", help="no progress bar")
     g.add_argument("--json", action="store_true", help="print the manifest as JSON")
     s = sub.add_parser("stats", help="statistics of a generated benchmark")
@@ -158,7 +162,8 @@ def main(argv: list[str] | None = None) -> int:
             elif args.real_only or args.real_annotations:
                 raise ValueError("--real-only and --real-annotations need --real-meshes DIR")
             m = generate(args.size, args.seed, args.out, workers=args.workers, progress=not args.no_progress,
-                         compositions=args.compositions, real=real, shape_jitter=args.shape_jitter)
+                         compositions=args.compositions, real=real, shape_jitter=args.shape_jitter,
+                         flat_bend=args.flat_bend)
             if args.json:
                 print(json.dumps(m, indent=1))
             else:

@@ -34,6 +34,7 @@ import numpy as np
 from tqdm import tqdm
 
 from compass_perception.benchmark.meshes import Mesh, build_object
+from compass_perception.benchmark.meshes.primitives import subdivide
 from compass_perception.benchmark.queries import NameLeakFilter, QuerySampler
 from compass_perception.benchmark.real_objects import DEFAULT_ANNOTATIONS, RealLibrary
 from compass_perception.benchmark.render import FOV_DEG, IMAGE_HEIGHT, IMAGE_WIDTH, render_partial
@@ -81,6 +82,8 @@ class SizeConfig:
     shard_size: int = 256
     #: Strength of the smooth random deformation of every train-split instance (see jitter_shape); 0: none.
     shape_jitter: float = 0.0
+    #: Largest end rise (fraction of the length) of train-split flat procedural objects (bend_flat); 0: none.
+    flat_bend: float = 0.0
 
 
 SIZES: dict[str, SizeConfig] = {
@@ -229,12 +232,57 @@ def jitter_shape(parts: list[Mesh], strength: float, rng: np.random.Generator) -
     return out
 
 
-def compose_scene(plan: Plan, real: RealConfig | None = None, jitter: float = 0.0) -> SceneLayout:
+#: bend_flat changes objects at most this tall (m) and at most FLAT_RATIO of their length tall ...
+THIN_HEIGHT = 0.018
+FLAT_RATIO = 0.3
+#: ... and thickens them to at most this height (m)
+THICK_HEIGHT = 0.02
+
+
+def bend_flat(parts: list[Mesh], strength: float, rng: np.random.Generator) -> list[Mesh]:
+    """A thin, flat object (cutlery, pliers, a wrench, scissors) made thicker and bowed, as real ones are.
+
+    A real fork, spoon or wrench lying on a table touches it near the middle and rises at its ends (a
+    fork's handle by 1-2 cm), and real handles are thicker than a generator's flat plates: the stack's
+    perception drops points within a few millimetres of the table, so a plate-thin shape loses almost all
+    of its points where the real object keeps many. The height h is scaled by U(1, f) with f = min(1 + 10 s,
+    THICK_HEIGHT / h) (never above 2 cm); then z rises quadratically from a contact point c ~ U(0.3, 0.7)
+    along the long axis (the principal axis of the horizontal coordinates) to a0 * L and a1 * L at the
+    ends, a0, a1 ~ U(0, s). Objects taller than THIN_HEIGHT or FLAT_RATIO of their length are returned
+    unchanged. Meshes are subdivided first (edges <= L/12), so a one-box handle bends smoothly; part labels
+    are kept.
+    """
+    if strength <= 0:
+        return parts
+    v = np.concatenate([m.v for m in parts])
+    xy = v[:, :2] - v[:, :2].mean(0)
+    _, vecs = np.linalg.eigh(xy.T @ xy)
+    u = xy @ vecs[:, 1]
+    length, height = float(u.max() - u.min()), float(v[:, 2].max() - v[:, 2].min())
+    if length <= 0 or height > min(THIN_HEIGHT, FLAT_RATIO * length):
+        return parts
+    thick = rng.uniform(1.0, max(1.0, min(1.0 + 10 * strength, THICK_HEIGHT / max(height, 1e-4))))
+    c = rng.uniform(0.3, 0.7)
+    a0, a1 = rng.uniform(0.0, strength, 2)
+    centre, axis, lo = v[:, :2].mean(0), vecs[:, 1], float(u.min())
+    out = []
+    for m in parts:
+        m = subdivide(m, length / 12)
+        t = ((m.v[:, :2] - centre) @ axis - lo) / length  # 0..1 along the long axis
+        rise = length * np.where(t < c, a0 * ((c - t) / c) ** 2, a1 * ((t - c) / (1 - c)) ** 2)
+        out.append(Mesh(np.column_stack([m.v[:, :2], m.v[:, 2] * thick + rise]), m.f))
+    drop = min(float(m.v[:, 2].min()) for m in out) - float(v[:, 2].min())  # rest on the table again
+    return [Mesh(m.v - [0.0, 0.0, drop], m.f) for m in out]
+
+
+def compose_scene(plan: Plan, real: RealConfig | None = None, jitter: float = 0.0,
+                  bend: float = 0.0) -> SceneLayout:
     """Choose distractors, slot order, shapes, scales, yaws and placement of composition `plan`.
 
     With `real`, instances come from its library as RealConfig says (their source is "real:<id>", else
     "procedural"); without it the draws are exactly those of the procedural benchmark. `jitter` > 0
-    deforms every instance (jitter_shape) with draws of their own, so the other draws do not change.
+    deforms every instance (jitter_shape) with draws of their own, so the other draws do not change;
+    `bend` > 0 thickens and bows the flat procedural ones (bend_flat), again with draws of their own.
     """
     rng = np.random.default_rng([plan.seed, plan.index, 0])
     pair = PAIRS_BY_NAME[plan.pair]
@@ -260,6 +308,10 @@ def compose_scene(plan: Plan, real: RealConfig | None = None, jitter: float = 0.
     if jitter > 0:
         rng_shape = np.random.default_rng([plan.seed, plan.index, 3])
         objs = [jitter_shape(o, jitter, rng_shape) for o in objs]
+    if bend > 0:  # procedural flat objects only: real ones already have their own shape
+        rng_bend = np.random.default_rng([plan.seed, plan.index, 4])
+        objs = [bend_flat(o, bend, rng_bend) if src == "procedural" else o
+                for o, src in zip(objs, sources, strict=True)]
     scales = rng.uniform(0.9, 1.1, size=len(cats))
     if library is not None:  # a real object keeps its own size, up to 5%
         scales = np.where([s != "procedural" for s in sources], 1.0 + (scales - 1.0) / 2, scales)
@@ -276,9 +328,11 @@ def build_composition(plan: Plan, cfg: SizeConfig,
                       real: RealConfig | None = None) -> tuple[dict[str, np.ndarray], dict, list[dict], int]:
     """Geometry, labels and queries of one composition: (arrays, composition record, queries, rejects).
 
-    Only train-split compositions are deformed by cfg.shape_jitter: validation and tests keep the shapes.
+    Only train-split compositions are deformed by cfg.shape_jitter and cfg.flat_bend: validation and tests
+    keep the shapes.
     """
-    layout = compose_scene(plan, real, cfg.shape_jitter if plan.split == "train" else 0.0)
+    train = plan.split == "train"
+    layout = compose_scene(plan, real, cfg.shape_jitter if train else 0.0, cfg.flat_bend if train else 0.0)
     rng = layout.rng
     rng_view = np.random.default_rng([plan.seed, plan.index, 1])
     rng_query = np.random.default_rng([plan.seed, plan.index, 2])
@@ -443,11 +497,13 @@ def publish(partial: Path, final: Path) -> None:
 
 
 def generate(size: str, seed: int, out: str | Path, workers: int | None = None, progress: bool = True,
-             compositions: int | None = None, real: RealConfig | None = None, shape_jitter: float = 0.0) -> dict:
+             compositions: int | None = None, real: RealConfig | None = None, shape_jitter: float = 0.0,
+             flat_bend: float = 0.0) -> dict:
     """Generate benchmark `size` into `out` (replaced if it holds a previous benchmark); returns the manifest.
 
     With `real`, real meshes join (or, with real.only, make up) the compositions: see RealConfig.
-    `shape_jitter` deforms the train split's instances (jitter_shape).
+    `shape_jitter` deforms the train split's instances (jitter_shape); `flat_bend` thickens and bows its
+    flat procedural ones (bend_flat).
     """
     if size not in SIZES:
         raise ValueError(f"unknown size {size!r}; choose one of {sorted(SIZES)}")
@@ -458,8 +514,10 @@ def generate(size: str, seed: int, out: str | Path, workers: int | None = None, 
         cfg = SizeConfig(**{**asdict(cfg), "compositions": compositions})
     if not 0.0 <= shape_jitter < 0.5:
         raise ValueError(f"shape jitter must be in [0, 0.5), got {shape_jitter}")
-    if shape_jitter:
-        cfg = SizeConfig(**{**asdict(cfg), "shape_jitter": shape_jitter})
+    if not 0.0 <= flat_bend <= 0.3:
+        raise ValueError(f"flat bend must be in [0, 0.3], got {flat_bend}")
+    if shape_jitter or flat_bend:
+        cfg = SizeConfig(**{**asdict(cfg), "shape_jitter": shape_jitter, "flat_bend": flat_bend})
     final = Path(out)
     _check_output(final)
     library = real_library(real) if real is not None else None  # fails early on a wrong folder

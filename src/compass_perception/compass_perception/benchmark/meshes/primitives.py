@@ -51,6 +51,27 @@ class Mesh:
         return Mesh(self.v, self.f[m]), Mesh(self.v, self.f[~m])
 
 
+def subdivide(mesh: Mesh, max_edge: float, max_levels: int = 5) -> Mesh:
+    """`mesh` with every triangle split in four (edge midpoints shared) until no edge exceeds `max_edge`.
+
+    Uniform splitting keeps the mesh free of T-junctions, so a smooth deformation of its vertices
+    afterwards (generate.bend_flat) bends long, flat parts such as a box handle without cracks.
+    """
+    v, f = mesh.v, mesh.f.astype(np.int64)
+    for _ in range(max_levels):
+        edges = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+        if len(f) == 0 or np.linalg.norm(v[edges[:, 0]] - v[edges[:, 1]], axis=1).max() <= max_edge:
+            break
+        key = np.sort(edges, axis=1)
+        uniq, inv = np.unique(key, axis=0, return_inverse=True)
+        mid = len(v) + inv.reshape(3, -1).T  # (F, 3): midpoints of edges 01, 12, 20
+        v = np.concatenate([v, (v[uniq[:, 0]] + v[uniq[:, 1]]) / 2])
+        a, b, c = f.T
+        ab, bc, ca = mid.T
+        f = np.concatenate([np.stack(t, 1) for t in ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))])
+    return Mesh(v, f.astype(np.int32))
+
+
 def rot_x(a: float) -> np.ndarray:
     """Rotation matrix about x by `a` radians."""
     c, s = np.cos(a), np.sin(a)
