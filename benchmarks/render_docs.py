@@ -573,6 +573,10 @@ def grounding_figures(results: Path) -> dict[str, str]:
         for steps, rec in t["prior"].items():
             out[f"prior.transfer_{steps}"] = f"{100 * rec['mean']:.0f}%"
         out["prior.transfer_head"] = f"{100 * t['category_head']['accuracy']:.0f}%"
+    for key, name in (("bend", "jit14"), ("nobend", "jit13")):  # the same, from a draw with / without --flat-bend
+        f = results / "grounding" / f"shape_prior_transfer_{name}.json"
+        if f.is_file():
+            out[f"transfer.{key}"] = pct(_json(f)["result"]["prior"]["150"]["mean"])
     for row, rec in g.get("previous_default", {}).items():  # the default it replaced, same rows
         out[f"grounding.previous.{row}_target"] = pct(rec["result"]["target_instance_accuracy"])
     for name, key in (("baseline_budget", "baseline"), ("baseline_prior", "baseline_prior")):  # global fusion
