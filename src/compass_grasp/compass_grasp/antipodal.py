@@ -32,6 +32,7 @@ from scipy.spatial import cKDTree
 from compass_grasp.collision import FREE, SceneModel, group_max, group_min
 from compass_grasp.grasp_set import GraspSet
 from compass_grasp.gripper import GripperConfig
+from compass_grasp.rim import RimConfig, rim_candidates
 
 NORMAL_ORIENTATIONS = ("centroid", "camera")
 MIN_NORMAL_NEIGHBOURS = 5
@@ -59,6 +60,12 @@ class AntipodalConfig:
     Confidence:
         weight_antipodal, weight_support, weight_clearance, weight_centre: non-negative, summing to 1.
         clearance_ref: obstacle distance (metres) at which the clearance term reaches 1.
+    Dishes:
+        rim_grasps: when no antipodal candidate is collision-free, fall back to rim pinches on a dish (rim.py:
+            a plate's lip, which no antipodal pair holds); their antipodality term is how upright the lip's
+            inner wall stands.
+        rim_max_wall_tilt_deg: a rim pinch needs the lip's inner wall to lean at most this far from the
+            vertical (90: any).
     """
 
     num_candidates: int = 500
@@ -80,6 +87,8 @@ class AntipodalConfig:
     weight_clearance: float = 0.2
     weight_centre: float = 0.0
     clearance_ref: float = 0.01
+    rim_grasps: bool = True
+    rim_max_wall_tilt_deg: float = 45.0
 
     def __post_init__(self) -> None:
         if self.num_candidates < 1:
@@ -114,6 +123,9 @@ class AntipodalConfig:
             raise ValueError(f"AntipodalConfig weights must be >= 0 and sum to 1, got {weights}")
         if self.clearance_ref <= 0:
             raise ValueError(f"AntipodalConfig.clearance_ref must be > 0, got {self.clearance_ref}")
+        if not 0 < self.rim_max_wall_tilt_deg <= 90:
+            raise ValueError("AntipodalConfig.rim_max_wall_tilt_deg must be in (0, 90], "
+                             f"got {self.rim_max_wall_tilt_deg}")
 
 
 @dataclass
@@ -122,6 +134,7 @@ class SamplerStats:
 
     anchors: int = 0
     antipodal_pairs: int = 0
+    rim_candidates: int = 0
     candidates: int = 0
     collision_free: int = 0
     rejected: dict[str, int] = field(default_factory=dict)
@@ -338,34 +351,45 @@ class AntipodalSampler:
         i, j, quality, stats.pair_funnel = self._pairs(points, normals, target_affordance, scene, rng, given, lone)
         stats.anchors = stats.pair_funnel["anchors"]
         stats.antipodal_pairs = int(i.size)
-        if i.size == 0:
+        rim = rim_candidates(points, scene.support_plane,
+                             RimConfig(enabled=cfg.rim_grasps, max_wall_tilt_deg=cfg.rim_max_wall_tilt_deg), grip,
+                             scene.plane_clearance)
+        stats.rim_candidates = len(rim)
+        if i.size == 0 and not len(rim):
             return GraspSet.empty(), stats
 
         closing = points[j] - points[i]
         contact_width = np.linalg.norm(closing, axis=1)
-        closing /= contact_width[:, None]
+        closing /= np.maximum(contact_width, 1e-12)[:, None]
         centre = (points[i] + points[j]) / 2
         approach = self._approaches(closing, scene.support_plane, rng)  # (P, A, 3)
         n_pairs, n_app, n_depth = i.size, approach.shape[1], len(cfg.depths)
 
-        # Candidate order: pair-major, then approach, then depth; trimmed to num_candidates.
+        # Candidate order: pair-major, then approach, then depth; trimmed to num_candidates; rim pinches last.
         pair_idx = np.repeat(np.arange(n_pairs), n_app * n_depth)[: cfg.num_candidates]
         x = np.repeat(approach.reshape(-1, 3), n_depth, axis=0)[: cfg.num_candidates]
         depth = np.tile(np.asarray(cfg.depths), n_pairs * n_app)[: cfg.num_candidates]
         y = closing[pair_idx]
-        rotations = np.stack([x, y, np.cross(x, y)], axis=2)
-        translations = centre[pair_idx]
-        widths = grip.opening_for(contact_width[pair_idx])
+        rotations = np.concatenate([np.stack([x, y, np.cross(x, y)], axis=2).reshape(-1, 3, 3), rim.rotations])
+        translations = np.concatenate([centre[pair_idx].reshape(-1, 3), rim.translations])
+        widths = np.concatenate([grip.opening_for(contact_width[pair_idx]), rim.widths])
+        depth = np.concatenate([depth, rim.depths])
+        quality = np.concatenate([quality[pair_idx], rim.quality])
+        contacts = np.concatenate([np.stack([points[i][pair_idx], points[j][pair_idx]], axis=1).reshape(-1, 2, 3),
+                                   rim.contacts])
         # Near the table, go only as deep as the plane allows (a knife's handle is 2 cm tall).
         deepest = scene.max_depth(rotations, translations, widths, grip)
         depth = np.where(deepest >= cfg.min_depth, np.minimum(depth, deepest), depth)
-        stats.candidates = int(pair_idx.size)
+        stats.candidates = int(len(depth))
 
         report = scene.check(rotations, translations, widths, depth, grip, clearance_ref=cfg.clearance_ref)
-        free = report.free
+        free = report.free.copy()
+        n_pair_candidates = len(depth) - len(rim)
+        if free[:n_pair_candidates].any():
+            free[n_pair_candidates:] = False  # rim pinches are the fallback: a free antipodal grasp comes first
         stats.collision_free = int(free.sum())
         stats.rejected = report.counts()
-        g = pair_idx.size
+        g = len(depth)
         bg, local = report.between_grasp, report.between_local
         with np.errstate(invalid="ignore"):  # inf - inf for candidates with nothing between the fingers
             ext_x = group_max(bg, local[:, 0], g, -np.inf) - group_min(bg, local[:, 0], g, np.inf)
@@ -373,7 +397,7 @@ class AntipodalSampler:
         ext_x, ext_z = np.nan_to_num(ext_x, nan=0.0, neginf=0.0), np.nan_to_num(ext_z, nan=0.0, neginf=0.0)
         support = np.sqrt(np.clip(ext_x / grip.finger_length, 0.0, 1.0) * np.clip(ext_z / grip.finger_width, 0.0, 1.0))
         confidence = (
-            cfg.weight_antipodal * quality[pair_idx]
+            cfg.weight_antipodal * quality
             + cfg.weight_support * support
             + cfg.weight_clearance * report.clearance / cfg.clearance_ref
         )
@@ -387,7 +411,6 @@ class AntipodalSampler:
                 bg, weights=np.asarray(target_affordance, np.float64)[report.between_point], minlength=g
             )
             affordance = np.divide(total, count, out=np.zeros(g), where=count > 0)
-        contacts = np.stack([points[i][pair_idx], points[j][pair_idx]], axis=1)
         grasps = GraspSet.create(
             rotations=rotations,
             translations=translations,

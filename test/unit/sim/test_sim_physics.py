@@ -77,6 +77,50 @@ def test_rendered_depth_back_projects_onto_the_scene(tmp_path):
     world.close()
 
 
+def test_a_rim_pinch_from_the_rendered_view_holds_a_plate_as_it_lifts(tmp_path):
+    """A plate seen by the camera: the best rim pinch (compass_grasp.rim) lifts it off the table.
+
+    A plate is wider than the hand opens and its lip's faces are not antipodal; this is the grasp that
+    holds it. Judged from physics after lift, hold and shake: the plate still touches the hand, and its
+    lowest point is more than 1 cm above the table (it rests at -1 mm; a closing on air leaves it there).
+    """
+    from compass_bringup.sim.scenes import mass_of
+    from compass_grasp.gripper import GripperConfig
+    from compass_grasp.rim import RimConfig, rim_candidates
+    from compass_perception.benchmark.meshes.primitives import lathe
+
+    # 19 cm across; the lip rises 1.6 cm over its inner 7 mm (its inner wall leans 24 degrees from the vertical)
+    # (two parts, as the benchmark's plates have, so that the simulator's convex pieces leave its inside low)
+    full = lathe([(0.0, 0.004), (0.08, 0.004), (0.09, 0.008), (0.097, 0.024), (0.097, 0.026), (0.092, 0.008),
+                  (0.03, 0.0)][::-1], n=32)
+    rim_part, face = full.split(lambda c: np.hypot(c[:, 0], c[:, 1]) > 0.085)
+    parts = {"face": face, "rim": rim_part}
+
+    def build() -> World:
+        world = World(tmp_path / "w", table_half=0.4)
+        allv = np.concatenate([m.v for m in parts.values()])
+        world.add_mesh_object("plate", "plate", [(k, m.v, m.f) for k, m in parts.items()], [(230, 230, 230)] * 2,
+                              mass=mass_of(allv))
+        world.settle()
+        return world
+
+    cam = look_at(np.array([0.45, 0.0, 0.45]), np.array([0.0, 0.0, 0.01]))
+    scene = Scene(build, cam, INTR, [Intent("serve", 0, "support")], {}, build())
+    world = scene.world
+    body = world.objects[0].body
+    frame = world.render(cam, INTR)
+    v, u = np.nonzero(frame.body == body)
+    pts = backproject_pixels(frame.depth_m, INTR, v, u) @ cam[:3, :3].T + cam[:3, 3]
+    rim = rim_candidates(pts, np.array([0.0, 0.0, 1.0, 0.0]), RimConfig(), GripperConfig())
+    assert len(rim) >= 4
+    k = int(np.argmax(rim.quality))
+    grasp = Grasp(rim.translations[k], rim.rotations[k], float(rim.widths[k]), float(rim.depths[k]), 0, 1.0)
+    out = execute(scene, FloatingHand(world.client, world.folder), grasp)
+    plate = out["objects"][body]
+    assert plate["touching"] and plate["held_after_hold"] and plate["lowest"] > 0.01, plate
+    world.close()
+
+
 def test_urdf_with_a_missing_visual_mesh_loads_its_collision_mesh(tmp_path):
     """A URDF whose visual mesh file is absent (as for nine household objects) still loads."""
     folder = tmp_path / "thing"

@@ -1,0 +1,109 @@
+"""Rim pinches (compass_grasp.rim): proposed on a dish's lip, nowhere else, and collision-free in the sampler."""
+
+import numpy as np
+import pytest
+from compass_grasp.antipodal import AntipodalConfig, AntipodalSampler
+from compass_grasp.collision import SceneModel
+from compass_grasp.gripper import GripperConfig
+from compass_grasp.rim import RimConfig, rim_candidates
+
+PLANE = np.array([0.0, 0.0, 1.0, 0.0])  # the table z = 0, z up
+
+
+def dish(radius=0.1, flat=0.092, lip=0.025, floor=0.008, spacing=0.002, seed=0) -> np.ndarray:
+    """Top surface of a plate as a camera above sees it: flat inside, rising to a lip at `radius`.
+
+    By default the lip rises 1.7 cm over 8 mm: its inner wall leans 25 degrees from the vertical.
+    """
+    rng = np.random.default_rng(seed)
+    g = np.arange(-radius, radius + 1e-9, spacing)
+    x, y = np.meshgrid(g, g)
+    r = np.hypot(x, y).ravel()
+    keep = r <= radius
+    r, x, y = r[keep], x.ravel()[keep], y.ravel()[keep]
+    z = np.where(r <= flat, floor, floor + (lip - floor) * (r - flat) / (radius - flat))
+    return np.column_stack([x, y, z + rng.normal(0, 0.0005, len(z))])
+
+
+def test_a_dish_gets_rim_pinches_straight_down_over_its_lip():
+    """On a 20 cm plate every direction gives a pinch: down the plane normal, closing outwards, on the lip."""
+    pts = dish()
+    rim = rim_candidates(pts, PLANE, RimConfig(), GripperConfig())
+    assert len(rim) >= 12
+    np.testing.assert_allclose(rim.rotations[:, :, 0], np.tile([0.0, 0.0, -1.0], (len(rim), 1)), atol=1e-9)
+    radial = rim.translations[:, :2] / np.linalg.norm(rim.translations[:, :2], axis=1, keepdims=True)
+    assert np.all(np.einsum("ij,ij->i", rim.rotations[:, :2, 1], radial) > 0.95)  # closing runs outwards
+    np.testing.assert_allclose(np.linalg.det(rim.rotations), 1.0, atol=1e-9)
+    r = np.linalg.norm(rim.translations[:, :2], axis=1)
+    assert np.all((r > 0.085) & (r < 0.101)), r
+    tips = rim.translations[:, 2] - rim.depths
+    assert np.all(tips > 0.008) and np.all(rim.depths <= RimConfig().max_depth)  # above the inside and the table
+    np.testing.assert_allclose(rim.contacts.mean(axis=1), rim.translations, atol=1e-12)
+    assert np.all((rim.quality > 0) & (rim.quality <= 1))
+
+
+@pytest.mark.parametrize("case", ["solid_box", "narrow", "tall", "no_plane", "disabled", "shallow", "sloped"])
+def test_no_rim_pinch_where_there_is_no_lip(case):
+    """No pinch on a solid low box, a narrow, a tall or a shallow dish, without a plane, or disabled.
+
+    Nor on a rim whose inner wall leans 60 degrees from the vertical (the dish would squeeze out).
+    """
+    cfg, plane = RimConfig(), PLANE
+    if case == "solid_box":
+        g = np.arange(-0.1, 0.1, 0.004)
+        x, y = np.meshgrid(g, g)
+        pts = np.column_stack([x.ravel(), y.ravel(), np.full(x.size, 0.03)])
+    elif case == "narrow":
+        pts = dish(radius=0.035, flat=0.025)
+    elif case == "tall":
+        pts = dish(lip=0.09)
+    elif case == "shallow":
+        pts = dish(lip=0.012, floor=0.008)
+    elif case == "sloped":
+        pts = dish(flat=0.07)  # 1.7 cm over 3 cm: 60 degrees
+    else:
+        pts = dish()
+        plane = None if case == "no_plane" else PLANE
+        cfg = RimConfig(enabled=case != "disabled")
+    assert len(rim_candidates(pts, plane, cfg, GripperConfig())) == 0
+
+
+def test_rim_config_is_validated():
+    with pytest.raises(ValueError, match="directions"):
+        RimConfig(directions=0)
+    with pytest.raises(ValueError, match="openings"):
+        RimConfig(openings=(0.04, -0.01))
+
+
+def test_the_sampler_returns_collision_free_rim_pinches_on_a_plate_and_none_when_disabled():
+    """Through AntipodalSampler with the table as support plane: rim pinches survive its collision check."""
+    pts = dish()
+    scene = SceneModel(pts, np.zeros((0, 3)), PLANE, 0.001)
+    on, stats = AntipodalSampler(AntipodalConfig(normal_orientation="camera", camera_position=(0.0, -0.5, 0.5)),
+                                 GripperConfig()).sample(pts, scene)
+    assert stats.rim_candidates >= 12
+    down = on.rotations[:, 2, 0] < -0.999
+    rim_width = np.isin(np.round(on.widths, 6), np.round(RimConfig().openings, 6))
+    assert np.count_nonzero(down & rim_width) >= 6
+    off, stats_off = AntipodalSampler(AntipodalConfig(normal_orientation="camera", camera_position=(0.0, -0.5, 0.5),
+                                                      rim_grasps=False), GripperConfig()).sample(pts, scene)
+    assert stats_off.rim_candidates == 0
+    rim_width_off = np.isin(np.round(off.widths, 6), np.round(RimConfig().openings, 6))
+    assert not np.any((off.rotations[:, 2, 0] < -0.999) & rim_width_off)
+
+
+def test_rim_pinches_are_only_a_fallback_when_an_antipodal_grasp_is_free():
+    """Rim pinches are a fallback: not returned while an antipodal grasp is free.
+
+    A bowl-like dish whose thin vertical wall the cloud shows on both faces: pairs across the wall are free.
+    """
+    floor = dish(radius=0.08, flat=0.079, lip=0.008)  # the flat inside at 8 mm
+    ang = np.linspace(0, 2 * np.pi, 160, endpoint=False)
+    z = np.arange(0.008, 0.045, 0.003)
+    a, zz = np.meshgrid(ang, z)
+    walls = [np.column_stack([r * np.cos(a.ravel()), r * np.sin(a.ravel()), zz.ravel()]) for r in (0.08, 0.086)]
+    pts = np.concatenate([floor, *walls])
+    scene = SceneModel(pts, np.zeros((0, 3)), PLANE, 0.001)
+    got, stats = AntipodalSampler(AntipodalConfig(), GripperConfig()).sample(pts, scene)
+    assert stats.rim_candidates > 0 and stats.collision_free > 0
+    assert not np.any(np.isin(np.round(got.widths, 6), np.round(RimConfig().openings, 6)))
