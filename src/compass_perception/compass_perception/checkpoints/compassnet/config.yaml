@@ -63,7 +63,7 @@ model:
     hidden: 64
     instance_score: max
     topk_fraction: 0.05
-    abstain_threshold: 0.26
+    abstain_threshold: 0.28
     intent_match: true
     match_dim: 128
     match_dropout: 0.1
@@ -98,4 +98,4 @@ train:
   freeze_intent_classifier: true
   intents: benchmark/training_intents.json
   intent_rate: 0.5
-  init_from: checkpoints/compassnet
+  init_from: runs/default3/final
