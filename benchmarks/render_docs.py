@@ -377,7 +377,7 @@ HEADLINE = "real_perceived_people"
 #: The checkpoints with stored grounding rows (folders of benchmarks/results/grounding/), in table order.
 GROUNDING_MODELS = {
     "compassnet": "`compassnet` (default)",
-    "previous_default": "previous default (5868dec4, no shape prior)",
+    "previous_default": "previous default (cbce0810: the network before the last stage, prior on two draws)",
     "compassnet_small_partial": "`compassnet_small_partial` (procedural stage)",
     "baseline_budget": "global-fusion baseline, same budget",
     "baseline_prior": "the same baseline with the default's shape prior",
@@ -424,11 +424,12 @@ def grounding_section(results: Path) -> list[str]:
            "data/real_heldout --real-meshes MESHES --real-split heldout --real-only` (real rows; docs/benchmark.md).",
            "The global-fusion baseline (`config/compassnet_default_baseline.yaml`: the default's data, written intents",
            "and heads, the frozen intent classifier included; PointRefer-style fusion over the whole cloud, no",
-           "instance bounds, no BCR) had the default's budget: 4000 steps of 8 compositions x 6 queries, as three",
+           "instance bounds, no BCR) had the default's budget: 5200 steps of 8 compositions x 6 queries, as four",
            "stages like the default's (1200 steps on `data/mixed_jit`'s raw views from scratch, the ablation table's",
-           "baseline; 1600 more on its perceived views; 1200 more on `data/mixed_jit13`'s, the default's last stage),",
-           "against the default's 1600 procedural, 1200 and 1200. Its threshold was calibrated on val the same",
-           "way.", "",
+           "baseline; 1600 more on its perceived views; 1200 more on `data/mixed_jit13`'s and 1200 more on",
+           "`data/mixed_jit14`'s, the default's last two stages), against the default's 1600 procedural, 1200, 1200",
+           "and 1200. Its prior (last column) is fitted by the default's command to the same three draws; each",
+           "threshold was calibrated on val the same way.", "",
            "| rows | " + " | ".join(GROUNDING_MODELS[m] for m in g) + " |", "|---|" + "---|" * len(g)]
     for row, label in GROUNDING_ROWS.items():
         cells = []
@@ -579,6 +580,13 @@ def grounding_figures(results: Path) -> dict[str, str]:
             out[f"transfer.{key}"] = pct(_json(f)["result"]["prior"]["150"]["mean"])
     for row, rec in g.get("previous_default", {}).items():  # the default it replaced, same rows
         out[f"grounding.previous.{row}_target"] = pct(rec["result"]["target_instance_accuracy"])
+        out[f"grounding.previous.{row}_abstention"] = pct(rec["result"]["abstention_accuracy"])
+        st = rec["result"].get("per_style", {}).get("explicit")
+        if st:
+            out[f"grounding.previous.{row}_explicit"] = pct(st["choice_accuracy"])
+    if HEADLINE in g.get("compassnet", {}):  # one standard error of the default's headline target accuracy
+        r = g["compassnet"][HEADLINE]["result"]
+        out["grounding.headline_se"] = f"{100 * std_error(r['target_instance_accuracy'], r['n_positive']):.1f} points"
     for name, key in (("baseline_budget", "baseline"), ("baseline_prior", "baseline_prior")):  # global fusion
         for row, rec in g.get(name, {}).items():
             out[f"grounding.{key}.{row}_target"] = pct(rec["result"]["target_instance_accuracy"])
