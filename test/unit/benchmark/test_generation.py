@@ -272,17 +272,23 @@ def test_generated_data_dirs_are_leak_free(size):
     assert not bad, bad[:5]
 
 
+def _moved_by_split(plain, other) -> dict[str, list[bool]]:
+    """Per split, for each composition of benchmark `plain`: whether benchmark `other` stores other arrays."""
+    a, b = BenchmarkDir(plain), BenchmarkDir(other)
+    moved: dict[str, list[bool]] = {}
+    for c in read_jsonl(plain / "compositions.jsonl"):
+        pa, pb = a.arrays(c["id"]), b.arrays(c["id"])
+        moved.setdefault(c["split"], []).append(not all(np.array_equal(pa[k], pb[k]) for k in pa))
+    return moved
+
+
 def test_shape_jitter_deforms_train_only(tmp_path):
     """--shape-jitter changes the train split's shapes (labels and queries kept) and nothing else."""
     plain = generate("tiny", 3, tmp_path / "plain", workers=1, progress=False, compositions=12)
     jit = generate("tiny", 3, tmp_path / "jit", workers=1, progress=False, compositions=12, shape_jitter=0.2)
     assert jit["settings"]["shape_jitter"] == 0.2 and plain["settings"]["shape_jitter"] == 0.0
     assert read_jsonl(tmp_path / "plain" / "queries.jsonl") == read_jsonl(tmp_path / "jit" / "queries.jsonl")
-    a, b = BenchmarkDir(tmp_path / "plain"), BenchmarkDir(tmp_path / "jit")
-    moved: dict[str, list[bool]] = {}
-    for c in read_jsonl(tmp_path / "plain" / "compositions.jsonl"):
-        pa, pb = a.arrays(c["id"]), b.arrays(c["id"])
-        moved.setdefault(c["split"], []).append(not all(np.array_equal(pa[k], pb[k]) for k in pa))
+    moved = _moved_by_split(tmp_path / "plain", tmp_path / "jit")
     assert all(moved["train"]) and not any(any(v) for s, v in moved.items() if s != "train")
     with pytest.raises(ValueError, match="shape jitter"):
         generate("tiny", 3, tmp_path / "bad", workers=1, progress=False, compositions=2, shape_jitter=0.7)
@@ -325,11 +331,7 @@ def test_flat_bend_changes_train_split_only(tmp_path):
     plain = generate("tiny", 5, tmp_path / "plain", workers=1, progress=False, compositions=16)
     bent = generate("tiny", 5, tmp_path / "bent", workers=1, progress=False, compositions=16, flat_bend=0.1)
     assert bent["settings"]["flat_bend"] == 0.1 and plain["settings"]["flat_bend"] == 0.0
-    a, b = BenchmarkDir(tmp_path / "plain"), BenchmarkDir(tmp_path / "bent")
-    moved: dict[str, list[bool]] = {}
-    for c in read_jsonl(tmp_path / "plain" / "compositions.jsonl"):
-        pa, pb = a.arrays(c["id"]), b.arrays(c["id"])
-        moved.setdefault(c["split"], []).append(not all(np.array_equal(pa[k], pb[k]) for k in pa))
+    moved = _moved_by_split(tmp_path / "plain", tmp_path / "bent")
     assert any(moved["train"]) and not any(any(v) for s, v in moved.items() if s != "train")
     with pytest.raises(ValueError, match="flat bend"):
         generate("tiny", 5, tmp_path / "bad", workers=1, progress=False, compositions=2, flat_bend=0.5)
