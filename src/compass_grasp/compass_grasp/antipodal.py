@@ -360,7 +360,7 @@ class AntipodalSampler:
 
         closing = points[j] - points[i]
         contact_width = np.linalg.norm(closing, axis=1)
-        closing /= np.maximum(contact_width, 1e-12)[:, None]
+        closing /= contact_width[:, None]
         centre = (points[i] + points[j]) / 2
         approach = self._approaches(closing, scene.support_plane, rng)  # (P, A, 3)
         n_pairs, n_app, n_depth = i.size, approach.shape[1], len(cfg.depths)
