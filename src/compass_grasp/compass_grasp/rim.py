@@ -165,6 +165,7 @@ def rim_candidates(points: np.ndarray, plane: np.ndarray | None, config: RimConf
         if best is None:
             continue
         opening, depth, mid, inner, outer = best
+        half = opening / 2
         # The inner wall where the inner pad meets it: its lean from the vertical, from the medians of its
         # lower and upper halves (radius gained over height gained; robust to the depth noise and the
         # strip's width). The pinch holds only if friction takes that lean.
