@@ -10,6 +10,11 @@ from compass_grasp.rim import RimConfig, rim_candidates
 PLANE = np.array([0.0, 0.0, 1.0, 0.0])  # the table z = 0, z up
 
 
+def _rim_opening(widths: np.ndarray) -> np.ndarray:
+    """Which grasp widths are one of the rim pinches' openings (how a returned pinch is told apart)."""
+    return np.isin(np.round(widths, 6), np.round(RimConfig().openings, 6))
+
+
 def dish(radius=0.1, flat=0.092, lip=0.025, floor=0.008, spacing=0.002, seed=0) -> np.ndarray:
     """Top surface of a plate as a camera above sees it: flat inside, rising to a lip at `radius`.
 
@@ -83,12 +88,12 @@ def test_the_sampler_returns_collision_free_rim_pinches_on_a_plate_and_none_when
                                  GripperConfig()).sample(pts, scene)
     assert stats.rim_candidates >= 12
     down = on.rotations[:, 2, 0] < -0.999
-    rim_width = np.isin(np.round(on.widths, 6), np.round(RimConfig().openings, 6))
+    rim_width = _rim_opening(on.widths)
     assert np.count_nonzero(down & rim_width) >= 6
     off, stats_off = AntipodalSampler(AntipodalConfig(normal_orientation="camera", camera_position=(0.0, -0.5, 0.5),
                                                       rim_grasps=False), GripperConfig()).sample(pts, scene)
     assert stats_off.rim_candidates == 0
-    rim_width_off = np.isin(np.round(off.widths, 6), np.round(RimConfig().openings, 6))
+    rim_width_off = _rim_opening(off.widths)
     assert not np.any((off.rotations[:, 2, 0] < -0.999) & rim_width_off)
 
 
@@ -106,4 +111,4 @@ def test_rim_pinches_are_only_a_fallback_when_an_antipodal_grasp_is_free():
     scene = SceneModel(pts, np.zeros((0, 3)), PLANE, 0.001)
     got, stats = AntipodalSampler(AntipodalConfig(), GripperConfig()).sample(pts, scene)
     assert stats.rim_candidates > 0 and stats.collision_free > 0
-    assert not np.any(np.isin(np.round(got.widths, 6), np.round(RimConfig().openings, 6)))
+    assert not np.any(_rim_opening(got.widths))
