@@ -51,6 +51,7 @@ perception_node:
       colour_concave_deg: 10.0  # fold (deg) that separates across a colour edge
       crease_chroma: 0.0  # a crease is cut only where hue changes by more (Lab a-b); 0 = always
       table_chroma: 12.0  # on-plane points of another hue than the table's are object points; 0 = off
+      table_lightness: 20.0  # on-plane points darker/lighter than the table that connect to object points are object points; 0 = off
       absorb_pixels: 800  # smaller regions join the neighbour they border most
       fragment_radius: 0.02  # smaller regions bordering none join the nearest within this (m); 0 = off
       min_cluster_pixels: 200  # regions covering fewer pixels are dropped

@@ -198,3 +198,44 @@ def test_overhang_joins_resolve_chains_and_mutual_joins():
     # with the space below hidden by something nearer, a floating piece stays an object of its own
     near = np.full((100, 100), 0.5, np.float32)
     assert len(np.unique(attach_overhangs(labels, points, plane, near, intr, 1, cfg))) == 3
+
+
+def _darker_than_table(frame, where: np.ndarray, factor: float = 0.55) -> np.ndarray:
+    """The frame's colour image with the pixels `where` painted in the table's own colour, darker."""
+    table = frame.rgb[frame.instance == 0].astype(np.float64).mean(axis=0)
+    rgb = frame.rgb.copy()
+    rgb[where] = np.clip(table * factor, 0, 255).astype(np.uint8)
+    return rgb
+
+
+def test_a_dark_flat_object_of_the_table_hue_is_found_whole():
+    """A spoon of the table's hue, darker, lying flat: its 3 mm blade is thinner than plane_distance.
+
+    Depth finds only the 12 mm bowl; the blade joins it by table_lightness (it connects to the bowl's
+    object points). With table_lightness 0 the mask is the bowl alone.
+    """
+    import open3d as o3d
+
+    blade = o3d.geometry.TriangleMesh.create_box(0.16, 0.035, 0.003).translate((-0.08, -0.02, 0.0))
+    bowl = o3d.geometry.TriangleMesh.create_box(0.035, 0.035, 0.012).translate((0.08, -0.02, 0.0))
+    scene = render_table_scene(640, 480, objects=[blade + bowl])
+    spoon = scene.instance == 1
+    rgb = _darker_than_table(scene, spoon)
+    ious = {}
+    for lightness in (20.0, 0.0):
+        masks = GeometricSegmenter(GeometricConfig(table_lightness=lightness)).segment(rgb, scene.depth,
+                                                                                       scene.intrinsics)
+        assert len(masks) == 1
+        ious[lightness] = (masks[0].mask & spoon).sum() / (masks[0].mask | spoon).sum()
+    assert ious[20.0] >= 0.9 and ious[0.0] < 0.5, ious
+
+
+def test_a_dark_patch_alone_on_the_table_is_no_object():
+    """A shadow or a stain: darker than the table, on its plane, touching no object point: no mask."""
+    bare = render_table_scene(320, 240, objects=[])
+    v, u = np.mgrid[0:240, 0:320]
+    patch = (np.abs(u - 160) < 40) & (np.abs(v - 150) < 20) & (bare.instance == 0)
+    rgb = _darker_than_table(bare, patch, factor=0.4)
+    assert GeometricSegmenter().segment(rgb, bare.depth, bare.intrinsics) == []
+    with pytest.raises(ValueError, match="table_lightness"):
+        GeometricConfig(table_lightness=-1.0)

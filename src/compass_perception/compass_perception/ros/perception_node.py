@@ -124,6 +124,9 @@ PARAMETERS: dict[str, tuple[str, object]] = {
                                 (0.0, 300.0)),
     "geometric.table_chroma": ("on-plane points of another hue than the table's are object points; 0 = off",
                                (0.0, 300.0)),
+    "geometric.table_lightness": ("on-plane points darker or lighter than the table by more (Lab L) that connect "
+                                  "to object points are object points (a dark spoon lying flat); 0 = off",
+                                  (0.0, 100.0)),
     "geometric.absorb_pixels": ("smaller regions join the neighbour they border most", (1, 10000000)),
     "geometric.fragment_radius": ("smaller regions bordering none join the nearest within this (m); 0 = off",
                                   (0.0, 1.0)),

@@ -116,6 +116,11 @@ class GeometricConfig:
     # flat blade of a spatula, a fork lying flat, thinner than the depth noise), and two neighbouring
     # such points whose hues differ by as much belong to different flat objects (0 = depth only).
     table_chroma: float = 12.0
+    # On the table's plane, points darker or lighter than the table (Lab lightness from its median) by more
+    # than this are object points too where they connect (4-neighbours, on the plane) to object points: a
+    # dark wooden spoon on a light wooden table has the table's hue and half its points within the depth
+    # noise. Only connected ones, so a shadow or a pattern alone on the table is no object (0 = off).
+    table_lightness: float = 20.0
     # Regions covering fewer than absorb_pixels full-resolution pixels join the neighbour they border
     # most (the thin bands left at creases); regions under min_cluster_pixels are dropped as noise.
     absorb_pixels: int = 800
@@ -145,7 +150,7 @@ class GeometricConfig:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         for name in ("overhang_height", "attach_distance", "gap_spacings", "colour_distance", "crease_chroma",
-                     "table_chroma", "fragment_radius", "piece_gap", "occluded_gap", "piece_chroma"):
+                     "table_chroma", "table_lightness", "fragment_radius", "piece_gap", "occluded_gap", "piece_chroma"):
             if not (np.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 raise ValueError(f"{name} must be >= 0 (0 = off), got {getattr(self, name)}")
         for name in ("max_tilt_deg", "concave_deg", "colour_concave_deg"):
@@ -378,22 +383,38 @@ class GeometricSegmenter:
         self.last_pairs: tuple[int, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def _foreground(self, xyz: np.ndarray, table: TableFrame, lab: np.ndarray | None = None,
-                    table_ab: np.ndarray | None = None) -> np.ndarray:
+                    table_lab: np.ndarray | None = None, lightness: bool = False) -> np.ndarray:
         """Boolean (...,): point xyz (..., 3) is an object point.
 
         It is in the camera workspace and the table box, and above the plane or (with lab (..., 3) and
-        the table's median a-b) on it with another hue than the table's.
+        the table's median Lab) on it with another hue than the table's, or with `lightness` another
+        lightness (the caller has checked that such points connect to object points).
         """
         cfg = self.config
         with np.errstate(invalid="ignore"):
             x, y = table.local(xyz)
             height = table.height(xyz)
             above = height > cfg.plane_distance
-            if lab is not None and table_ab is not None:
-                hue = hue_distance(lab[..., 1:], table_ab) > cfg.table_chroma
-                above |= (height > -cfg.plane_distance) & hue
+            if lab is not None and table_lab is not None:
+                differs = np.zeros(height.shape, bool)
+                if cfg.table_chroma > 0:
+                    differs |= hue_distance(lab[..., 1:], table_lab[1:]) > cfg.table_chroma
+                if lightness and cfg.table_lightness > 0:
+                    differs |= np.abs(lab[..., 0] - table_lab[0]) > cfg.table_lightness
+                above |= (height > -cfg.plane_distance) & differs
             return (self.workspace.contains(xyz) & above
                     & (x >= cfg.box_x_min) & (x <= cfg.box_x_max) & (y >= cfg.box_y_min) & (y <= cfg.box_y_max))
+
+    def _with_flat_parts(self, fg: np.ndarray, grid: np.ndarray, table: TableFrame, lab: np.ndarray,
+                         table_lab: np.ndarray) -> np.ndarray:
+        """The foreground (h, w) and the on-plane grid points of another lightness connected to it."""
+        both = self._foreground(grid, table, lab, table_lab, lightness=True)
+        flat = both & ~fg
+        if not flat.any():
+            return fg
+        _, component = cv2.connectedComponents(both.astype(np.uint8), connectivity=4)
+        touching = np.unique(component[fg])
+        return fg | (flat & np.isin(component, touching[touching > 0]))
 
     def segment(
         self, rgb: np.ndarray, depth_m: np.ndarray | None, intrinsics: Intrinsics
@@ -417,14 +438,16 @@ class GeometricSegmenter:
         self.last_plane = plane
         table = table_frame(plane)
         colour = (cfg.colour_distance > 0 or cfg.crease_chroma > 0 or cfg.table_chroma > 0
-                  or self.merge_model is not None or self.keep_pairs)
+                  or cfg.table_lightness > 0 or self.merge_model is not None or self.keep_pairs)
         lab = grid_lab(rgb, grid.shape[:2], s) if colour else None
-        table_ab = None
-        if cfg.table_chroma > 0:
+        table_lab = None
+        if cfg.table_chroma > 0 or cfg.table_lightness > 0:
             with np.errstate(invalid="ignore"):
                 on_plane = np.abs(table.height(grid)) <= cfg.plane_distance
-            table_ab = np.median(lab[on_plane][:, 1:], axis=0) if on_plane.any() else None
-        fg = self._foreground(grid, table, lab, table_ab)
+            table_lab = np.median(lab[on_plane], axis=0) if on_plane.any() else None
+        fg = self._foreground(grid, table, lab, table_lab)
+        if table_lab is not None and cfg.table_lightness > 0:
+            fg = self._with_flat_parts(fg, grid, table, lab, table_lab)
         with np.errstate(invalid="ignore"):
             for wall in walls:  # the other large planes in view are no objects
                 fg &= ~(np.abs(grid @ wall[:3].astype(np.float32) + np.float32(wall[3])) <= 2 * cfg.plane_distance)
@@ -442,7 +465,7 @@ class GeometricSegmenter:
         if lab is not None and cfg.piece_chroma > 0:
             low = join_pieces(low, grid, lab, table.height(grid), intrinsics.fx, s, cfg.piece_gap, cfg.occluded_gap,
                               cfg.piece_chroma)
-        return self._full_resolution(low, rgb, depth_m, intrinsics, table, s, table_ab)
+        return self._full_resolution(low, rgb, depth_m, intrinsics, table, s, table_lab)
 
     def _regions(self, lab: np.ndarray | None, grid: np.ndarray, fg: np.ndarray, table: TableFrame,
                  intrinsics: Intrinsics, s: int, min_points: int) -> np.ndarray:
@@ -526,7 +549,7 @@ class GeometricSegmenter:
         return low
 
     def _full_resolution(self, low: np.ndarray, rgb: np.ndarray, depth_m: np.ndarray, intrinsics: Intrinsics,
-                         table: TableFrame, s: int, table_ab: np.ndarray | None) -> list[SegmentMask]:
+                         table: TableFrame, s: int, table_lab: np.ndarray | None) -> list[SegmentMask]:
         """Full-resolution masks of the regions of `low` (h, w).
 
         A pixel joins region k when its own point is foreground and its strided cell, or a neighbouring
@@ -542,9 +565,9 @@ class GeometricSegmenter:
         v, u, k = _cell_pixels(cell_label, s, height, width)
         points = _box_points(low, n_regions, s, depth_m, intrinsics, v, u, k)
         lab = None
-        if table_ab is not None:  # per pixel, as cv2 converts a whole crop
+        if table_lab is not None:  # per pixel, as cv2 converts a whole crop
             lab = cv2.cvtColor(rgb[v, u][None].astype(np.float32) / 255.0, cv2.COLOR_RGB2LAB)[0]
-        fg = self._foreground(points, table, lab, table_ab)
+        fg = self._foreground(points, table, lab, table_lab, lightness=True)
         v, u, k = v[fg], u[fg], k[fg]
         order = np.argsort(k, kind="stable")
         ends = np.cumsum(np.bincount(k, minlength=n_regions + 1))
