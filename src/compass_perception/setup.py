@@ -33,6 +33,7 @@ setup(
             "compass-perceive = compass_perception.perceive_cli:main",
             "compass-render-scene = compass_perception.render_scene:main",
             "compass-train-merge = compass_perception.segmentation.train_merge:main",
+            "compass-train-boundary = compass_perception.segmentation.train_boundary:main",
             "compass-fit-shape-prior = compass_perception.training.fit_shape_prior:main",
         ],
     },

@@ -143,6 +143,10 @@ PARAMETERS: dict[str, tuple[str, object]] = {
     "geometric.piece_chroma": ("pieces joined must agree in median Lab a-b within this; 0 = off", (0.0, 100.0)),
     "geometric.merge_model": ("learned model joining adjacent regions of one object: \"default\" = shipped, a "
                               "folder, \"\" = off", None),
+    "geometric.boundary_model": ("learned boundary network that cuts grid edges between objects and informs "
+                                 "merge_model: \"default\" = shipped, a folder, \"\" = off", None),
+    "geometric.boundary_cut": ("grid edges the boundary network gives a lower one-object probability are cut",
+                               (0.0, 0.999)),
     "grounded_sam.grounding_dino_path": ("local GroundingDINO directory (save_pretrained layout)", None),
     "grounded_sam.sam_path": ("local SAM directory (save_pretrained layout)", None),
     "grounded_sam.phrases": ("object phrases to detect, e.g. [knife, scissors, cup]", None),

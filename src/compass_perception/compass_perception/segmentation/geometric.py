@@ -17,6 +17,7 @@ from scipy.spatial import cKDTree
 
 from compass_perception.backproject import backproject_image, valid_depth
 from compass_perception.segmentation.base import SegmentMask
+from compass_perception.segmentation.boundary import DEFAULT_BOUNDARY_MODEL, BoundaryModel, boundary_inputs
 from compass_perception.segmentation.merging import DEFAULT_MODEL, MergeModel, merge_regions, pair_features
 from compass_perception.segmentation.pieces import join_pieces
 from compass_perception.segmentation.regions import (
@@ -111,6 +112,12 @@ class GeometricConfig:
     # compass-train-merge on rendered clutter) says they are one object: "default" = the shipped model,
     # a folder = another one, "" = no merging.
     merge_model: str = "default"
+    # The learned boundary cue (`boundary.BoundaryModel`, trained by compass-train-boundary on rendered clutter):
+    # grid edges it gives a probability of one object below boundary_cut are cut, and its mean along each
+    # region pair's boundary is one of merge_model's features. "default" = the shipped model, a folder =
+    # another one, "" = none (then merge_model must be one trained without it).
+    boundary_model: str = ""
+    boundary_cut: float = 0.3
     # On the table's plane hue is the cue: points within plane_distance of the table whose hue differs
     # from the table's (Lab a-b distance from its median) by more than this are object points too (the
     # flat blade of a spatula, a fork lying flat, thinner than the depth noise), and two neighbouring
@@ -159,6 +166,9 @@ class GeometricConfig:
         for name in ("plane_iterations", "plane_candidates", "absorb_pixels", "min_cluster_pixels", "max_clusters"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if not 0.0 <= self.boundary_cut < 1.0:
+            raise ValueError(f"boundary_cut must be in [0, 1) (0 = no cuts, the cue then only informs merging), "
+                             f"got {self.boundary_cut}")
         if self.plane_max_points < 3:
             raise ValueError(f"plane_max_points must be >= 3, got {self.plane_max_points}")
         if not (self.box_x_min < self.box_x_max and self.box_y_min < self.box_y_max):
@@ -377,10 +387,21 @@ class GeometricSegmenter:
         self.last_upright = True
         name = self.config.merge_model.strip()
         self.merge_model = MergeModel.load(DEFAULT_MODEL if name == "default" else name) if name else None
+        name = self.config.boundary_model.strip()
+        self.boundary_model = BoundaryModel.load(DEFAULT_BOUNDARY_MODEL if name == "default" else name) \
+            if name else None
+        if self.merge_model is not None and self.merge_model.reads_boundary and self.boundary_model is None:
+            raise ValueError(f"merge_model '{self.config.merge_model}' reads the boundary network's output; with "
+                             "boundary_model '' use a merge model trained without it (compass-train-merge with "
+                             "--set boundary_model=) or merge_model ''")
         # compass-train-merge sets keep_pairs: each frame then leaves (stride, region labels (h * w,) before
         # merging, adjacent pairs (M, 2), their features (M, F)) in last_pairs
         self.keep_pairs = False
         self.last_pairs: tuple[int, np.ndarray, np.ndarray, np.ndarray] | None = None
+        # compass-train-boundary sets keep_inputs: each frame then leaves (stride, the boundary network's
+        # input (7, h, w)) in last_inputs (None when the frame had no table or no object point)
+        self.keep_inputs = False
+        self.last_inputs: tuple[int, np.ndarray] | None = None
 
     def _foreground(self, xyz: np.ndarray, table: TableFrame, lab: np.ndarray | None = None,
                     table_lab: np.ndarray | None = None, lightness: bool = False) -> np.ndarray:
@@ -429,7 +450,7 @@ class GeometricSegmenter:
         min_points = max(1, cfg.min_cluster_pixels // (s * s))
         grid = backproject_image(depth_m, intrinsics, s)  # (h, w, 3), NaN where invalid
         inside = self.workspace.contains(grid)
-        self.last_plane = None
+        self.last_plane, self.last_inputs = None, None
         if inside.sum() < 3:
             return []
         plane, self.last_upright, walls = select_support_plane(
@@ -438,7 +459,8 @@ class GeometricSegmenter:
         self.last_plane = plane
         table = table_frame(plane)
         colour = (cfg.colour_distance > 0 or cfg.crease_chroma > 0 or cfg.table_chroma > 0
-                  or cfg.table_lightness > 0 or self.merge_model is not None or self.keep_pairs)
+                  or cfg.table_lightness > 0 or self.merge_model is not None or self.keep_pairs
+                  or self.boundary_model is not None or self.keep_inputs)
         lab = grid_lab(rgb, grid.shape[:2], s) if colour else None
         table_lab = None
         if cfg.table_chroma > 0 or cfg.table_lightness > 0:
@@ -485,11 +507,22 @@ class GeometricSegmenter:
         normals, normal_ok = np.nan_to_num(normals.reshape(-1, 3)), normal_ok.ravel()
         near, joined = edge_tests(points, normals, normal_ok, lab, a, b, gap, cfg.concave_deg, cfg.colour_distance,
                                   cfg.colour_concave_deg, cfg.crease_chroma, flat, cfg.table_chroma)
+        affinity = None
+        if self.boundary_model is not None or self.keep_inputs:
+            inputs = boundary_inputs(lab.reshape(h, w, 3), fg, height.reshape(h, w), normals.reshape(h, w, 3),
+                                     normal_ok.reshape(h, w), table.normal)
+            if self.keep_inputs:
+                self.last_inputs = (s, inputs)
+            if self.boundary_model is not None:
+                affinity = self.boundary_model.edge_probability(inputs, a, b)
+                joined &= affinity >= cfg.boundary_cut
         small = max(1, cfg.absorb_pixels // (s * s))
         labels = absorb_small(region_labels(h * w, a, b, joined), fg.ravel(), small, a, b, near)
         if lab is not None and (self.merge_model is not None or self.keep_pairs):
             pairs, features = pair_features(labels, a, b, near, points, normals, normal_ok, gap, lab,
-                                            np.nan_to_num(height))
+                                            np.nan_to_num(height),
+                                            affinity if self.merge_model is None or self.merge_model.reads_boundary
+                                            else None)
             if self.keep_pairs:
                 self.last_pairs = (s, labels.copy(), pairs, features)
             if self.merge_model is not None and len(pairs):
@@ -559,6 +592,8 @@ class GeometricSegmenter:
         """
         height, width = depth_m.shape
         n_regions = int(low.max())
+        if n_regions == 0:  # every region was noise or off the table
+            return []
         if s == 1:
             return [SegmentMask(low == k, "object", 1.0) for k in range(1, n_regions + 1)]
         cell_label = np.where(low > 0, low, cv2.dilate(low, np.ones((3, 3), np.uint8)))

@@ -31,6 +31,8 @@ FEATURES = (
     "lower top height (m x 20)", "higher top height (m x 20)", "lower base height (m x 20)",
     "higher base height (m x 20)", "summed chroma of the region medians / 20",
 )
+#: Appended to FEATURES when the segmenter runs the boundary cue (`boundary.py`).
+BOUNDARY_FEATURE = "mean boundary-model probability of one object along the boundary"
 #: Where the shipped model lives (trained by compass-train-merge; see its README.md model card).
 DEFAULT_MODEL = Path(__file__).resolve().parent.parent / "checkpoints" / "region_merge"
 
@@ -59,8 +61,11 @@ class EdgeGeometry:
 
 def pair_features(labels: np.ndarray, a: np.ndarray, b: np.ndarray, near: np.ndarray, points: np.ndarray,
                   normals: np.ndarray, normal_ok: np.ndarray, gap: np.ndarray, lab: np.ndarray,
-                  height: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                  height: np.ndarray, affinity: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Adjacent region pairs (M, 2) (smaller label first) and their features (M, len(FEATURES)) float32.
+
+    With the boundary model's probabilities `affinity` (E,) for the pairs (a, b), their mean along each
+    boundary is appended (BOUNDARY_FEATURE).
 
     labels (P,) region of each grid point (-1 none); (a, b) the grid's neighbour pairs (E,), `near` (E,)
     marking those within reach, gap (E,) their joining distance; points (P, 3), unit normals (P, 3)
@@ -70,8 +75,9 @@ def pair_features(labels: np.ndarray, a: np.ndarray, b: np.ndarray, near: np.nda
     la, lb = labels[a], labels[b]
     on = near & (la >= 0) & (lb >= 0) & (la != lb)
     n = int(labels.max(initial=-1)) + 1
+    columns = len(FEATURES) + (affinity is not None)
     if not on.any():
-        return np.zeros((0, 2), np.int64), np.zeros((0, len(FEATURES)), np.float32)
+        return np.zeros((0, 2), np.int64), np.zeros((0, columns), np.float32)
     lo, hi = np.minimum(la[on], lb[on]), np.maximum(la[on], lb[on])
     a, b = a[on], b[on]
     edges = EdgeGeometry.of(points, normals, normal_ok, a, b, gap[on])
@@ -97,6 +103,8 @@ def pair_features(labels: np.ndarray, a: np.ndarray, b: np.ndarray, near: np.nda
         np.minimum(base[x], base[y]) * 20, np.maximum(base[x], base[y]) * 20,
         (np.hypot(med_a[x], med_b[x]) + np.hypot(med_a[y], med_b[y])) / 20,
     ], axis=1)
+    if affinity is not None:
+        features = np.concatenate([features, boundary_mean(affinity[on])[:, None]], axis=1)
     return np.stack([x, y], axis=1), np.nan_to_num(features).astype(np.float32)
 
 
@@ -141,6 +149,11 @@ class MergeModel:
     members: tuple[Layers, ...]
     threshold: float
 
+    @property
+    def reads_boundary(self) -> bool:
+        """Whether it was trained with the boundary cue's feature (BOUNDARY_FEATURE)."""
+        return len(self.mean) == len(FEATURES) + 1
+
     def probability(self, features: np.ndarray) -> np.ndarray:
         """(M,) for features (M, len(FEATURES))."""
         x = (features.astype(np.float32) - self.mean) / self.std
@@ -163,7 +176,12 @@ class MergeModel:
                 arrays[f"member{j}_weight{i}"], arrays[f"member{j}_bias{i}"] = weight, bias
         np.savez(folder / "weights.npz", **arrays)
         (folder / "config.json").write_text(json.dumps(
-            {"threshold": self.threshold, "features": list(FEATURES), **card}, indent=1) + "\n")
+            {"threshold": self.threshold, "features": self.features, **card}, indent=1) + "\n")
+
+    @property
+    def features(self) -> list[str]:
+        """The names of the features it reads, in order."""
+        return [*FEATURES, BOUNDARY_FEATURE][: len(self.mean)]
 
     @classmethod
     def load(cls, folder: str | Path) -> MergeModel:
@@ -173,7 +191,7 @@ class MergeModel:
             raise FileNotFoundError(f"region-merge model folder '{folder}' needs weights.npz and config.json "
                                     "(written by compass-train-merge)")
         config = json.loads((folder / "config.json").read_text())
-        if list(config.get("features", [])) != list(FEATURES):
+        if list(config.get("features", [])) not in (list(FEATURES), [*FEATURES, BOUNDARY_FEATURE]):
             raise ValueError(f"region-merge model '{folder}' was trained on other features than this version "
                              "computes; retrain it with compass-train-merge")
         with np.load(folder / "weights.npz", allow_pickle=False) as data:

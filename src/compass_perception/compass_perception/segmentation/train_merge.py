@@ -49,7 +49,8 @@ def pair_examples(segmenter: GeometricSegmenter, frame: ClutterFrame) -> tuple[n
     segmenter.keep_pairs, segmenter.last_pairs = True, None
     segmenter.segment(frame.rgb, frame.depth_m, frame.intrinsics)
     if segmenter.last_pairs is None:
-        return np.zeros((0, len(FEATURES)), np.float32), np.zeros(0, np.float32)
+        columns = len(FEATURES) + (segmenter.boundary_model is not None)
+        return np.zeros((0, columns), np.float32), np.zeros(0, np.float32)
     stride, labels, pairs, features = segmenter.last_pairs
     truth = frame.instance[::stride, ::stride].ravel().astype(np.int64)  # the grid's pixels
     majority = region_majority(labels, truth)
