@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import hashlib
+import multiprocessing
 import subprocess
 import sys
 import time
@@ -59,6 +60,18 @@ def pair_examples(segmenter: GeometricSegmenter, frame: ClutterFrame) -> tuple[n
     return features[use], ((x == y) & (x >= 0))[use].astype(np.float32)
 
 
+_SEGMENTER: list[GeometricSegmenter] = []  # one per process, built on first use
+
+
+def _frame_pairs(job: tuple[int, list[Path], str]) -> tuple[np.ndarray, np.ndarray]:
+    """pair_examples of the frame of seed job[0] from meshes job[1], boundary model job[2], in this process."""
+    seed, meshes, boundary = job
+    if not _SEGMENTER:
+        _SEGMENTER.append(GeometricSegmenter(dataclasses.replace(GeometricConfig(), merge_model="",
+                                                                 boundary_model=boundary)))
+    return pair_examples(_SEGMENTER[0], render_clutter(seed, meshes))
+
+
 def region_majority(labels: np.ndarray, truth: np.ndarray) -> np.ndarray:
     """Per region label (max + 1,): the ground-truth id (>= 0 object, < 0 not) most of its points have."""
     n = int(labels.max(initial=-1)) + 1
@@ -96,10 +109,11 @@ def fit(features: np.ndarray, labels: np.ndarray, hidden: int, epochs: int, seed
     return MergeModel(mean.astype(np.float32), std.astype(np.float32), tuple(fitted), 0.5)
 
 
-def choose_threshold(model: MergeModel, seeds: range, meshes: list[Path],
-                     thresholds: list[float]) -> tuple[float, list[dict]]:
+def choose_threshold(model: MergeModel, seeds: range, meshes: list[Path], thresholds: list[float],
+                     boundary_model: str = GeometricConfig.boundary_model) -> tuple[float, list[dict]]:
     """The threshold with the most clean validation frames (ties: most objects found), and the table of all."""
-    perceiver = Perceiver(PerceptionConfig(geometric=dataclasses.replace(GeometricConfig(), merge_model="")))
+    perceiver = Perceiver(PerceptionConfig(geometric=dataclasses.replace(GeometricConfig(), merge_model="",
+                                                                         boundary_model=boundary_model)))
     scores: dict[float, list] = {t: [] for t in thresholds}
     for seed in tqdm(seeds, desc="validation frames", unit="frame"):
         frame = render_clutter(seed, meshes)
@@ -122,7 +136,7 @@ def model_card(card: dict) -> str:
 
 Decides whether two adjacent over-segmented regions are one object (`compass_perception.segmentation.merging`).
 The mean of {card["members"]} two-hidden-layer perceptrons ({card["hidden"]} units each, seeds {seeds}) over
-{len(FEATURES)} region-pair features (config.json lists them).
+{card.get("feature_count", len(FEATURES))} region-pair features (config.json lists them{card.get("boundary_note", "")}).
 
 - **Trained by:** `{card["command"]}` at commit {card["commit"]} (MESHES: a folder of real meshes laid
   out as household/*/textured.obj and tools_parts/*/mesh.ply).
@@ -159,9 +173,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--members", type=int, default=5, help="perceptrons trained from successive seeds whose "
                    "probabilities are averaged (default 5)")
     p.add_argument("--seed", type=int, default=0, help="initialisation and shuffling seed")
+    p.add_argument("--jobs", type=int, default=1, help="processes rendering training frames (default 1)")
+    p.add_argument("--boundary-model", default=GeometricConfig.boundary_model,
+                   help="the segmenter's boundary network while training (geometric.boundary_model: \"default\" = "
+                   f"the shipped one, a folder, \"\" = none; default {GeometricConfig.boundary_model!r})")
     args = p.parse_args(argv)
-    if min(args.frames, args.val_frames, args.epochs, args.hidden, args.members) < 1:
-        p.error("--frames, --val-frames, --epochs, --hidden and --members must be >= 1")
+    if min(args.frames, args.val_frames, args.epochs, args.hidden, args.members, args.jobs) < 1:
+        p.error("--frames, --val-frames, --epochs, --hidden, --members and --jobs must be >= 1")
     if not all(0.0 < t < 1.0 for t in args.thresholds):
         p.error("--thresholds must lie in (0, 1)")
     meshes = find_meshes(args.meshes) if args.meshes else []
@@ -171,11 +189,15 @@ def main(argv: list[str] | None = None) -> int:
     # the code that runs is the code at the start (a commit made during the run is not it)
     commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
                             cwd=Path(__file__).resolve().parent).stdout.strip() or "unknown"
-    segmenter = GeometricSegmenter(dataclasses.replace(GeometricConfig(), merge_model=""))
     started = time.time()
-    chunks = [pair_examples(segmenter, render_clutter(seed, train_meshes))
-              for seed in tqdm(range(args.first_seed, args.first_seed + args.frames), desc="training frames",
-                               unit="frame")]
+    work = [(seed, train_meshes, args.boundary_model)
+            for seed in range(args.first_seed, args.first_seed + args.frames)]
+    if args.jobs > 1:
+        with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
+            chunks = list(tqdm(pool.imap(_frame_pairs, work), total=len(work), desc="training frames",
+                               unit="frame"))
+    else:
+        chunks = [_frame_pairs(job) for job in tqdm(work, desc="training frames", unit="frame")]
     features = np.concatenate([c[0] for c in chunks])
     labels = np.concatenate([c[1] for c in chunks])
     if len(np.unique(labels)) < 2:
@@ -185,7 +207,7 @@ def main(argv: list[str] | None = None) -> int:
           f"object ({time.time() - started:.0f} s)", flush=True)
     model = fit(features, labels, args.hidden, args.epochs, args.seed, args.members)
     val_seeds = range(args.val_first_seed, args.val_first_seed + args.val_frames)
-    threshold, table = choose_threshold(model, val_seeds, meshes, sorted(args.thresholds))
+    threshold, table = choose_threshold(model, val_seeds, meshes, sorted(args.thresholds), args.boundary_model)
     for row in table:
         print(f"[train-merge] threshold {row['threshold']}: clean frames {100 * row['clean_frame_share']:.1f}%, "
               f"found {row['objects_found']}/{row['objects']}, merges in {row['frames_with_merge']} frames, "
@@ -195,10 +217,13 @@ def main(argv: list[str] | None = None) -> int:
         given = ["MESHES" if Path(v) == args.meshes else v for v in given]
     card = {"command": " ".join(["compass-train-merge", *given]),
             "commit": commit, "hidden": args.hidden, "epochs": args.epochs, "seed": args.seed,
-            "members": args.members,
+            "members": args.members, "boundary_model": args.boundary_model,
             "train_frames": args.frames, "first_seed": args.first_seed, "mesh_files": len(meshes),
             "train_mesh_files": len(train_meshes), "examples": int(len(labels)),
-            "positive_share": float(labels.mean()), "val_frames": args.val_frames,
+            "positive_share": float(labels.mean()), "feature_count": int(features.shape[1]),
+            "boundary_note": "; the last is the boundary network's, checkpoints/region_boundary"
+            if features.shape[1] > len(FEATURES) else "",
+            "val_frames": args.val_frames,
             "val_first_seed": args.val_first_seed, "validation": table}
     final = dataclasses.replace(model, threshold=threshold)
     final.save(args.out, card)
