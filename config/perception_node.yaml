@@ -63,7 +63,7 @@ perception_node:
       occluded_gap: 0.10  # the same when a nearer region hides the gap (a handle behind a can), up to this (m)
       piece_chroma: 8.0  # their median Lab a-b must agree within this; 0 = off
       merge_model: "default"  # learned model joining adjacent regions of one object: "default" = shipped, a folder, "" = off
-      boundary_model: ""  # learned boundary network cutting grid edges between objects, informing merge_model: "default" = shipped, a folder, "" = off
+      boundary_model: "default"  # learned boundary network cutting grid edges between objects, informing merge_model: "default" = shipped, a folder, "" = off
       boundary_cut: 0.3  # grid edges the boundary network gives a lower one-object probability are cut
     grounded_sam:
       grounding_dino_path: ""  # local GroundingDINO directory (save_pretrained layout)

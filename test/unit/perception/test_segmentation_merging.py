@@ -95,11 +95,12 @@ def test_merge_model_saves_loads_and_refuses_other_features(tmp_path):
 def test_the_shipped_model_loads_with_its_card():
     """The packaged default has weights, a threshold chosen on validation and a model card."""
     model = MergeModel.load(DEFAULT_MODEL)
-    assert 0 < model.threshold < 1 and model.mean.shape == (len(FEATURES),)
+    assert 0 < model.threshold < 1 and model.mean.shape == (len(FEATURES) + 1,) and model.reads_boundary
     card = json.loads((DEFAULT_MODEL / "config.json").read_text())
     assert card["threshold"] == model.threshold and card["val_first_seed"] == 0
     assert "compass-train-merge" in (DEFAULT_MODEL / "README.md").read_text()
-    assert GeometricSegmenter().merge_model is not None  # the default segmenter uses it
+    assert GeometricSegmenter().merge_model is not None  # the default segmenter uses it, with the boundary cue
+    assert card["boundary_model"] == "default" and GeometricSegmenter().boundary_model is not None
 
 
 def test_region_majority_takes_the_most_common_truth_per_region():

@@ -116,7 +116,7 @@ class GeometricConfig:
     # grid edges it gives a probability of one object below boundary_cut are cut, and its mean along each
     # region pair's boundary is one of merge_model's features. "default" = the shipped model, a folder =
     # another one, "" = none (then merge_model must be one trained without it).
-    boundary_model: str = ""
+    boundary_model: str = "default"
     boundary_cut: float = 0.3
     # On the table's plane hue is the cue: points within plane_distance of the table whose hue differs
     # from the table's (Lab a-b distance from its median) by more than this are object points too (the
