@@ -48,6 +48,10 @@ def test_the_network_takes_any_grid_size_and_round_trips_through_its_folder(tmp_
     x = np.random.default_rng(0).normal(size=(len(INPUTS), 13, 21)).astype(np.float32)
     right, down = model.grid_probability(x)
     assert right.shape == (13, 20) and down.shape == (12, 21)
+    with torch.inference_mode():  # the fused channels-last copy gives the plain network's numbers
+        plain = torch.sigmoid(model.net(torch.from_numpy(x)[None]))[0].numpy()
+    np.testing.assert_allclose(right, plain[0, :, :-1], atol=1e-5)
+    np.testing.assert_allclose(down, plain[1, :-1, :], atol=1e-5)
     model.save(tmp_path / "b")
     loaded = BoundaryModel.load(tmp_path / "b")
     np.testing.assert_allclose(loaded.grid_probability(x)[0], right, rtol=1e-5)

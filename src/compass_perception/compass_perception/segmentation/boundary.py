@@ -13,6 +13,7 @@ clutter frames with ground-truth instances (`train_boundary.py`).
 
 from __future__ import annotations
 
+import copy
 import json
 from pathlib import Path
 
@@ -111,11 +112,19 @@ class BoundaryModel:
     def __init__(self, net: BoundaryNet, card: dict) -> None:
         self.net = net.eval()
         self.card = card
+        # for inference, each convolution with its batch norm folded in and its ReLU fused, in channels-last
+        # layout: the same outputs (to float rounding) in about half the time on a CPU
+        self._fast = copy.deepcopy(self.net)
+        for block in (self._fast.e1, self._fast.e2, self._fast.e3, self._fast.e4, self._fast.d3, self._fast.d2,
+                      self._fast.d1):
+            torch.ao.quantization.fuse_modules(block, [["0", "1", "2"], ["3", "4", "5"]], inplace=True)
+        self._fast = self._fast.to(memory_format=torch.channels_last)
 
     def grid_probability(self, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(h, w-1) and (h-1, w) probabilities that right and down neighbours are one object."""
         with torch.inference_mode():
-            p = torch.sigmoid(self.net(torch.from_numpy(inputs)[None]))[0].numpy()
+            x = torch.from_numpy(inputs)[None].contiguous(memory_format=torch.channels_last)
+            p = torch.sigmoid(self._fast(x))[0].numpy()
         return p[0, :, :-1], p[1, :-1, :]
 
     def edge_probability(self, inputs: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
