@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import hashlib
-import multiprocessing
 import subprocess
 import sys
 import time
@@ -30,7 +29,7 @@ from tqdm import tqdm
 from compass_perception.clutter import find_meshes, render_clutter
 from compass_perception.segmentation.boundary import INPUTS, BoundaryModel, BoundaryNet, boundary_loss
 from compass_perception.segmentation.geometric import GeometricConfig, GeometricSegmenter
-from compass_perception.segmentation.train_merge import training_meshes
+from compass_perception.segmentation.train_merge import map_frames, training_meshes
 
 
 def frame_example(seed: int, meshes: list[Path]) -> tuple[np.ndarray, np.ndarray]:
@@ -52,13 +51,7 @@ def _example(job: tuple[int, list[Path]]) -> tuple[np.ndarray, np.ndarray]:
 
 def render_examples(seeds: range, meshes: list[Path], jobs: int) -> tuple[np.ndarray, np.ndarray]:
     """Inputs (N, 7, h, w) and ground truth (N, h, w) of the frames that have any object point."""
-    work = [(seed, meshes) for seed in seeds]
-    if jobs > 1:
-        with multiprocessing.get_context("spawn").Pool(jobs) as pool:
-            done = list(tqdm(pool.imap(_example, work), total=len(work), desc="training frames", unit="frame"))
-    else:
-        done = [_example(job) for job in tqdm(work, desc="training frames", unit="frame")]
-    done = [d for d in done if d[0].ndim == 3]
+    done = [d for d in map_frames(_example, [(seed, meshes) for seed in seeds], jobs) if d[0].ndim == 3]
     shape = done[0][0].shape
     done = [d for d in done if d[0].shape == shape]  # one camera: every grid is the same size
     return np.stack([d[0] for d in done]), np.stack([d[1] for d in done])

@@ -60,6 +60,14 @@ def pair_examples(segmenter: GeometricSegmenter, frame: ClutterFrame) -> tuple[n
     return features[use], ((x == y) & (x >= 0))[use].astype(np.float32)
 
 
+def map_frames(fn, work: list, jobs: int) -> list:
+    """[fn(job) for job in work] with a progress bar, in `jobs` spawned processes when jobs > 1 (same order)."""
+    if jobs > 1:
+        with multiprocessing.get_context("spawn").Pool(jobs) as pool:
+            return list(tqdm(pool.imap(fn, work), total=len(work), desc="training frames", unit="frame"))
+    return [fn(job) for job in tqdm(work, desc="training frames", unit="frame")]
+
+
 _SEGMENTER: list[GeometricSegmenter] = []  # one per process, built on first use
 
 
@@ -192,12 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     started = time.time()
     work = [(seed, train_meshes, args.boundary_model)
             for seed in range(args.first_seed, args.first_seed + args.frames)]
-    if args.jobs > 1:
-        with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
-            chunks = list(tqdm(pool.imap(_frame_pairs, work), total=len(work), desc="training frames",
-                               unit="frame"))
-    else:
-        chunks = [_frame_pairs(job) for job in tqdm(work, desc="training frames", unit="frame")]
+    chunks = map_frames(_frame_pairs, work, args.jobs)
     features = np.concatenate([c[0] for c in chunks])
     labels = np.concatenate([c[1] for c in chunks])
     if len(np.unique(labels)) < 2:
