@@ -392,8 +392,8 @@ class GeometricSegmenter:
             if name else None
         if self.merge_model is not None and self.merge_model.reads_boundary and self.boundary_model is None:
             raise ValueError(f"merge_model '{self.config.merge_model}' reads the boundary network's output; with "
-                             "boundary_model '' use a merge model trained without it (compass-train-merge with "
-                             "--set boundary_model=) or merge_model ''")
+                             "boundary_model '' use a merge model trained without it (compass-train-merge "
+                             "--boundary-model '') or merge_model ''")
         # compass-train-merge sets keep_pairs: each frame then leaves (stride, region labels (h * w,) before
         # merging, adjacent pairs (M, 2), their features (M, F)) in last_pairs
         self.keep_pairs = False
