@@ -9,7 +9,8 @@ trains on. For each frame the segmenter computes its grid as at run time (`bound
 every right and down pair of neighbouring object points is one example: one object or not, from the
 ground-truth instances. The output folder holds model.safetensors, config.json and a model card,
 README.md; point `geometric.boundary_model` at it (and train a merge model with it, compass-train-merge),
-or copy it over the packaged default. About 25 minutes on two cores.
+or copy it over the packaged default. The model card records the wall time (22 minutes for the shipped
+one on two cores).
 """
 
 from __future__ import annotations
