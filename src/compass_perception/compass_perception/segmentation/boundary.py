@@ -26,6 +26,8 @@ from torch import nn
 #: Input channels of `boundary_inputs`, in order.
 INPUTS = ("Lab L / 100", "Lab a / 50", "Lab b / 50", "height above the table (m x 10, clipped to -0.5..3)",
           "object point (0/1)", "valid depth (0/1)", "|normal . table normal| (0 where unknown)")
+#: The channel of INPUTS that marks the segmenter's object points (the pairs that count are between them).
+OBJECT_CHANNEL = INPUTS.index("object point (0/1)")
 #: Where the shipped model lives (trained by compass-train-boundary; see its README.md model card).
 DEFAULT_BOUNDARY_MODEL = Path(__file__).resolve().parent.parent / "checkpoints" / "region_boundary"
 

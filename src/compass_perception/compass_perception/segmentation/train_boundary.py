@@ -28,7 +28,14 @@ import torch
 from tqdm import tqdm
 
 from compass_perception.clutter import find_meshes, render_clutter
-from compass_perception.segmentation.boundary import INPUTS, BoundaryModel, BoundaryNet, boundary_loss
+from compass_perception.segmentation.boundary import (
+    INPUTS,
+    OBJECT_CHANNEL,
+    BoundaryModel,
+    BoundaryNet,
+    boundary_loss,
+    edge_targets,
+)
 from compass_perception.segmentation.geometric import GeometricConfig, GeometricSegmenter
 from compass_perception.segmentation.train_merge import map_frames, training_meshes
 
@@ -73,7 +80,7 @@ def fit(inputs: np.ndarray, truth: np.ndarray, width: int, steps: int, batch: in
         x, t = x_all[pick].float(), t_all[pick].long()
         if torch.rand(()) < 0.5:  # a mirrored table is as likely
             x, t = x.flip(-1), t.flip(-1)
-        loss = boundary_loss(net(x), t, x[:, INPUTS.index("object point (0/1)")] > 0.5)
+        loss = boundary_loss(net(x), t, x[:, OBJECT_CHANNEL] > 0.5)
         optimiser.zero_grad()
         loss.backward()
         optimiser.step()
@@ -85,14 +92,12 @@ def fit(inputs: np.ndarray, truth: np.ndarray, width: int, steps: int, batch: in
 
 def edge_accuracy(net: BoundaryNet, inputs: np.ndarray, truth: np.ndarray) -> dict[str, float]:
     """On held-out frames: the share of one-object pairs kept (p >= 0.5) and of two-object pairs cut."""
-    from compass_perception.segmentation.boundary import edge_targets
-
     kept = cut = n_same = n_diff = 0
     with torch.inference_mode():
         for x, t in zip(inputs, truth, strict=True):
             x_t = torch.from_numpy(x[None]).float()
             p = torch.sigmoid(net(x_t))
-            targets = edge_targets(torch.from_numpy(t[None]).long(), x_t[:, INPUTS.index("object point (0/1)")] > 0.5)
+            targets = edge_targets(torch.from_numpy(t[None]).long(), x_t[:, OBJECT_CHANNEL] > 0.5)
             for prob, (target, mask) in zip((p[:, 0, :, :-1], p[:, 1, :-1, :]), targets, strict=True):
                 same, pr = target[mask] > 0.5, prob[mask]
                 kept += int((pr[same] >= 0.5).sum())
