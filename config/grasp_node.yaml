@@ -61,8 +61,9 @@ grasp_node:
       weight_clearance: 0.2  # confidence weight of clearance
       weight_centre: 0.0  # confidence weight of closeness to the object's centroid (torque)
       clearance_ref: 0.01  # clearance (m) at which the clearance term is 1
-      rim_grasps: true  # also pinch a dish (a plate) straight down over its lip
+      rim_grasps: true  # also pinch a dish (a plate) over its lip
       rim_max_wall_tilt_deg: 45.0  # ... when its inner wall leans at most this far from the vertical
+      rim_hand_tilt_deg: 25.0  # a rim pinch turns this far about the lip's tangent, closing outwards and down (deg; 0: straight down)
     anygrasp:
       checkpoint_path: ""  # AnyGrasp SDK checkpoint (licensed; backend anygrasp)
       max_gripper_width: 0.08  # SDK opening limit (m, <= 0.1)

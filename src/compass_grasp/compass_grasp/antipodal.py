@@ -66,6 +66,8 @@ class AntipodalConfig:
             inner wall stands.
         rim_max_wall_tilt_deg: a rim pinch needs the lip's inner wall to lean at most this far from the
             vertical (90: any).
+        rim_hand_tilt_deg: a rim pinch turns about the lip's tangent by this angle, closing outwards and
+            down, so that the outer finger comes in under the lip (0: straight down the plane's normal).
     """
 
     num_candidates: int = 500
@@ -89,6 +91,7 @@ class AntipodalConfig:
     clearance_ref: float = 0.01
     rim_grasps: bool = True
     rim_max_wall_tilt_deg: float = 45.0
+    rim_hand_tilt_deg: float = 25.0
 
     def __post_init__(self) -> None:
         if self.num_candidates < 1:
@@ -126,6 +129,8 @@ class AntipodalConfig:
         if not 0 < self.rim_max_wall_tilt_deg <= 90:
             raise ValueError("AntipodalConfig.rim_max_wall_tilt_deg must be in (0, 90], "
                              f"got {self.rim_max_wall_tilt_deg}")
+        if not 0 <= self.rim_hand_tilt_deg < 90:
+            raise ValueError(f"AntipodalConfig.rim_hand_tilt_deg must be in [0, 90), got {self.rim_hand_tilt_deg}")
 
 
 @dataclass
@@ -352,7 +357,8 @@ class AntipodalSampler:
         stats.anchors = stats.pair_funnel["anchors"]
         stats.antipodal_pairs = int(i.size)
         rim = rim_candidates(points, scene.support_plane,
-                             RimConfig(enabled=cfg.rim_grasps, max_wall_tilt_deg=cfg.rim_max_wall_tilt_deg), grip,
+                             RimConfig(enabled=cfg.rim_grasps, max_wall_tilt_deg=cfg.rim_max_wall_tilt_deg,
+                                       hand_tilt_deg=cfg.rim_hand_tilt_deg), grip,
                              scene.plane_clearance)
         stats.rim_candidates = len(rim)
         if i.size == 0 and not len(rim):

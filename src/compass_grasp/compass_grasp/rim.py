@@ -41,7 +41,12 @@ class RimConfig:
     below_top: the grasp centre is this far below the lip's highest point.
     inside_clearance: the inner finger's tips stay this far above the dish's inside.
     max_wall_tilt_deg: the lip's inner wall, where the inner pad meets it, leans at most this far from the
-        vertical (a pinch on a wall that leans more squeezes the dish out as the hand lifts).
+        pads' faces (from the vertical less the hand's tilt; a pinch on a wall that leans more squeezes the
+        dish out as the hand lifts).
+    hand_tilt_deg: the hand turns about the lip's tangent by this angle, its closing axis running outwards
+        and down, its approach down and inwards: the outer finger comes in under a flared lip and the pads
+        meet a leaning wall squarer than a straight-down pinch does; 0 comes straight down the plane's normal.
+        Lowered in steps of TILT_STEP_DEG where the outer finger would not clear the plane (a low plate).
     """
 
     enabled: bool = True
@@ -55,12 +60,15 @@ class RimConfig:
     below_top: float = 0.003
     inside_clearance: float = 0.003
     max_wall_tilt_deg: float = 45.0
+    hand_tilt_deg: float = 25.0
 
     def __post_init__(self) -> None:
         if self.directions < 1:
             raise ValueError(f"RimConfig.directions must be >= 1, got {self.directions}")
         if not 0 < self.max_wall_tilt_deg <= 90:
             raise ValueError(f"RimConfig.max_wall_tilt_deg must be in (0, 90], got {self.max_wall_tilt_deg}")
+        if not 0 <= self.hand_tilt_deg < 90:
+            raise ValueError(f"RimConfig.hand_tilt_deg must be in [0, 90), got {self.hand_tilt_deg}")
         if not self.openings or any(not (math.isfinite(o) and o > 0) for o in self.openings):
             raise ValueError(f"RimConfig.openings must be positive numbers, got {self.openings}")
         for name in ("max_height", "min_drop", "max_depth", "min_depth", "strip"):
@@ -78,7 +86,7 @@ class RimCandidates:
     """G rim pinches of a target.
 
     Centres (G,3), rotations (G,3,3) (x approach, y closing), openings, depths (G,), quality in [0, 1]
-    (G,): how upright the lip's inner wall stands (1 vertical, 0 at max_wall_tilt_deg), and contacts
+    (G,): how square the pads meet the lip's inner wall (1: parallel, 0: max_wall_tilt_deg apart), and contacts
     (G,2,3): the innermost and outermost points the pads can meet, symmetric about the centre.
     """
 
@@ -179,22 +187,55 @@ def rim_candidates(points: np.ndarray, plane: np.ndarray | None, config: RimConf
             continue
         lean = float(np.median(rb[upper]) - np.median(rb[~upper])) / dh  # > 0: the wall leans outwards going up
         tilt = math.degrees(math.atan(max(lean, 0.0)))  # 0 = vertical (or overhanging) wall
-        if tilt > config.max_wall_tilt_deg:
+        radial = d[0] * e1 + d[1] * e2
+        centre3 = pts[idx[k]] + (mid - r_lip) * radial - config.below_top * n
+        tilted = _tilt_hand(top, depth, opening, outer - inner, config, gripper, plane_clearance)
+        if tilted is None:
             continue
-        closing = d[0] * e1 + d[1] * e2
-        approach = -n
+        hand_tilt, opening, depth = tilted
+        off_square = abs(tilt - hand_tilt)  # how far the pads' faces stand from the wall's
+        if off_square > config.max_wall_tilt_deg:
+            continue
+        b = math.radians(hand_tilt)
+        closing = math.cos(b) * radial - math.sin(b) * n  # outwards, and down by the tilt
+        approach = -math.cos(b) * n - math.sin(b) * radial  # down, and inwards by the tilt
         rot = np.column_stack([approach, closing, np.cross(approach, closing)])
-        centre3 = pts[idx[k]] + (mid - r_lip) * closing - config.below_top * n
         out["t"].append(centre3)
         out["r"].append(rot)
         out["d"].append(depth)
-        out["q"].append(float(np.clip((math.cos(math.radians(tilt)) - cos_limit) / (1 - cos_limit), 0.0, 1.0)))
+        square = math.cos(math.radians(off_square))
+        out["q"].append(float(np.clip((square - cos_limit) / (1 - cos_limit), 0.0, 1.0)))
         out["w"].append(opening)
-        out["c"].append([centre3 - (outer - inner) / 2 * closing, centre3 + (outer - inner) / 2 * closing])
+        out["c"].append([centre3 - (outer - inner) / 2 * radial, centre3 + (outer - inner) / 2 * radial])
     if not out["t"]:
         return RimCandidates.empty()
     return RimCandidates(np.asarray(out["t"]), np.asarray(out["r"]), np.asarray(out["w"]),
                          np.asarray(out["d"]), np.asarray(out["q"]), np.asarray(out["c"]))
+
+
+#: The hand's tilt is lowered in these steps (degrees) until the outer finger clears the plane.
+TILT_STEP_DEG = 5.0
+
+
+def _tilt_hand(top: float, depth: float, opening: float, wall: float, config: RimConfig, gripper: GripperConfig,
+               plane_clearance: float) -> tuple[float, float, float] | None:
+    """(tilt in degrees, opening, depth) of a pinch whose centre stands `top` above the plane; None: none fits.
+
+    Turned about the lip's tangent, the outer finger hangs lower than the centre by (opening / 2 + finger
+    thickness) x sin(tilt): the hand opens only as wide as the `wall` needs, and where even then the tips
+    would not reach min_depth with that finger above the plane, the tilt is lowered (a low plate gets less).
+    """
+    clear = [o for o in config.openings if wall <= o - gripper.width_margin and o <= gripper.max_width]
+    narrow = min(clear) if clear else opening
+    tilt = config.hand_tilt_deg
+    while tilt > 0:
+        b = math.radians(tilt)
+        above = top - (narrow / 2 + gripper.finger_thickness) * math.sin(b) - plane_clearance
+        reach = min(depth, above / math.cos(b))
+        if reach >= config.min_depth:
+            return tilt, narrow, reach
+        tilt = max(0.0, tilt - TILT_STEP_DEG)
+    return (0.0, opening, depth) if depth >= config.min_depth else None
 
 
 __all__ = ["RimCandidates", "RimConfig", "rim_candidates"]

@@ -30,28 +30,54 @@ def dish(radius=0.1, flat=0.092, lip=0.025, floor=0.008, spacing=0.002, seed=0) 
     return np.column_stack([x, y, z + rng.normal(0, 0.0005, len(z))])
 
 
-def test_a_dish_gets_rim_pinches_straight_down_over_its_lip():
-    """On a 20 cm plate every direction gives a pinch: down the plane normal, closing outwards, on the lip."""
-    pts = dish()
-    rim = rim_candidates(pts, PLANE, RimConfig(), GripperConfig())
+def test_a_dish_gets_rim_pinches_over_its_lip_tilted_outwards():
+    """On a 20 cm plate every direction gives a pinch on the lip, closing outwards and down by the hand's tilt.
+
+    The approach comes down and inwards by the same angle; the outer finger, which hangs lowest, stays above
+    the table and the inner finger's tips above the plate's inside.
+    """
+    pts, cfg, grip = dish(), RimConfig(), GripperConfig()
+    rim = rim_candidates(pts, PLANE, cfg, grip)
     assert len(rim) >= 12
-    np.testing.assert_allclose(rim.rotations[:, :, 0], np.tile([0.0, 0.0, -1.0], (len(rim), 1)), atol=1e-9)
+    b = np.radians(cfg.hand_tilt_deg)
+    approach, closing = rim.rotations[:, :, 0], rim.rotations[:, :, 1]
     radial = rim.translations[:, :2] / np.linalg.norm(rim.translations[:, :2], axis=1, keepdims=True)
-    assert np.all(np.einsum("ij,ij->i", rim.rotations[:, :2, 1], radial) > 0.95)  # closing runs outwards
+    np.testing.assert_allclose(approach[:, 2], -np.cos(b), atol=1e-9)
+    np.testing.assert_allclose(closing[:, 2], -np.sin(b), atol=1e-9)
+    assert np.all(np.einsum("ij,ij->i", closing[:, :2], radial) > 0.95 * np.cos(b))  # closing runs outwards
+    assert np.all(np.einsum("ij,ij->i", approach[:, :2], radial) < -0.95 * np.sin(b))  # coming in over the lip
     np.testing.assert_allclose(np.linalg.det(rim.rotations), 1.0, atol=1e-9)
     r = np.linalg.norm(rim.translations[:, :2], axis=1)
     assert np.all((r > 0.085) & (r < 0.101)), r
-    tips = rim.translations[:, 2] - rim.depths
-    assert np.all(tips > 0.008) and np.all(rim.depths <= RimConfig().max_depth)  # above the inside and the table
+    tips = rim.translations + rim.depths[:, None] * approach
+    outer_low = tips[:, 2] - (rim.widths / 2 + grip.finger_thickness) * np.sin(b)
+    assert np.all(outer_low > 0.0), outer_low  # the outer finger's outer face clears the table
+    inner_tips = tips - (rim.widths / 2)[:, None] * closing
+    assert np.all(inner_tips[:, 2] > 0.008)  # the inner finger above the plate's inside
+    assert np.all(rim.depths <= cfg.max_depth)
     np.testing.assert_allclose(rim.contacts.mean(axis=1), rim.translations, atol=1e-12)
     assert np.all((rim.quality > 0) & (rim.quality <= 1))
 
 
-@pytest.mark.parametrize("case", ["solid_box", "narrow", "tall", "no_plane", "disabled", "shallow", "sloped"])
+def test_without_the_hand_tilt_a_rim_pinch_comes_straight_down():
+    """hand_tilt_deg 0: approach along the plane's normal, closing horizontal and outwards."""
+    pts = dish()
+    rim = rim_candidates(pts, PLANE, RimConfig(hand_tilt_deg=0.0), GripperConfig())
+    assert len(rim) >= 12
+    np.testing.assert_allclose(rim.rotations[:, :, 0], np.tile([0.0, 0.0, -1.0], (len(rim), 1)), atol=1e-9)
+    radial = rim.translations[:, :2] / np.linalg.norm(rim.translations[:, :2], axis=1, keepdims=True)
+    assert np.all(np.einsum("ij,ij->i", rim.rotations[:, :2, 1], radial) > 0.95)
+    tips = rim.translations[:, 2] - rim.depths
+    assert np.all(tips > 0.008)
+
+
+@pytest.mark.parametrize("case", ["solid_box", "narrow", "tall", "no_plane", "disabled", "shallow", "sloped",
+                                  "sloped_untilted"])
 def test_no_rim_pinch_where_there_is_no_lip(case):
     """No pinch on a solid low box, a narrow, a tall or a shallow dish, without a plane, or disabled.
 
-    Nor on a rim whose inner wall leans 60 degrees from the vertical (the dish would squeeze out).
+    Nor where the lip's inner wall leans more than max_wall_tilt_deg from the pads' faces (the dish would
+    squeeze out): 76 degrees from the vertical against the tilted hand, 60 against a hand coming straight down.
     """
     cfg, plane = RimConfig(), PLANE
     if case == "solid_box":
@@ -65,7 +91,9 @@ def test_no_rim_pinch_where_there_is_no_lip(case):
     elif case == "shallow":
         pts = dish(lip=0.012, floor=0.008)
     elif case == "sloped":
-        pts = dish(flat=0.07)  # 1.7 cm over 3 cm: 60 degrees
+        pts = dish(flat=0.03)  # 1.7 cm over 7 cm: 76 degrees, 51 from the pads at the default 25 degree tilt
+    elif case == "sloped_untilted":
+        pts, cfg = dish(flat=0.07), RimConfig(hand_tilt_deg=0.0)  # 1.7 cm over 3 cm: 60 degrees
     else:
         pts = dish()
         plane = None if case == "no_plane" else PLANE
@@ -78,6 +106,10 @@ def test_rim_config_is_validated():
         RimConfig(directions=0)
     with pytest.raises(ValueError, match="openings"):
         RimConfig(openings=(0.04, -0.01))
+    with pytest.raises(ValueError, match="hand_tilt_deg"):
+        RimConfig(hand_tilt_deg=90.0)
+    with pytest.raises(ValueError, match="rim_hand_tilt_deg"):
+        AntipodalConfig(rim_hand_tilt_deg=-1.0)
 
 
 def test_the_sampler_returns_collision_free_rim_pinches_on_a_plate_and_none_when_disabled():
@@ -87,14 +119,15 @@ def test_the_sampler_returns_collision_free_rim_pinches_on_a_plate_and_none_when
     on, stats = AntipodalSampler(AntipodalConfig(normal_orientation="camera", camera_position=(0.0, -0.5, 0.5)),
                                  GripperConfig()).sample(pts, scene)
     assert stats.rim_candidates >= 12
-    down = on.rotations[:, 2, 0] < -0.999
+    tilted = np.abs(on.rotations[:, 2, 0] + np.cos(np.radians(RimConfig().hand_tilt_deg))) < 1e-6
     rim_width = _rim_opening(on.widths)
-    assert np.count_nonzero(down & rim_width) >= 6
+    assert np.count_nonzero(tilted & rim_width) >= 6
     off, stats_off = AntipodalSampler(AntipodalConfig(normal_orientation="camera", camera_position=(0.0, -0.5, 0.5),
                                                       rim_grasps=False), GripperConfig()).sample(pts, scene)
     assert stats_off.rim_candidates == 0
     rim_width_off = _rim_opening(off.widths)
-    assert not np.any((off.rotations[:, 2, 0] < -0.999) & rim_width_off)
+    tilted_off = np.abs(off.rotations[:, 2, 0] + np.cos(np.radians(RimConfig().hand_tilt_deg))) < 1e-6
+    assert not np.any(tilted_off & rim_width_off)
 
 
 def test_rim_pinches_are_only_a_fallback_when_an_antipodal_grasp_is_free():

@@ -175,3 +175,38 @@ def test_folder_scene_loads_annotated_meshes_and_urdfs_and_asks_for_the_annotate
         lo, _ = world.aabb(o.body)
         assert world.on_table(o.body) and lo[2] < 0.01
     world.close()
+
+
+def test_categories_pick_the_intended_objects_and_leave_the_rest_as_clutter(tmp_path, capsys):
+    """folder_scene(categories=...): the intents ask only for objects of those categories.
+
+    The CLI refuses --categories without --objects and a category the vocabulary does not have, naming why.
+    """
+    import json
+
+    from compass_bringup.sim.cli import main
+    from compass_bringup.sim.scenes import folder_scene, scan_objects
+
+    objects = tmp_path / "objects"
+    notes = []
+    for name, category, size in (("my_bowl", "bowl", (0.12, 0.12, 0.05)), ("my_cup", "cup", (0.08, 0.08, 0.1))):
+        (objects / name).mkdir(parents=True)
+        mesh = box(*size, c=(0.0, 0.0, size[2] / 2))
+        write_obj(objects / name / "mesh.obj", mesh.v, mesh.f)
+        notes.append({"id": name, "path": f"{name}/mesh.obj", "category": category, "split": "heldout",
+                      "pose": "upright", "rule": {"kind": "whole", "part": "body"}})
+    path = tmp_path / "annotations.json"
+    path.write_text(json.dumps({"objects": notes}))
+    entries = scan_objects(objects, path)
+    for seed in (0, 1):
+        scene = folder_scene(seed, entries, tmp_path / f"work{seed}", n_objects=2, intr=INTR,
+                             categories=frozenset({"cup"}))
+        assert [scene.world.objects[i.target].name for i in scene.intents] == ["my_cup"]
+        scene.world.close()
+    with pytest.raises(ValueError, match="plate"):
+        folder_scene(0, entries, tmp_path / "none", n_objects=2, intr=INTR, categories=frozenset({"plate"}))
+    assert main(["--categories", "plate", "--out", str(tmp_path / "o1")]) == 2
+    assert "--categories needs --objects" in capsys.readouterr().err
+    assert main(["--objects", str(objects), "--annotations", str(path), "--categories", "plates",
+                 "--out", str(tmp_path / "o2")]) == 2
+    assert "unknown categories ['plates']" in capsys.readouterr().err

@@ -23,6 +23,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 from compass_perception.benchmark.real_objects import DEFAULT_ANNOTATIONS
+from compass_perception.benchmark.vocabulary import CATEGORIES
 from compass_perception.model.predictor import weights_sha256
 from tqdm import tqdm
 
@@ -46,12 +47,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="annotation file naming each --objects object's category and parts (default: the "
                    "benchmark's real_objects.json; objects it does not name are distractors)")
     p.add_argument("--n-objects", type=int, default=3, help="objects per --objects scene (default 3)")
+    p.add_argument("--categories", nargs="+", metavar="CATEGORY",
+                   help="with --objects: every scene's intended objects are of these categories (e.g. plate), "
+                   "the other objects stand beside them as clutter")
     p.add_argument("--params", type=Path, default=DEFAULT_PARAMS if DEFAULT_PARAMS.is_file() else None,
                    help="stack parameter file (default config/stack.yaml)")
     p.add_argument("--checkpoint", help="CompassNet checkpoint directory or shipped name (default: the params')")
     p.add_argument("--out", type=Path, default=Path("compass_sim_grasp_out"), help="output folder")
     p.add_argument("--replay", metavar="TRIAL", help="rerun one trial by its id (e.g. procedural-s3-i0) and "
-                   "write its picture, whatever the outcome")
+                   "write its picture, whatever the outcome (pass the run's --objects, --n-objects and --categories)")
     p.add_argument("--no-pictures", action="store_true", help="do not write pictures of failed trials")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
@@ -118,11 +122,11 @@ def failure_picture(trial: dict, config: PipelineConfig, intr) -> np.ndarray:
     return canvas
 
 
-def _scene(kind: str, seed: int, work: Path, entries, n_objects: int):
+def _scene(kind: str, seed: int, work: Path, entries, n_objects: int, categories: frozenset[str] | None = None):
     folder = work / f"{kind}_{seed}"
     if kind == "procedural":
         return procedural_scene(seed, folder)
-    return folder_scene(seed, entries, folder, n_objects)
+    return folder_scene(seed, entries, folder, n_objects, categories=categories)
 
 
 def run(args: argparse.Namespace) -> dict:
@@ -132,6 +136,12 @@ def run(args: argparse.Namespace) -> dict:
         config = replace(config, affordance=replace(config.affordance, checkpoint=args.checkpoint))
     entries = scan_objects(args.objects, args.annotations) if args.objects else None
     kind = "folder" if entries else "procedural"
+    categories = frozenset(args.categories) if args.categories else None
+    if categories and kind != "folder":
+        raise ValueError("--categories needs --objects (procedural scenes draw their own categories)")
+    unknown = sorted(categories - set(CATEGORIES)) if categories else []
+    if unknown:
+        raise ValueError(f"unknown categories {unknown}; the vocabulary has {sorted(CATEGORIES)}")
     replay = parse_trial_id(args.replay) if args.replay else None
     if replay and replay[0] != kind:
         raise ValueError(f"trial {args.replay} is a {replay[0]} trial: " +
@@ -149,7 +159,7 @@ def run(args: argparse.Namespace) -> dict:
     try:
         while len(trials) < want:
             t0 = time.perf_counter()
-            scene = _scene(kind, seed, work, entries, args.n_objects)
+            scene = _scene(kind, seed, work, entries, args.n_objects, categories)
             indices = [replay[2]] if replay else range(len(scene.intents))
             if replay and replay[2] >= len(scene.intents):
                 raise ValueError(f"scene {seed} has {len(scene.intents)} intents; {args.replay} does not exist")
@@ -181,6 +191,7 @@ def run(args: argparse.Namespace) -> dict:
         shutil.rmtree(work, ignore_errors=True)
     doc = {"command": "compass-sim-grasp " + " ".join(sys.argv[1:]), **prov,
            "scenes": kind, "objects_folder": str(args.objects) if args.objects else None,
+           "categories": sorted(categories) if categories else None,
            "seconds_per_trial": {"mean": round(float(np.mean(seconds)), 2), "max": round(float(np.max(seconds)), 2)},
            **summarize(trials), "trials_detail": trials}
     return doc

@@ -221,16 +221,19 @@ def _yaw_quat(yaw: float) -> list[float]:
 
 
 def folder_scene(seed: int, entries: list[ObjectEntry], folder: Path, n_objects: int = 3,
-                 intr: Intrinsics = DEFAULT_INTRINSICS) -> Scene:
+                 intr: Intrinsics = DEFAULT_INTRINSICS, categories: frozenset[str] | None = None) -> Scene:
     """`n_objects` objects of `entries` drawn by `seed` (at least one with a category), placed and settled.
 
     Each object with a category no other object in the scene shares gets one intent, phrased from one of
-    its category's seen purposes (the benchmark's action templates, names filtered out).
+    its category's seen purposes (the benchmark's action templates, names filtered out). With
+    `categories`, the first object is drawn from those categories and only their objects get intents (the
+    others stand beside them as clutter).
     """
     rng = np.random.default_rng([seed, 28])
-    with_cat = [e for e in entries if e.category]
+    with_cat = [e for e in entries if e.category and (categories is None or e.category in categories)]
     if not with_cat:
-        raise ValueError("no object of the folder has an annotation with a category; pass --annotations")
+        wanted = "a category" if categories is None else f"a category of {sorted(categories)}"
+        raise ValueError(f"no object of the folder has an annotation with {wanted}; pass --annotations")
     first = with_cat[rng.integers(len(with_cat))]
     rest = [e for e in entries if e.name != first.name]
     chosen = [first] + [rest[i] for i in rng.choice(len(rest), min(n_objects - 1, len(rest)), replace=False)]
@@ -279,6 +282,8 @@ def folder_scene(seed: int, entries: list[ObjectEntry], folder: Path, n_objects:
     intents = []
     for k, cat in enumerate(cats):
         if cat is None or cats.count(cat) > 1 or not CATEGORIES[cat].purposes:
+            continue
+        if categories is not None and cat not in categories:
             continue
         aff = sorted(CATEGORIES[cat].purposes)[rng.integers(len(CATEGORIES[cat].purposes))]
         purposes = CATEGORIES[cat].purposes[aff].seen

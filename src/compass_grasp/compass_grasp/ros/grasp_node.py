@@ -153,9 +153,11 @@ PARAMETERS: dict[str, tuple[str, object]] = {
     "antipodal.weight_clearance": ("confidence weight of clearance", (0.0, 1.0)),
     "antipodal.weight_centre": ("confidence weight of closeness to the object's centroid (torque)", (0.0, 1.0)),
     "antipodal.clearance_ref": ("clearance (m) at which the clearance term is 1", (1e-4, 1.0)),
-    "antipodal.rim_grasps": ("also pinch a dish (a plate) straight down over its lip (rim.py)", None),
+    "antipodal.rim_grasps": ("also pinch a dish (a plate) over its lip (rim.py)", None),
     "antipodal.rim_max_wall_tilt_deg": ("a rim pinch needs the lip's inner wall this upright (deg from vertical)",
                                         (1.0, 90.0)),
+    "antipodal.rim_hand_tilt_deg": ("a rim pinch turns this far about the lip's tangent, closing outwards and down "
+                                    "(deg; 0: straight down)", (0.0, 80.0)),
     "anygrasp.checkpoint_path": ("AnyGrasp SDK checkpoint (licensed; backend anygrasp)", None),
     "anygrasp.max_gripper_width": ("SDK opening limit (m, <= 0.1)", (0.001, 0.1)),
     "anygrasp.gripper_height": ("SDK gripper height (m)", (0.001, 1.0)),
