@@ -323,6 +323,26 @@ def sim_section(results: Path, kind: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def sim_sweep(results: Path, name: str = "sim_grasp_plates_tilt.json") -> str:
+    """One setting swept on validation trials (bench_sim_grasp.py --sweep): each value's figures, its command."""
+    stored = _json(results / name)
+    doc, prov = stored["result"], stored["provenance"]
+    setting = doc["sweep"].split(".")[-1]
+    lines = [f"| `{setting}` | intent success | grasp success given right object | no grasp |", "|---|---|---|---|"]
+    best = max(r["overall"]["compass"]["intent_success"]["k"] for r in doc["runs"])
+    for r in doc["runs"]:
+        c = r["overall"]["compass"]
+        cell = _kn(c["intent_success"])
+        lines.append(f"| {r['value']:g} | {f'**{cell}**' if c['intent_success']['k'] == best else cell} | "
+                     f"{_kn(c['grasp_success_given_right_object'], True)} | {_kn(c['no_grasp'])} |")
+    command = prov["command"]
+    if doc["objects_folder"]:
+        command = command.replace(str(doc["objects_folder"]), "MESHES")
+    first_seed = doc["command"].split("--seed ")[1].split()[0] if "--seed " in doc["command"] else "0"
+    lines += ["", f"`{command}` at commit {prov['commit'][:7]} ({doc['trials']} trials per value, "
+              f"categories {', '.join(doc['categories'] or ['all'])}, scene seeds from {first_seed})."]
+    return "\n".join(lines) + "\n"
+
 def sim_figures(results: Path) -> dict[str, str]:
     """Inline figures of the stored sim runs (docs/simulation.md)."""
     out = {}
@@ -603,6 +623,7 @@ def blocks(results: Path = RESULTS) -> dict[str, str]:
             "stack_soak": stack_soak(results), "completion_views": completion_views_table(results),
             "grasp_views": grasp_views(results), "grasp_speed": grasp_speed(results),
             "sim_procedural": sim_section(results, "procedural"), "sim_real": sim_section(results, "real"),
+            "sim_plates_tilt": sim_sweep(results),
             "dataset_generation": dataset_generation(results),
             "segmentation_clutter": segmentation_clutter(results), "segmentation_scenes": segmentation_scenes(results)}
 
