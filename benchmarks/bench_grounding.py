@@ -8,6 +8,9 @@ Rows (each one compass-eval run, stored by benchmarks/record.py as benchmarks/re
 with commit, command, load and the checkpoint's weights sha256):
   procedural         procedural test_unseen of a split generated with its own seed, one camera view
   procedural_people  the same scenes, every query's text replaced by a frozen evaluation intent people wrote
+  procedural_perceived  the same view as the perception stage hands it over (--view perceived, as the real
+                     rows below), the benchmark's phrasings
+  procedural_perceived_people  the same, people's intents
   real_full          held-out real objects (compass-dataset generate --real-only --real-split heldout),
                      test_unseen, full surfaces
   real_view          the same, one noisy camera view
@@ -33,6 +36,8 @@ PEOPLE = REPO / "src" / "compass_perception" / "compass_perception" / "benchmark
 ROWS = {
     "procedural": ("procedural", "partial", False),
     "procedural_people": ("procedural", "partial", True),
+    "procedural_perceived": ("procedural", "perceived", False),
+    "procedural_perceived_people": ("procedural", "perceived", True),
     "real_full": ("real", "full", False),
     "real_view": ("real", "partial", False),
     "real_people": ("real", "partial", True),

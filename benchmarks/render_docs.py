@@ -386,6 +386,8 @@ def dataset_generation(results: Path) -> str:
 GROUNDING_ROWS = {
     "procedural": "procedural test_unseen (split of its own seed), one camera view",
     "procedural_people": "the same scenes, people's intents",
+    "procedural_perceived": "the same scenes, one view as the stack perceives it",
+    "procedural_perceived_people": "the same scenes, one view as the stack perceives it, people's intents",
     "real_full": "held-out real objects, full surfaces",
     "real_view": "held-out real objects, one noisy camera view",
     "real_people": "held-out real objects, one noisy view, people's intents",
