@@ -77,48 +77,60 @@ def test_rendered_depth_back_projects_onto_the_scene(tmp_path):
     world.close()
 
 
-def test_a_rim_pinch_from_the_rendered_view_holds_a_plate_as_it_lifts(tmp_path):
-    """A plate seen by the camera: the best rim pinch (compass_grasp.rim) lifts it off the table.
+def _seen_plate(tmp_path, profile: list[tuple[float, float]], rim_from: float):
+    """A lathe plate (profile bottom to top) on the table: its scene, body and the points the camera sees.
 
-    A plate is wider than the hand opens and its lip's faces are not antipodal; this is the grasp that
-    holds it. Judged from physics after lift, hold and shake: the plate still touches the hand, and its
-    lowest point is more than 1 cm above the table (it rests at -1 mm; a closing on air leaves it there).
+    Two parts, the rim beyond `rim_from` metres, as the benchmark's plates have, so that the simulator's
+    convex pieces leave its inside low; points in the world frame.
     """
     from compass_bringup.sim.scenes import mass_of
-    from compass_grasp.gripper import GripperConfig
-    from compass_grasp.rim import RimConfig, rim_candidates
     from compass_perception.benchmark.meshes.primitives import lathe
 
-    # 19 cm across; the lip rises 1.6 cm over its inner 7 mm (its inner wall leans 24 degrees from the vertical)
-    # (two parts, as the benchmark's plates have, so that the simulator's convex pieces leave its inside low)
-    full = lathe([(0.0, 0.004), (0.08, 0.004), (0.09, 0.008), (0.097, 0.024), (0.097, 0.026), (0.092, 0.008),
-                  (0.03, 0.0)][::-1], n=32)
-    rim_part, face = full.split(lambda c: np.hypot(c[:, 0], c[:, 1]) > 0.085)
-    parts = {"face": face, "rim": rim_part}
+    rim_part, face = lathe(profile, n=32).split(lambda c: np.hypot(c[:, 0], c[:, 1]) > rim_from)
 
     def build() -> World:
         world = World(tmp_path / "w", table_half=0.4)
-        allv = np.concatenate([m.v for m in parts.values()])
-        world.add_mesh_object("plate", "plate", [(k, m.v, m.f) for k, m in parts.items()], [(230, 230, 230)] * 2,
-                              mass=mass_of(allv))
+        world.add_mesh_object("plate", "plate", [("face", face.v, face.f), ("rim", rim_part.v, rim_part.f)],
+                              [(230, 230, 230)] * 2, mass=mass_of(np.concatenate([face.v, rim_part.v])))
         world.settle()
         return world
 
     cam = look_at(np.array([0.45, 0.0, 0.45]), np.array([0.0, 0.0, 0.01]))
     scene = Scene(build, cam, INTR, [Intent("serve", 0, "support")], {}, build())
-    world = scene.world
-    body = world.objects[0].body
-    frame = world.render(cam, INTR)
+    body = scene.world.objects[0].body
+    frame = scene.world.render(cam, INTR)
     v, u = np.nonzero(frame.body == body)
-    pts = backproject_pixels(frame.depth_m, INTR, v, u) @ cam[:3, :3].T + cam[:3, 3]
-    rim = rim_candidates(pts, np.array([0.0, 0.0, 1.0, 0.0]), RimConfig(), GripperConfig())
-    assert len(rim) >= 4
+    return scene, body, backproject_pixels(frame.depth_m, INTR, v, u) @ cam[:3, :3].T + cam[:3, 3]
+
+
+def _best_pinch_holds(scene: Scene, body: int, rim) -> None:
+    """The pinch of highest quality, executed, holds the plate.
+
+    After lift, hold and shake it touches the hand, clear of the table (it rests at -1 mm; a closing on air
+    leaves it there).
+    """
     k = int(np.argmax(rim.quality))
     grasp = Grasp(rim.translations[k], rim.rotations[k], float(rim.widths[k]), float(rim.depths[k]), 0, 1.0)
-    out = execute(scene, FloatingHand(world.client, world.folder), grasp)
+    out = execute(scene, FloatingHand(scene.world.client, scene.world.folder), grasp)
     plate = out["objects"][body]
     assert plate["touching"] and plate["held_after_hold"] and plate["lowest"] > 0.01, plate
-    world.close()
+    scene.world.close()
+
+
+def test_a_rim_pinch_from_the_rendered_view_holds_a_plate_as_it_lifts(tmp_path):
+    """A plate seen by the camera: the best rim pinch (compass_grasp.rim) lifts it off the table.
+
+    A plate is wider than the hand opens and its lip's faces are not antipodal; this is the grasp that
+    holds it. 19 cm across; the lip rises 1.6 cm over its inner 7 mm (its inner wall leans 24 degrees).
+    """
+    from compass_grasp.gripper import GripperConfig
+    from compass_grasp.rim import RimConfig, rim_candidates
+
+    scene, body, pts = _seen_plate(tmp_path, [(0.0, 0.004), (0.08, 0.004), (0.09, 0.008), (0.097, 0.024),
+                                              (0.097, 0.026), (0.092, 0.008), (0.03, 0.0)][::-1], 0.085)
+    rim = rim_candidates(pts, np.array([0.0, 0.0, 1.0, 0.0]), RimConfig(), GripperConfig())
+    assert len(rim) >= 4
+    _best_pinch_holds(scene, body, rim)
 
 
 def test_a_flared_plate_is_held_by_the_tilted_rim_pinch_and_gets_none_straight_down(tmp_path):
@@ -126,44 +138,20 @@ def test_a_flared_plate_is_held_by_the_tilted_rim_pinch_and_gets_none_straight_d
 
     Straight down (hand_tilt_deg 0) the pads would meet that wall 59 degrees off square, past the 45 degree
     limit: no pinch (forced past the limit, that pinch lets the plate fall). The default pinch turns 25
-    degrees about the lip's tangent (34 off square) and lifts the plate: after lift, hold and shake it still
-    touches the hand and hangs clear of the table.
+    degrees about the lip's tangent (34 off square) and lifts the plate.
     """
-    from compass_bringup.sim.scenes import mass_of
     from compass_grasp.gripper import GripperConfig
     from compass_grasp.rim import RimConfig, rim_candidates
-    from compass_perception.benchmark.meshes.primitives import lathe
 
     # 15.4 cm across, 2.2 cm tall: flat inside at 8 mm, sloping up over 2.3 cm to a 4 mm lip; a foot 9 cm across
-    full = lathe([(0.0, 0.0), (0.045, 0.0), (0.05, 0.004), (0.077, 0.018), (0.077, 0.022), (0.073, 0.022),
-                  (0.05, 0.008), (0.0, 0.008)], n=32)
-    rim_part, face = full.split(lambda c: np.hypot(c[:, 0], c[:, 1]) > 0.06)
-
-    def build() -> World:
-        world = World(tmp_path / "w", table_half=0.4)
-        allv = np.concatenate([face.v, rim_part.v])
-        world.add_mesh_object("plate", "plate", [("face", face.v, face.f), ("rim", rim_part.v, rim_part.f)],
-                              [(230, 230, 230)] * 2, mass=mass_of(allv))
-        world.settle()
-        return world
-
-    cam = look_at(np.array([0.45, 0.0, 0.45]), np.array([0.0, 0.0, 0.01]))
-    scene = Scene(build, cam, INTR, [Intent("serve", 0, "support")], {}, build())
-    world = scene.world
-    body = world.objects[0].body
-    frame = world.render(cam, INTR)
-    v, u = np.nonzero(frame.body == body)
-    pts = backproject_pixels(frame.depth_m, INTR, v, u) @ cam[:3, :3].T + cam[:3, 3]
+    scene, body, pts = _seen_plate(tmp_path, [(0.0, 0.0), (0.045, 0.0), (0.05, 0.004), (0.077, 0.018),
+                                              (0.077, 0.022), (0.073, 0.022), (0.05, 0.008), (0.0, 0.008)], 0.06)
     plane = np.array([0.0, 0.0, 1.0, 0.0])
     assert len(rim_candidates(pts, plane, RimConfig(hand_tilt_deg=0.0), GripperConfig())) == 0
     rim = rim_candidates(pts, plane, RimConfig(), GripperConfig())
     assert len(rim) >= 4
-    k = int(np.argmax(rim.quality))
-    grasp = Grasp(rim.translations[k], rim.rotations[k], float(rim.widths[k]), float(rim.depths[k]), 0, 1.0)
-    out = execute(scene, FloatingHand(world.client, world.folder), grasp)
-    plate = out["objects"][body]
-    assert plate["touching"] and plate["held_after_hold"] and plate["lowest"] > 0.01, plate
-    world.close()
+    _best_pinch_holds(scene, body, rim)
+
 
 def test_urdf_with_a_missing_visual_mesh_loads_its_collision_mesh(tmp_path):
     """A URDF whose visual mesh file is absent (as for nine household objects) still loads."""
