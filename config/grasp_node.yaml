@@ -17,6 +17,7 @@ grasp_node:
     backend: "antipodal"  # grasp candidate generator
     min_affordance: 0.05  # target's max affordance below this -> NO_TARGET (abstention)
     min_grasp_affordance: 0.0  # grasps with affordance at the grasp not above this are dropped
+    confidence_exponent: 1.0  # grasps rank by confidence ** this x affordance (1: the paper's rule)
     nms_translation: 0.01  # NMS: grasps closer than this (m) and nms_rotation_deg are duplicates
     nms_rotation_deg: 20.0  # NMS: rotation threshold (deg)
     max_grasps: 50  # at most this many candidates published

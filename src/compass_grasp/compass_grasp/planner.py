@@ -35,6 +35,7 @@ class GraspConfig:
     backend: "antipodal" (default, no weights) or "anygrasp" (licensed SDK, see anygrasp_backend).
     min_affordance: the target's largest affordance must reach this, else the status is no_target.
     min_grasp_affordance: grasps whose affordance at the grasp is not above this are dropped.
+    confidence_exponent: grasps rank by confidence ** this x affordance at the grasp (1: the paper's rule).
     nms_translation, nms_rotation_deg: duplicates closer than both thresholds are suppressed.
     max_grasps: at most this many grasps are returned (best first).
     min_target_points: fewer target points than this -> no_grasp (too little to fit contacts).
@@ -61,6 +62,7 @@ class GraspConfig:
     anygrasp: AnyGraspConfig = field(default_factory=AnyGraspConfig)
     min_affordance: float = 0.05
     min_grasp_affordance: float = 0.0
+    confidence_exponent: float = 1.0
     nms_translation: float = 0.01
     nms_rotation_deg: float = 20.0
     max_grasps: int = 50
@@ -82,6 +84,8 @@ class GraspConfig:
         for name in ("min_affordance", "min_grasp_affordance"):
             if not 0 <= getattr(self, name) < 1:
                 raise ValueError(f"GraspConfig.{name} must be in [0, 1), got {getattr(self, name)}")
+        if not 0 < self.confidence_exponent <= 10:
+            raise ValueError(f"GraspConfig.confidence_exponent must be in (0, 10], got {self.confidence_exponent}")
         if self.nms_translation < 0 or not 0 <= self.nms_rotation_deg <= 180:
             raise ValueError("GraspConfig.nms_translation must be >= 0 and nms_rotation_deg in [0, 180]")
         if self.max_grasps < 1 or self.min_target_points < 2:
@@ -354,7 +358,7 @@ def plan_grasps(
             stats,
             wall_points,
         )
-    ranked = rank_grasps(grasps[np.flatnonzero(keep)], at_grasp[keep])
+    ranked = rank_grasps(grasps[np.flatnonzero(keep)], at_grasp[keep], config.confidence_exponent)
     ranked = ranked.nms(config.nms_translation, config.nms_rotation_deg)[: config.max_grasps]
     stats["returned"] = len(ranked)
     stats["seconds"] = time.perf_counter() - started

@@ -50,12 +50,15 @@ def affordance_at_grasps(
     return np.clip(mean, 0.0, 1.0), count
 
 
-def rank_grasps(grasps: GraspSet, affordance: np.ndarray) -> GraspSet:
-    """Copy of `grasps` with `affordances` set, `scores` = grasp_scores x affordances, sorted best first."""
+def rank_grasps(grasps: GraspSet, affordance: np.ndarray, confidence_exponent: float = 1.0) -> GraspSet:
+    """Copy of `grasps` with `affordances` set, `scores` = grasp_scores ** e x affordances, sorted best first.
+
+    e = 1 is the paper's rule; e > 1 weighs how well a grasp holds more than where it holds.
+    """
     affordance = np.asarray(affordance, dtype=np.float64)
     if affordance.shape != (len(grasps),):
         raise ValueError(f"affordance must be ({len(grasps)},), got {affordance.shape}")
     out = grasps[np.arange(len(grasps))]
     out.affordances = affordance
-    out.scores = out.grasp_scores * affordance
+    out.scores = out.grasp_scores ** confidence_exponent * affordance
     return out.sort_by_score()

@@ -110,6 +110,7 @@ PARAMETERS: dict[str, tuple[str, object]] = {
     "backend": ("grasp candidate generator", ("antipodal", "anygrasp")),
     "min_affordance": ("target's max affordance below this -> NO_TARGET (abstention)", (0.0, 0.999)),
     "min_grasp_affordance": ("grasps with affordance at the grasp not above this are dropped", (0.0, 0.999)),
+    "confidence_exponent": ("grasps rank by confidence ** this x affordance (1: the paper's rule)", (0.01, 10.0)),
     "nms_translation": ("NMS: grasps closer than this (m) and nms_rotation_deg are duplicates", (0.0, 1.0)),
     "nms_rotation_deg": ("NMS: rotation threshold (deg)", (0.0, 180.0)),
     "max_grasps": ("at most this many candidates published", (1, 10000)),
