@@ -328,13 +328,15 @@ def sim_sweep(results: Path, name: str = "sim_grasp_plates_tilt.json") -> str:
     stored = _json(results / name)
     doc, prov = stored["result"], stored["provenance"]
     setting = doc["sweep"].split(".")[-1]
-    lines = [f"| `{setting}` | intent success | grasp success given right object | no grasp |", "|---|---|---|---|"]
+    lines = [f"| `{setting}` | intent success | grasp success given right object | grasp on the affordance region "
+             "| no grasp |", "|---|---|---|---|---|"]
     best = max(r["overall"]["compass"]["intent_success"]["k"] for r in doc["runs"])
     for r in doc["runs"]:
         c = r["overall"]["compass"]
         cell = _kn(c["intent_success"])
         lines.append(f"| {r['value']:g} | {f'**{cell}**' if c['intent_success']['k'] == best else cell} | "
-                     f"{_kn(c['grasp_success_given_right_object'], True)} | {_kn(c['no_grasp'])} |")
+                     f"{_kn(c['grasp_success_given_right_object'], True)} | "
+                     f"{_kn(c['grasp_on_affordance_region'], True)} | {_kn(c['no_grasp'])} |")
     command = prov["command"]
     if doc["objects_folder"]:
         command = command.replace(str(doc["objects_folder"]), "MESHES")
@@ -626,6 +628,8 @@ def blocks(results: Path = RESULTS) -> dict[str, str]:
             "grasp_views": grasp_views(results), "grasp_speed": grasp_speed(results),
             "sim_procedural": sim_section(results, "procedural"), "sim_real": sim_section(results, "real"),
             "sim_plates_tilt": sim_sweep(results),
+            "sim_confidence_exponent_real": sim_sweep(results, "sim_grasp_confidence_exponent_real.json"),
+            "sim_confidence_exponent_procedural": sim_sweep(results, "sim_grasp_confidence_exponent_procedural.json"),
             "dataset_generation": dataset_generation(results),
             "segmentation_clutter": segmentation_clutter(results), "segmentation_scenes": segmentation_scenes(results)}
 

@@ -57,6 +57,20 @@ def test_uniform_affordance_picks_by_confidence(mug_scene):
     assert np.all(np.diff(d.grasps.grasp_scores) <= 1e-12)
 
 
+def test_confidence_exponent_weighs_how_well_a_grasp_holds(mug_scene):
+    """Scores are confidence ** e x affordance, best first; e = 1 is the paper's rule; e outside (0, 10] is refused."""
+    mug = mug_scene.objects[0]
+    aff = np.where(mug.part_mask("handle"), 1.0, 0.3)
+    for e in (1.0, 3.0):
+        config = GraspConfig(confidence_exponent=e)
+        d = plan_grasps(mug.points, aff, mug_scene.instance, 0, mug_scene.scene_points, config)
+        assert d.status == "ok", d.reason
+        np.testing.assert_allclose(d.grasps.scores, d.grasps.grasp_scores ** e * d.grasps.affordances)
+        assert np.all(np.diff(d.grasps.scores) <= 1e-12)
+    for bad in (0.0, -1.0, 11.0):
+        with pytest.raises(ValueError, match="confidence_exponent"):
+            GraspConfig(confidence_exponent=bad)
+
 def test_target_choice_follows_target_instance():
     """Grasps are on the instance the model selected, never on another."""
     scene = four_object_scene(1024, seed=3)
