@@ -177,6 +177,18 @@ def test_missing_depth_stream_is_explained(spawn, ros_client, frame):
     assert "processed 0" in node.log_text() and node.alive()
 
 
+def test_a_frame_with_no_object_is_published_and_explained(spawn, ros_client, frame):
+    """A workspace that ends before the table: the empty result is published, counted and its reason logged."""
+    node = spawn(NODE + ["--ros-args", "-p", "status_period:=0.3", "-p", "workspace.z_max:=0.3"])
+    node.wait_for_log("perception_node ready", timeout=60)
+    got = ros_client.subscribe(ObjectCloudArray, topics.OBJECTS, RESULTS)
+    cam = Camera(ros_client)
+    _until(lambda: got and "processed with no object 1" in node.log_text(),
+           lambda: cam.send(12, frame.rgb, frame.intrinsics, _depth_mm(frame)), timeout=30)
+    assert got[-1].objects == [] and got[-1].header.stamp.sec == 12
+    assert "no object was segmented" in node.log_text() and "(workspace z 0.1-0.3 m)" in node.log_text()
+    assert node.alive()
+
 def test_invalid_parameters_fail_the_start(spawn):
     """An inconsistent parameter is logged with its name and the process ends with status 2."""
     node = spawn(NODE + ["--ros-args", "-p", "use_depth:=false", "-p", "status_period:=0.3"])

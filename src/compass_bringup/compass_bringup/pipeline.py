@@ -17,7 +17,13 @@ from compass_common.camera import Intrinsics
 from compass_grasp.config import config_from_flat, config_to_flat
 from compass_grasp.planner import GraspConfig, GraspDecision, make_backend, plan_grasps
 from compass_perception.affordance import AffordanceConfig, AffordanceResult, AffordanceStage, ObjectInput
-from compass_perception.perception import Perceiver, PerceptionConfig, PerceptionResult, flatten_node_yaml
+from compass_perception.perception import (
+    Perceiver,
+    PerceptionConfig,
+    PerceptionResult,
+    empty_result_warning,
+    flatten_node_yaml,
+)
 
 
 @dataclass(frozen=True)
@@ -84,7 +90,8 @@ class Pipeline:
         aff = self.affordance.run(objects, intent, perceived.scene_points)
         timings["compassnet"] = (time.perf_counter() - t0) * 1e3
         if not aff.instance_ids:
-            return PipelineResult("no_target", "no object was segmented in the frame", perceived, aff, None, timings)
+            why = empty_result_warning(perceived, self.perceiver) or "no object was segmented in the frame"
+            return PipelineResult("no_target", why, perceived, aff, None, timings)
         t0 = time.perf_counter()
         decision = plan_grasps(aff.points, aff.affordance, aff.instance, aff.target_instance,
                                perceived.scene_points, self.config.grasp, backend=self.grasp_backend)

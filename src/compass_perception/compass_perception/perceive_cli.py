@@ -21,6 +21,7 @@ from compass_perception.perception import (
     Perceiver,
     PerceptionConfig,
     PerceptionResult,
+    empty_result_warning,
     flatten_node_yaml,
 )
 
@@ -126,23 +127,6 @@ def check_frame(rgb: np.ndarray, depth: np.ndarray | None, intrinsics: tuple[flo
     except ValueError as exc:
         raise ValueError(f"--intrinsics FX FY CX CY: {exc} (take them from the colour stream's CameraInfo K: "
                          "fx = K[0], fy = K[4], cx = K[2], cy = K[5])") from exc
-
-
-def empty_result_warning(result: PerceptionResult, perceiver: Perceiver) -> str | None:
-    """Why no object came out, in one line, or None when some did."""
-    if result.objects:
-        return None
-    depth = result.depth_m
-    median = float(np.nanmedian(depth)) if depth is not None and np.isfinite(depth).any() else float("nan")
-    seg = perceiver.segmenter
-    plane = getattr(seg, "last_plane", None)
-    where = ("no support plane was found" if plane is None else
-             f"the support plane is {abs(float(plane[3])):.3f} m from the camera"
-             + ("" if getattr(seg, "last_upright", True) else
-                " and none of the planes faces up (geometric.up_hint, geometric.max_tilt_deg)"))
-    return (f"no object was segmented: median valid depth {median:.3f} m, {where}, {len(result.scene_points)} scene "
-            "points in the workspace; check --depth-scale, the camera-frame box workspace.* and the table box "
-            "geometric.box_*, and geometric.plane_distance")
 
 
 def summary(result: PerceptionResult) -> dict[str, object]:

@@ -247,3 +247,22 @@ def flatten_node_yaml(doc: dict, node_name: str = "perception_node", perception_
         known = {f.name for f in dataclasses.fields(PerceptionConfig)}
         flat = {k: v for k, v in flat.items() if k.partition(".")[0] in known}
     return flat
+
+
+def empty_result_warning(result: PerceptionResult, perceiver: Perceiver) -> str | None:
+    """Why no object came out, in one line, or None when some did."""
+    if result.objects:
+        return None
+    depth = result.depth_m
+    median = float(np.nanmedian(depth)) if depth is not None and np.isfinite(depth).any() else float("nan")
+    seg = perceiver.segmenter
+    plane = getattr(seg, "last_plane", None)
+    where = ("no support plane was found" if plane is None else
+             f"the support plane is {abs(float(plane[3])):.3f} m from the camera"
+             + ("" if getattr(seg, "last_upright", True) else
+                " and none of the planes faces up (geometric.up_hint, geometric.max_tilt_deg)"))
+    box = getattr(seg, "workspace", None)
+    reach = f" (workspace z {box.z_min:g}-{box.z_max:g} m)" if box is not None else ""
+    return (f"no object was segmented: median valid depth {median:.3f} m, {where}, {len(result.scene_points)} scene "
+            f"points in the workspace{reach}; check the depth scale, the camera-frame box workspace.* and the table "
+            "box geometric.box_*, and geometric.plane_distance")

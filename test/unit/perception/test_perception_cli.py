@@ -120,4 +120,4 @@ def test_an_empty_result_comes_with_a_warning(files, capsys):
     assert main(_args(root, intr, "depth.png", "--set", "workspace.z_max=0.3", "--json")) == 0
     captured = capsys.readouterr()
     assert json.loads(captured.out)["objects"] == []
-    assert "warning: no object was segmented" in captured.err and "workspace" in captured.err
+    assert "warning: no object was segmented" in captured.err and "(workspace z 0.1-0.3 m)" in captured.err

@@ -54,7 +54,7 @@ from compass_common import topics
 from compass_msgs.msg import GraspResult, ObjectCloud, ObjectCloudArray
 from compass_perception.depth.sanity import check_depth_units
 from compass_perception.overlay import draw_overlay
-from compass_perception.perception import Perceiver, PerceptionConfig, PerceptionResult
+from compass_perception.perception import Perceiver, PerceptionConfig, PerceptionResult, empty_result_warning
 from compass_perception.sync import ApproximateTimeSync, Match
 
 NODE_NAME = "perception_node"
@@ -211,7 +211,7 @@ class PerceptionNode(CompassNode):
         super().__init__(default_parameters(), PARAMETERS, validate_parameters)
         self.perceiver: Perceiver | None = None
         self.counts = {"received": 0, "processed": 0, "unmatched": 0, "rejected": 0, "depth_units": 0,
-                       "failed": 0}
+                       "failed": 0, "empty": 0}
         self._last_counts: tuple | None = None
         self._matched = self._matched_at_status = 0  # matched frames, and their count at the last status
         self.sync: ApproximateTimeSync | None = None
@@ -302,6 +302,10 @@ class PerceptionNode(CompassNode):
             self.log_once_per_period(f"fail:{type(exc).__name__}",
                                      f"frame processing failed: {exc}\n{traceback.format_exc()}", error=True)
             return
+        why = empty_result_warning(result, perceiver)
+        if why is not None:  # published all the same (downstream abstains), but never silently
+            self.counts["empty"] += 1
+            self.log_once_per_period("empty", f"frame at {_stamp_ns(color) / 1e9:.3f} s: {why}")
         if not self.may_publish("objects"):
             return
         self.objects_pub.publish(self._to_msg(color.header, result))
@@ -326,7 +330,7 @@ class PerceptionNode(CompassNode):
         return out
 
     def status_line(self) -> str:
-        """Frame counts: received, processed, dropped (unmatched, superseded), rejected, failed, lost."""
+        """Frame counts: received, processed, dropped (unmatched, superseded), rejected, failed, lost, empty."""
         superseded, lost = self.superseded, self.lost.total
         snapshot = (*self.counts.values(), superseded, lost)
         if snapshot != self._last_counts and self.sync is not None:
@@ -338,7 +342,8 @@ class PerceptionNode(CompassNode):
         c = self.counts
         return (f"frames: received {c['received']}, processed {c['processed']}, dropped "
                 f"{c['unmatched'] + superseded} (unmatched {c['unmatched']}, superseded {superseded}), "
-                f"rejected {c['rejected']} (depth unit {c['depth_units']}), failed {c['failed']}, lost {lost}")
+                f"rejected {c['rejected']} (depth unit {c['depth_units']}), failed {c['failed']}, lost {lost}; "
+                f"processed with no object {c['empty']}")
 
     def _explain_no_match(self) -> None:
         """Colour frames arrive but none matched this period: say which input is missing or late."""
