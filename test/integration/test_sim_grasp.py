@@ -36,7 +36,7 @@ def test_the_stacks_grasp_lifts_the_intended_object(tmp_path, pipeline, seed, in
     world = scene.settled()
     hand = FloatingHand(world.client, world.folder, pipeline.config.grasp.gripper)
     target = world.objects[scene.intents[intent].target].body
-    others = [o.body for o in world.objects if o.body != target]
+    others = [o for o in world.objects if o.body != target]
     rest = world.pose(target)[2, 3]
     g = rec["grasp"]
     closing = np.array(g["closing"])
@@ -44,7 +44,7 @@ def test_the_stacks_grasp_lifts_the_intended_object(tmp_path, pipeline, seed, in
     rotation = np.column_stack([approach, closing, np.cross(approach, closing)])
     execute(scene, hand, Grasp(np.array(g["centre"]), rotation, g["width"], g["depth"], -1, g["score"], g["opening"]))
     rise = world.pose(target)[2, 3] - rest
-    lowest = pb.getAABB(target, -1, physicsClientId=world.client)[0][2]
+    lowest = world.lowest(world.objects[scene.intents[intent].target])
     fingers = [len(pb.getContactPoints(hand.body, target, linkIndexA=j, physicsClientId=world.client)) for j in (0, 1)]
     # the record rounds the pose to micrometres and its axes to 1e-6, and contact is sensitive to that: a few
     # millimetres of a 15 cm lift, where a different outcome (a drop, a slip) differs by centimetres

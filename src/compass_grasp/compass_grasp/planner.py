@@ -167,6 +167,30 @@ def no_pair_reason(funnel: dict[str, int], config: GraspConfig, has_plane: bool)
     return text
 
 
+def narrowest_extent(points: np.ndarray, up: np.ndarray, directions: int = 36) -> float:
+    """Narrowest width (m) of points (N, 3) across any direction perpendicular to `up` (2nd-98th percentile)."""
+    up = up / np.linalg.norm(up)
+    a = np.cross(up, [1.0, 0.0, 0.0] if abs(up[0]) < 0.9 else [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(up, a)
+    ang = np.linspace(0, np.pi, directions, endpoint=False)
+    proj = points @ (np.outer(np.cos(ang), a) + np.outer(np.sin(ang), b)).T  # (N, directions)
+    lo, hi = np.percentile(proj, [2, 98], axis=0)
+    return float((hi - lo).min())
+
+
+def too_wide_note(target_pts: np.ndarray, plane: np.ndarray | None, config: GraspConfig) -> str:
+    """'; ... wider than the hand' when the target (no contact pair found) is wider than the opening every way."""
+    if plane is None or len(target_pts) < 10:
+        return ""
+    width = narrowest_extent(target_pts, plane[:3])
+    if width <= config.gripper.max_contact_width:
+        return ""
+    return (f"; the object is {100 * width:.1f} cm across at its narrowest horizontal extent seen, wider than the "
+            f"gripper's {100 * config.gripper.max_contact_width:.1f} cm contact width (gripper.max_width less "
+            f"gripper.width_margin): this hand cannot close around it")
+
+
 def _decision(status: str, reason: str, target: int, **stats) -> GraspDecision:
     return GraspDecision(
         status=status, reason=reason, grasps=GraspSet.empty(), best=None, target_instance=target, stats=stats
@@ -326,8 +350,10 @@ def plan_grasps(
 
     if len(grasps) == 0:
         rejected = sampler_stats.get("rejected") or {}
-        detail = ", ".join(f"{v} {k}" for k, v in rejected.items()) or no_pair_reason(
-            sampler_stats.get("pair_funnel") or {}, config, plane is not None)
+        funnel = sampler_stats.get("pair_funnel") or {}
+        detail = ", ".join(f"{v} {k}" for k, v in rejected.items()) or no_pair_reason(funnel, config, plane is not None)
+        if not rejected and funnel.get("anchors"):
+            detail += too_wide_note(target_pts, plane, config)
         tried = sampler_stats.get("candidates", sampler_stats.get("sdk_grasps", 0))
         return GraspDecision(
             "no_grasp",

@@ -141,6 +141,19 @@ def test_too_wide_object_is_no_grasp():
                   r"(\d+) an opposed one", d.reason)
     assert m and int(m.group(1)) > 0 and int(m.group(3)) == 0, d.reason  # near points exist, none opposed
     assert "support plane" not in d.reason  # no plane given, so no height test
+    assert "narrowest" not in d.reason  # without a plane nothing says which way is horizontal
+
+
+def test_too_wide_object_on_a_table_says_how_wide():
+    """With the support plane known, the reason gives the object's narrowest horizontal extent against the hand."""
+    cube = make_box(1024, size=(0.15, 0.10, 0.05), seed=2)
+    pts = cube.points - [0.0, 0.0, cube.points[:, 2].min()]  # resting on z = 0
+    config = GraspConfig(support_plane=(0.0, 0.0, 1.0, 0.0))
+    d = plan_grasps(pts, np.ones(len(pts)), np.zeros(len(pts), dtype=int), 0, None, config)
+    assert d.status == "no_grasp"
+    m = re.search(r"the object is (\d+\.\d) cm across at its narrowest horizontal extent seen, wider than the "
+                  r"gripper's 7\.0 cm contact width", d.reason)
+    assert m and 9.0 <= float(m.group(1)) <= 10.0, d.reason  # the 10 cm side, not the 5 cm height
 
 
 def test_caged_object_is_no_grasp_with_counts():

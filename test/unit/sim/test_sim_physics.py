@@ -204,8 +204,7 @@ def test_folder_scene_loads_annotated_meshes_and_urdfs_and_asks_for_the_annotate
     world = scene.world
     assert [i.target for i in scene.intents] == [next(k for k, o in enumerate(world.objects) if o.name == "my_bowl")]
     for o in world.objects:
-        lo, _ = world.aabb(o.body)
-        assert world.on_table(o.body) and lo[2] < 0.01
+        assert world.on_table(o) and world.lowest(o) < 0.01
     world.close()
 
 
@@ -242,3 +241,45 @@ def test_categories_pick_the_intended_objects_and_leave_the_rest_as_clutter(tmp_
     assert main(["--objects", str(objects), "--annotations", str(path), "--categories", "plates",
                  "--out", str(tmp_path / "o2")]) == 2
     assert "unknown categories ['plates']" in capsys.readouterr().err
+
+
+def test_lowest_point_is_the_collision_shapes_not_bullets_loose_aabb(tmp_path):
+    """A rod lying on the table: bullet's AABB reaches centimetres below it, `lowest` does not.
+
+    The rod's pieces run diagonally through their own boxes, which bullet turns with the body. The judge
+    reads `lowest`: an object that tips over on the table is neither fallen nor knocked off.
+    """
+    import pybullet as pb
+    from scipy.spatial.transform import Rotation
+
+    world = World(tmp_path / "w")
+    tilt = Rotation.align_vectors([[1.0, 1.0, 1.0]], [[1.0, 0.0, 0.0]])[0]  # x -> the body's diagonal
+    parts = []
+    for name, x in (("a", -0.08), ("b", 0.08)):
+        m = box(0.16, 0.01, 0.01, c=(x, 0.0, 0.0))
+        parts.append((name, tilt.apply(m.v), m.f))
+    obj = world.add_mesh_object("rod", None, parts, [(200, 0, 0)] * 2, 0.1)
+    quat = tilt.inv().as_quat()  # lay the rod along the world x axis, flat on the table
+    pb.resetBasePositionAndOrientation(obj.body, [0, 0, 0.006], quat, physicsClientId=world.client)
+    assert world.aabb(obj.body)[0][2] < -0.03, "this shape no longer shows bullet's loose AABB"
+    assert abs(world.lowest(obj) - 0.001) < 1e-3
+    assert world.on_table(obj, floor=-0.03)
+    world.close()
+
+
+def test_lowest_point_of_a_urdf_with_an_offset_inertial_frame(tmp_path):
+    """URDF bodies read their collision vertices from bullet, in the frame their pose is given in."""
+    folder = tmp_path / "thing"
+    folder.mkdir()
+    cube = box(0.04, 0.04, 0.04, c=(0.0, 0.0, 0.02))
+    write_obj(folder / "collision.obj", cube.v, cube.f)
+    (folder / "model.urdf").write_text(
+        '<robot name="t"><link name="base"><inertial><origin xyz="0.01 0 0.03"/><mass value="0.1"/>'
+        '<inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>'
+        '<collision><geometry><mesh filename="collision.obj"/></geometry></collision></link></robot>')
+    world = World(tmp_path / "w")
+    obj = world.add_urdf_object("thing", None, folder / "model.urdf", [0, 0, 0.2], [0, 0, 0, 1])
+    assert obj.hull is not None and abs(world.lowest(obj) - 0.2) < 1e-3
+    world.settle()
+    assert abs(world.lowest(obj)) < 3e-3
+    world.close()

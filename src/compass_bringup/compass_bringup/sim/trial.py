@@ -133,7 +133,7 @@ def execute(scene: Scene, hand: FloatingHand, grasp: Grasp, snapshot: bool = Fal
     world = scene.world
     rest = {o.body: world.pose(o.body)[:3, 3].copy() for o in world.objects}
     # an object counts as fallen when its lowest point sinks 3 cm below where it rested (or it leaves the table)
-    floor = {o.body: min(float(world.aabb(o.body)[0][2]), 0.0) - 0.03 for o in world.objects}
+    floor = {o.body: min(world.lowest(o), 0.0) - 0.03 for o in world.objects}
     pos, quat = hand_pose(grasp.centre, grasp.rotation, grasp.depth, back_off=PRE_GRASP)
     # Pre-shaped: a hand open to its full 8 cm reaches past the fingers the planner checked, into the table
     # under a tilted grasp (a plate's rim) or into a neighbour; the planned opening alone leaves an object
@@ -157,11 +157,11 @@ def execute(scene: Scene, hand: FloatingHand, grasp: Grasp, snapshot: bool = Fal
     per_object = {}
     for o in world.objects:
         rise = float(world.pose(o.body)[2, 3] - rest[o.body][2])
-        lowest = float(world.aabb(o.body)[0][2])
+        lowest = world.lowest(o)
         touching = bool(world.contacts(hand.body, o.body))
         per_object[o.body] = {"rise": round(rise, 5), "lowest": round(lowest, 5), "touching": touching,
                               "lifted": lowest > LIFTED and touching, "held_after_hold": held_after_hold[o.body],
-                              "on_table": world.on_table(o.body, floor[o.body])}
+                              "on_table": world.on_table(o, floor[o.body])}
     return {"objects": per_object, "opening_at_end": round(hand.opening(), 4), "picture": picture}
 
 

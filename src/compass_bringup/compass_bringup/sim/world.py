@@ -25,12 +25,17 @@ TIME_STEP = 1 / 240
 
 @dataclass
 class SimObject:
-    """One body on the table; `parts` maps part name -> (P,3) surface points in the body frame (or empty)."""
+    """One body on the table; `parts` maps part name -> (P,3) surface points in the body frame (or empty).
+
+    `hull` holds the (H,3) vertices of its collision shapes in the body frame, from which its true lowest
+    point follows (bullet's AABB of a rotated compound body is loose by centimetres).
+    """
 
     name: str
     category: str | None
     body: int
     parts: dict[str, np.ndarray] = field(default_factory=dict)
+    hull: np.ndarray | None = None
 
 
 @dataclass
@@ -135,7 +140,7 @@ class World:
         """
         allv = np.concatenate([p[1] for p in parts])
         origin = allv.mean(axis=0)
-        col_files, vis_files, rgba = [], [], []
+        col_files, vis_files, rgba, hull = [], [], [], []
         counts = piece_counts([p[1] for p in parts])
         for (_, v, f), c, k in zip(parts, colours, counts, strict=True):
             local = v - origin
@@ -143,6 +148,7 @@ class World:
             rgba.append([*np.asarray(c, float) / 255, 1.0])
             for pv, pf in convex_pieces(local, f, k):
                 col_files.append(self._file(pv, pf))
+                hull.append(pv)
         col = pb.createCollisionShapeArray([pb.GEOM_MESH] * len(col_files), fileNames=col_files,
                                            physicsClientId=self.client)
         vis = pb.createVisualShapeArray([pb.GEOM_MESH] * len(vis_files), fileNames=vis_files, rgbaColors=rgba,
@@ -153,7 +159,7 @@ class World:
                           physicsClientId=self.client)
         samples = {n: (v - origin)[np.random.default_rng(0).choice(len(v), min(len(v), 2000), replace=False)]
                    for n, v, _ in parts}
-        obj = SimObject(name, category, body, samples)
+        obj = SimObject(name, category, body, samples, np.concatenate(hull))
         self.objects.append(obj)
         return obj
 
@@ -174,9 +180,24 @@ class World:
             urdf = self.folder / f"patched_{self._n_files:05d}.urdf"
             urdf.write_text(text)
         body = pb.loadURDF(str(urdf), list(position), list(quat), physicsClientId=self.client)
-        obj = SimObject(name, category, body)
+        obj = SimObject(name, category, body, hull=self._urdf_hull(body))
         self.objects.append(obj)
         return obj
+
+    def _urdf_hull(self, body: int) -> np.ndarray | None:
+        """Base-link collision vertices of a URDF body in its pose's (inertial) frame; None if bullet has none."""
+        try:
+            n, verts = pb.getMeshData(body, -1, physicsClientId=self.client)
+        except pb.error:
+            return None
+        return np.asarray(verts, float) if n else None
+
+    def lowest(self, obj: SimObject) -> float:
+        """World z of the object's lowest collision vertex (its AABB's floor when bullet gives no vertices)."""
+        if obj.hull is None or not len(obj.hull):
+            return float(self.aabb(obj.body)[0][2])
+        t = self.pose(obj.body)
+        return float((obj.hull @ t[2, :3]).min() + t[2, 3])
 
     def aabb(self, body: int) -> tuple[np.ndarray, np.ndarray]:
         """World-frame bounds (lo, hi) of a body."""
@@ -202,12 +223,12 @@ class World:
                     return n
         return max_steps
 
-    def on_table(self, body: int, floor: float = -0.03) -> bool:
-        """The body's centre is over the table and its lowest point above `floor` (world z)."""
-        lo, hi = self.aabb(body)
+    def on_table(self, obj: SimObject, floor: float = -0.03) -> bool:
+        """The object's centre is over the table and its lowest point above `floor` (world z)."""
+        lo, hi = self.aabb(obj.body)
         centre = (lo + hi) / 2
         inside = (np.abs(centre[:2] - self.table_centre) <= self.table_half).all()
-        return bool(inside and lo[2] > floor)
+        return bool(inside and self.lowest(obj) > floor)
 
     def contacts(self, a: int, b: int, link_a: int | None = None) -> int:
         """Number of contact points between bodies a and b (optionally only a's link `link_a`)."""
