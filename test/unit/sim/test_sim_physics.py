@@ -153,18 +153,23 @@ def test_a_flared_plate_is_held_by_the_tilted_rim_pinch_and_gets_none_straight_d
     _best_pinch_holds(scene, body, rim)
 
 
-def test_urdf_with_a_missing_visual_mesh_loads_its_collision_mesh(tmp_path):
-    """A URDF whose visual mesh file is absent (as for nine household objects) still loads."""
-    folder = tmp_path / "thing"
+def _cube_urdf(folder, cube, inertial: str = "", visual: str = ""):
+    """folder/model.urdf: one link colliding with `cube` (written as collision.obj), with extra URDF text."""
     folder.mkdir()
-    cube = box(0.03, 0.03, 0.03)
     write_obj(folder / "collision.obj", cube.v, cube.f)
     (folder / "model.urdf").write_text(
-        '<robot name="t"><link name="base"><inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" '
-        'ixy="0" ixz="0" iyz="0"/></inertial><visual><geometry><mesh filename="textured.obj"/></geometry></visual>'
+        f'<robot name="t"><link name="base"><inertial>{inertial}<mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" '
+        f'izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>{visual}'
         '<collision><geometry><mesh filename="collision.obj"/></geometry></collision></link></robot>')
+    return folder / "model.urdf"
+
+
+def test_urdf_with_a_missing_visual_mesh_loads_its_collision_mesh(tmp_path):
+    """A URDF whose visual mesh file is absent (as for nine household objects) still loads."""
+    urdf = _cube_urdf(tmp_path / "thing", box(0.03, 0.03, 0.03),
+                      visual='<visual><geometry><mesh filename="textured.obj"/></geometry></visual>')
     world = World(tmp_path / "w")
-    obj = world.add_urdf_object("thing", None, folder / "model.urdf", [0, 0, 0.05], [0, 0, 0, 1])
+    obj = world.add_urdf_object("thing", None, urdf, [0, 0, 0.05], [0, 0, 0, 1])
     lo, hi = world.aabb(obj.body)
     assert np.allclose(hi - lo, 0.03, atol=0.01)
     world.close()
@@ -269,16 +274,10 @@ def test_lowest_point_is_the_collision_shapes_not_bullets_loose_aabb(tmp_path):
 
 def test_lowest_point_of_a_urdf_with_an_offset_inertial_frame(tmp_path):
     """URDF bodies read their collision vertices from bullet, in the frame their pose is given in."""
-    folder = tmp_path / "thing"
-    folder.mkdir()
-    cube = box(0.04, 0.04, 0.04, c=(0.0, 0.0, 0.02))
-    write_obj(folder / "collision.obj", cube.v, cube.f)
-    (folder / "model.urdf").write_text(
-        '<robot name="t"><link name="base"><inertial><origin xyz="0.01 0 0.03"/><mass value="0.1"/>'
-        '<inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>'
-        '<collision><geometry><mesh filename="collision.obj"/></geometry></collision></link></robot>')
+    urdf = _cube_urdf(tmp_path / "thing", box(0.04, 0.04, 0.04, c=(0.0, 0.0, 0.02)),
+                      inertial='<origin xyz="0.01 0 0.03"/>')
     world = World(tmp_path / "w")
-    obj = world.add_urdf_object("thing", None, folder / "model.urdf", [0, 0, 0.2], [0, 0, 0, 1])
+    obj = world.add_urdf_object("thing", None, urdf, [0, 0, 0.2], [0, 0, 0, 1])
     assert obj.hull is not None and abs(world.lowest(obj) - 0.2) < 1e-3
     world.settle()
     assert abs(world.lowest(obj)) < 3e-3
