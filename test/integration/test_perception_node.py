@@ -172,9 +172,14 @@ def test_missing_depth_stream_is_explained(spawn, ros_client, frame):
     node = spawn(NODE + ["--ros-args", "-p", "status_period:=0.3"])
     node.wait_for_log("perception_node ready", timeout=60)
     cam = Camera(ros_client, depth=False)
-    _until(lambda: f"nothing received on {topics.DEPTH_IMAGE}" in node.log_text(),
-           lambda: cam.send(11, frame.rgb, frame.intrinsics), timeout=20)
-    assert "processed 0" in node.log_text() and node.alive()
+    def explained() -> bool:  # the warning comes just before the status line of the same period
+        counts = re.findall(r"frames: received (\d+), processed (\d+)", node.log_text())
+        return (f"nothing received on {topics.DEPTH_IMAGE}" in node.log_text() and bool(counts)
+                and int(counts[-1][0]) > 0)
+
+    _until(explained, lambda: cam.send(11, frame.rgb, frame.intrinsics), timeout=20)
+    received, processed = re.findall(r"frames: received (\d+), processed (\d+)", node.log_text())[-1]
+    assert processed == "0" and node.alive()
 
 
 def test_a_frame_with_no_object_is_published_and_explained(spawn, ros_client, frame):
