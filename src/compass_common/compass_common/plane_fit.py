@@ -24,6 +24,13 @@ FINALISTS = 8
 REFITS = 3
 
 
+def in_plane_axes(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two orthonormal axes (3,), (3,) spanning the plane perpendicular to the unit vector `normal`."""
+    e1 = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(normal, e1)
+
+
 def _inlier_counts(points: np.ndarray, normal: np.ndarray, offset: np.ndarray, distance: float) -> np.ndarray:
     """(H,) number of `points` within `distance` of each plane (normal (H, 3), offset (H,))."""
     # counted along rows of the transposed (H, N) inliers: a bool sum down the columns is 3x slower

@@ -12,7 +12,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from compass_common.plane_fit import ransac_plane
+from compass_common.plane_fit import in_plane_axes, ransac_plane
 from scipy.spatial import cKDTree
 
 from compass_grasp.antipodal import AntipodalConfig
@@ -169,10 +169,7 @@ def no_pair_reason(funnel: dict[str, int], config: GraspConfig, has_plane: bool)
 
 def narrowest_extent(points: np.ndarray, up: np.ndarray, directions: int = 36) -> float:
     """Narrowest width (m) of points (N, 3) across any direction perpendicular to `up` (2nd-98th percentile)."""
-    up = up / np.linalg.norm(up)
-    a = np.cross(up, [1.0, 0.0, 0.0] if abs(up[0]) < 0.9 else [0.0, 1.0, 0.0])
-    a /= np.linalg.norm(a)
-    b = np.cross(up, a)
+    a, b = in_plane_axes(up / np.linalg.norm(up))
     ang = np.linspace(0, np.pi, directions, endpoint=False)
     proj = points @ (np.outer(np.cos(ang), a) + np.outer(np.sin(ang), b)).T  # (N, directions)
     lo, hi = np.percentile(proj, [2, 98], axis=0)

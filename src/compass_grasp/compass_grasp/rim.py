@@ -22,6 +22,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from compass_common.plane_fit import in_plane_axes
 
 from compass_grasp.gripper import GripperConfig
 
@@ -120,9 +121,7 @@ def rim_candidates(points: np.ndarray, plane: np.ndarray | None, config: RimConf
     h = pts @ n + float(plane[3])
     if float(np.percentile(h, 98)) > config.max_height:
         return RimCandidates.empty()
-    e1 = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(n, e1)
+    e1, e2 = in_plane_axes(n)
     q = np.column_stack([pts @ e1, pts @ e2])
     mid = q.mean(axis=0)
     _, vecs = np.linalg.eigh(np.cov((q - mid).T))
